@@ -1,19 +1,9 @@
-"""Measures of learning: discounted returns, running means and confidence intervals over seeds."""
+"""Measures of learning: running means and confidence intervals over seeds (returns are in :mod:`course_lib.returns`)."""
 
 from __future__ import annotations
 
 import numpy as np
 from scipy import stats
-
-
-def discounted_return(rewards: np.ndarray, gamma: float) -> float:
-    """G_0 = sum_t gamma^t r_t for one episode's rewards r_0, r_1, ..., r_{T-1}."""
-    rewards = np.asarray(rewards, dtype=float)
-    if rewards.ndim != 1:
-        raise ValueError(f"rewards must be a 1-D sequence, got shape {rewards.shape}")
-    if not 0.0 <= gamma <= 1.0:
-        raise ValueError(f"gamma must be in [0, 1], got {gamma}")
-    return float(np.sum(rewards * gamma ** np.arange(len(rewards))))
 
 
 def moving_average(values: np.ndarray, window: int) -> np.ndarray:

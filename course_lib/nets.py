@@ -12,7 +12,6 @@ from __future__ import annotations
 from typing import Sequence
 
 import torch
-import torch.nn.functional as F
 from torch import nn
 
 
@@ -28,8 +27,7 @@ def mlp(
     Args:
         sizes: the width of every layer, input first and output last; at least two entries, all positive.
         activation: the module class placed after every hidden layer (default ``nn.ReLU``).
-        output_activation: a module class placed after the last layer, or ``None`` (default) for a linear
-        output.
+        output_activation: a module class after the last layer, or ``None`` (default) for a linear output.
     """
     sizes = [int(s) for s in sizes]
     if len(sizes) < 2 or min(sizes) < 1:
@@ -108,15 +106,6 @@ class QNetwork(nn.Module):
         self.head: nn.Module = (
             DuelingHead(hidden[-1], n_actions) if dueling else nn.Linear(hidden[-1], n_actions)
         )
-        self._hidden_layers = [layer for layer in self.body if isinstance(layer, nn.Linear)]
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        # The same arithmetic as self.head(self.body(obs)), through torch.nn.functional: DQN calls this network
-        # once per environment step and per gradient step, and for a small network the bookkeeping of the nested
-        # nn.Module calls is a sizeable share of the time (a third of it for one observation).
-        features = obs
-        for layer in self._hidden_layers:
-            features = F.relu(F.linear(features, layer.weight, layer.bias))
-        if self.dueling:
-            return self.head(features)
-        return F.linear(features, self.head.weight, self.head.bias)
+        return self.head(self.body(obs))

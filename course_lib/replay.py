@@ -28,6 +28,8 @@ from typing import Sequence
 
 import numpy as np
 
+from course_lib.returns import discounted_return
+
 
 @dataclass(frozen=True)
 class Batch:
@@ -250,12 +252,13 @@ def sum_tree_find(tree: np.ndarray, prefix_sums: np.ndarray | float) -> np.ndarr
 
 
 class SumTree:
-    """Priorities of ``capacity`` items in a binary sum tree (see :func:`sum_tree_update` for the layout),
-    with a parallel min tree so that the smallest stored priority is also known in O(1).
+    """Priorities of ``capacity`` items in a binary sum tree (see :func:`sum_tree_update` for the layout).
+
+    A parallel min tree makes the smallest stored priority known in O(1) too.
 
     Args:
-        capacity: number of items; the tree has ``L = 2 ** ceil(log2 capacity)`` leaves, the extra ones stay
-        0.
+        capacity: number of items.
+            The tree has ``L = 2 ** ceil(log2 capacity)`` leaves; the extra ones stay 0.
     """
 
     def __init__(self, capacity: int):
@@ -384,12 +387,9 @@ def n_step_return(
     """
     rewards = np.asarray(rewards, dtype=np.float64).reshape(-1)
     steps = np.ones_like(rewards) if elapsed is None else np.asarray(elapsed, dtype=np.float64).reshape(-1)
-    if steps.shape != rewards.shape:
-        raise ValueError(f"need one elapsed time per reward, got {steps.shape} for {rewards.shape} rewards")
-    exponents = np.concatenate([[0.0], np.cumsum(steps)])
-    value = float(np.sum(gamma ** exponents[:-1] * rewards))
+    value = discounted_return(rewards, gamma, steps)
     if not terminated:
-        value += gamma ** exponents[-1] * float(bootstrap_value)
+        value += gamma ** float(np.sum(steps)) * float(bootstrap_value)
     return value
 
 

@@ -1,26 +1,15 @@
-"""DQN: every option's TD target against a hand computation, target updates, schedules, checkpoints, the
-vector-environment training loop, and a short learning smoke test."""
+"""DQN: every option's TD target against a hand computation, target updates, exploration, checkpoints, and a
+short learning smoke test (the training loop itself is tested in test_training.py)."""
 
 import gymnasium as gym
 import numpy as np
 import pytest
 import torch
-from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
-from course_lib.agents.dqn import (
-    DQN,
-    DQNConfig,
-    double_td_target,
-    evaluate,
-    exponential_schedule,
-    linear_schedule,
-    td_loss,
-    td_target,
-    train,
-    update_target,
-)
+from course_lib.agents.dqn import DQN, DQNConfig, double_td_target, td_loss, td_target, update_target
 from course_lib.nets import QNetwork, dueling_aggregate, mlp
 from course_lib.replay import Batch
+from course_lib.training import Transition, evaluate, train
 
 
 @pytest.fixture(autouse=True, scope="module")
@@ -55,23 +44,6 @@ class Corridor(gym.Env):
     def step(self, action):
         self.pos = min(max(self.pos + (1 if action == 1 else -1), 0), self.length - 1)
         return self._obs(), -1.0, self.pos == self.length - 1, False, {}
-
-
-class Counter(gym.Env):
-    """Observation = [t], the step count; terminates at t = 3, so every true transition has next_obs = obs +
-    1."""
-
-    observation_space = gym.spaces.Box(0.0, 10.0, (1,), np.float32)
-    action_space = gym.spaces.Discrete(2)
-
-    def reset(self, *, seed=None, options=None):
-        super().reset(seed=seed)
-        self.t = 0
-        return np.array([0.0], np.float32), {}
-
-    def step(self, action):
-        self.t += 1
-        return np.array([self.t], np.float32), 1.0, self.t == 3, False, {}
 
 
 def make_batch(rewards, next_obs, terminated, elapsed=None, obs_dim=2):
@@ -242,10 +214,10 @@ def test_soft_target_moves_every_step():
 def test_without_replay_each_update_uses_only_the_latest_transitions():
     agent = DQN(3, 2, hidden=(8,), replay=False, learning_starts=0, batch_size=4, seed=0)
     obs = np.ones((2, 3), np.float32)
-    loss = agent.observe(
-        obs, np.array([0, 1]), np.array([1.0, 0.0]), obs, np.ones(2, bool), np.zeros(2, bool)
+    agent.observe(
+        Transition(obs, np.array([0, 1]), np.array([1.0, 0.0]), obs, np.ones(2, bool), np.zeros(2, bool), np.ones(2))
     )
-    assert loss is not None and agent.updates == 2  # one update per environment step, two environments
+    assert agent.update() is not None and agent.updates == 2  # one update per environment step, two environments
     assert agent.learn(1) is None  # nothing fresh left to learn from
     assert agent.buffer.capacity == 4
 
@@ -261,26 +233,31 @@ def test_prioritized_agent_updates_priorities_from_td_errors():
 # -- exploration and configuration ---------------------------------------------------------------------------
 
 
-def test_epsilon_schedules():
-    assert linear_schedule(0, 1.0, 0.1, 100) == 1.0
-    assert linear_schedule(50, 1.0, 0.1, 100) == pytest.approx(0.55)
-    assert linear_schedule(500, 1.0, 0.1, 100) == pytest.approx(0.1)
-    assert exponential_schedule(2500, 0.9, 0.001, 2500) == pytest.approx(0.001 + 0.899 * np.exp(-1))
+def test_epsilon_follows_the_configured_schedule():
     agent = DQN(
         2, 2, epsilon_schedule="exponential", epsilon_start=0.9, epsilon_end=0.001, epsilon_steps=2500
     )
     assert agent.epsilon(0) == pytest.approx(0.9) and agent.epsilon(10**6) == pytest.approx(0.001)
     assert DQN(2, 2, epsilon_schedule="constant", epsilon_start=0.2).epsilon(10**6) == 0.2
+    assert DQN(2, 2, epsilon_steps=100, epsilon_end=0.1).epsilon(50) == pytest.approx(0.55)
 
 
 def test_act_is_greedy_at_epsilon_zero_and_random_at_one():
     agent = DQN(2, 3, hidden=(8,), seed=0)
     obs = np.random.default_rng(0).normal(size=(50, 2)).astype(np.float32)
-    np.testing.assert_array_equal(agent.act(obs, 0.0), agent.q_values(obs).argmax(axis=1))
-    assert set(agent.act(obs, 1.0)) == {0, 1, 2}
-    assert isinstance(agent.act(obs[0], 0.0), int)
+    np.testing.assert_array_equal(agent.act(obs), agent.q_values(obs).argmax(axis=1))
+    assert set(agent.epsilon_greedy(obs, 1.0)) == {0, 1, 2}
+    assert isinstance(agent.act(obs[0]), int) and isinstance(agent.act(obs[0], explore=True), int)
     with pytest.raises(ValueError, match="observations of shape"):
         agent.act(np.zeros(5))
+
+
+def test_random_warmup_acts_uniformly_until_learning_starts():
+    agent = DQN(2, 3, learning_starts=5, random_warmup=True, epsilon_start=0.0, epsilon_end=0.0, seed=0)
+    obs = np.zeros((400, 2), np.float32)
+    assert np.bincount(agent.act(obs, explore=True), minlength=3).min() > 100  # uniform, not greedy
+    agent.env_steps = 5
+    assert len(set(agent.act(obs, explore=True))) == 1  # epsilon 0 once learning starts: greedy
 
 
 def test_config_is_validated():
@@ -324,36 +301,7 @@ def test_checkpoint_round_trip_and_mismatch(tmp_path):
         DQN.from_checkpoint(tmp_path / "other.pt")
 
 
-# -- the training loop on vector environments ----------------------------------------------------------------
-
-
-@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
-def test_train_stores_only_true_transitions_with_either_autoreset_mode(mode):
-    env = SyncVectorEnv([Counter, Counter], autoreset_mode=mode)
-    agent = DQN(1, 2, hidden=(4,), learning_starts=10**6, seed=0)
-    history = train(agent, env, 30, seed=0)
-    stored = agent.buffer.get(np.arange(len(agent.buffer)))
-    np.testing.assert_array_equal(stored.next_obs, stored.obs + 1)  # no transition spans a reset
-    np.testing.assert_array_equal(stored.terminated, stored.next_obs[:, 0] == 3)
-    assert history.total_steps == len(agent.buffer) >= 30
-    np.testing.assert_array_equal(history.episode_returns, 3.0)
-    np.testing.assert_array_equal(history.episode_lengths, 3)
-
-
-def test_n_step_transitions_from_a_vector_env_span_elapsed_steps():
-    env = SyncVectorEnv([Counter, Counter], autoreset_mode=AutoresetMode.NEXT_STEP)
-    agent = DQN(1, 2, hidden=(4,), n_step=2, gamma=0.5, learning_starts=10**6, seed=0)
-    train(agent, env, 24, seed=0)
-    stored = agent.buffer.get(np.arange(len(agent.buffer)))
-    np.testing.assert_array_equal(stored.next_obs[:, 0], stored.obs[:, 0] + stored.elapsed)
-    np.testing.assert_allclose(stored.rewards, np.where(stored.elapsed == 2, 1.5, 1.0))
-    np.testing.assert_array_equal(stored.terminated, stored.next_obs[:, 0] == 3)
-
-
-def test_evaluate_counts_whole_episodes_of_each_copy():
-    env = SyncVectorEnv([Counter, Counter, Counter])
-    returns = evaluate(lambda obs: np.zeros(len(obs), int), env, episodes=5)
-    np.testing.assert_array_equal(returns, [3.0] * 5)
+# -- learning ----------------------------------------------------------------------------------------------
 
 
 def test_learning_smoke_corridor_and_cartpole():
@@ -370,9 +318,9 @@ def test_learning_smoke_corridor_and_cartpole():
         batch_size=32,
         seed=0,
     )
-    before = evaluate(agent.act, corridor, episodes=1)[0]
+    before = evaluate(agent, corridor, episodes=1)[0]
     train(agent, corridor, 2000, seed=0)
-    assert evaluate(agent.act, corridor, episodes=1)[0] == -5.0 and before < -5.0
+    assert evaluate(agent, corridor, episodes=1)[0] == -5.0 and before < -5.0
 
     cartpole = gym.make("CartPole-v1")
     agent = DQN(
@@ -387,8 +335,8 @@ def test_learning_smoke_corridor_and_cartpole():
         batch_size=64,
         seed=0,
     )
-    before = evaluate(agent.act, gym.make("CartPole-v1"), episodes=5, seed=100).mean()
+    before = evaluate(agent, gym.make("CartPole-v1"), episodes=5, seed=100).mean()
     history = train(agent, cartpole, 6000, seed=0)
-    after = evaluate(agent.act, gym.make("CartPole-v1"), episodes=5, seed=100).mean()
+    after = evaluate(agent, gym.make("CartPole-v1"), episodes=5, seed=100).mean()
     assert after > max(3 * before, 100), (before, after)
     assert len(history.losses) > 0 and history.wall_time > 0

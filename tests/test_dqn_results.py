@@ -23,10 +23,17 @@ def test_committed_results_match_their_maker(maker):
     assert maker.results_file().with_name("README.md").read_text().startswith("# Results:")
 
 
-def test_grid_summary_and_value_check_on_a_tiny_run():
+def test_committed_runs_are_cached_and_reassemble_to_the_committed_file(tmp_path):
+    """`make` on a fresh clone finds every committed run in the cache and writes the same file again."""
+    for maker in (dqn_ablation, dqn_rainbow):
+        maker.make(tmp_path, backend="local", cache_dir=maker.results_file().parent / "runs", progress=False)
+        assert (tmp_path / maker.results_file().name).read_bytes() == maker.results_file().read_bytes()
+
+
+def test_grid_summary_and_value_check_on_a_tiny_run(tmp_path):
     tiny = dqn_ablation.configs(learning_starts=50, epsilon_steps=100, hidden=(8,))
-    results = dqn_ablation.run_grid({"replay + target": tiny["replay + target"]}, [0, 1], 200,
-                                    eval_every=100, eval_episodes=2)
+    results = dqn_ablation.run_grid({"replay + target": tiny["replay + target"]}, [0, 1], 200, tmp_path,
+                                    eval_every=100, eval_episodes=2, backend="local", progress=False)
     (row,) = dqn_ablation.summary(results)
     assert row["seeds"] == 2 and 8 <= row["best"] <= 500 and row["final"] <= row["best"]
     assert row["actual"] > 0

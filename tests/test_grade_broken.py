@@ -17,7 +17,7 @@ def test_broken_notebooks_are_reported_and_the_rest_graded(tmp_path):
     invalid = tmp_path / "00_invalid.ipynb"
     invalid.write_text("{ this is not json")
     looping = _notebook(tmp_path / "00_loop.ipynb", "from course_lib.grading import check",
-                        "from course_lib.metrics import discounted_return\n"
+                        "from course_lib.returns import discounted_return\n"
                         "check('00.discounted_return', discounted_return)", "while True:\n    pass")
     exits = _notebook(tmp_path / "00_sysexit.ipynb", "import sys\nsys.exit()", "print('still running')")
     dies = _notebook(tmp_path / "00_dies.ipynb", "import os\nos._exit(1)")

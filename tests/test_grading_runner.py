@@ -9,7 +9,7 @@ import pytest
 from course_lib.grading import check, score
 from course_lib.grading.registry import all_exercises, exercise, get
 from course_lib.grading.runner import PRINT_LIMIT, run_check
-from course_lib.metrics import discounted_return
+from course_lib.returns import discounted_return
 
 ID = "00.discounted_return"
 

@@ -1,14 +1,7 @@
 import numpy as np
 import pytest
 
-from course_lib.metrics import discounted_return, mean_ci, moving_average
-
-
-def test_discounted_return_by_hand():
-    assert discounted_return(np.array([1.0, 2.0, 4.0]), 0.5) == pytest.approx(1 + 1 + 1)
-    assert discounted_return(np.array([]), 0.9) == 0.0
-    with pytest.raises(ValueError, match="gamma"):
-        discounted_return(np.array([1.0]), 1.5)
+from course_lib.metrics import mean_ci, moving_average
 
 
 def test_moving_average_uses_shorter_windows_at_the_start():

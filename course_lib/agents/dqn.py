@@ -3,7 +3,8 @@ variants the course studies.
 
 The whole algorithm, read top to bottom:
 
-1. act epsilon-greedily with the online network ``Q(s, .; theta)`` (:meth:`DQN.act`, :func:`linear_schedule`);
+1. act epsilon-greedily with the online network ``Q(s, .; theta)`` (:meth:`DQN.act`, with epsilon from
+   :mod:`course_lib.schedules`);
 2. store the transition in the replay memory (:mod:`course_lib.replay`);
 3. every ``train_freq`` environment steps, take ``gradient_steps`` gradient steps, each on a minibatch:
 
@@ -12,7 +13,7 @@ The whole algorithm, read top to bottom:
 
    with ``ell`` the Huber loss (the paper's error clipping) or the squared error, ``k_j`` the number of steps
    the transition spans (1, or n for n-step returns) and ``theta^-`` the target network's weights
-   (:func:`td_target`, :meth:`DQN.learn`);
+   (:func:`td_target`, :func:`td_loss`, :meth:`DQN.gradient_step`);
 4. refresh the target network: a hard copy every ``C`` gradient steps, or a soft update
    ``theta^- <- tau theta + (1 - tau) theta^-`` after each one (:func:`update_target`).
 
@@ -30,31 +31,29 @@ Options (each off by default where the 2015 agent lacks it), all fields of :clas
 ``optimizer``          ``"adam"``, ``"rmsprop"`` or ``"centered_rmsprop"`` (the DeepMind variant of RMSProp)
 ``epsilon_schedule``   ``"linear"`` (Mnih et al.), ``"exponential"`` (the Flappy Bird thesis, eq. 2.25) or
                        ``"constant"``
+``random_warmup``      uniformly random actions until ``learning_starts`` (Stable-Baselines3's behaviour)
 =====================  ===============================================================================
 
 Transitions may span several time steps (``elapsed``): the bootstrap is then discounted by
-``gamma ** elapsed``, which is what a semi-Markov decision process such as keepaway needs. :func:`train` runs
-an agent on a gymnasium environment or vector environment and returns a :class:`History`.
+``gamma ** elapsed``, which is what a semi-Markov decision process such as keepaway needs.
+:func:`course_lib.training.train` runs the agent on a gymnasium environment or vector environment.
 """
 
 from __future__ import annotations
 
 import copy
-import math
-import time
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
-from typing import Callable
 
-import gymnasium as gym
 import numpy as np
 import torch
 import torch.nn.functional as F
-from gymnasium.vector import AutoresetMode, SyncVectorEnv, VectorEnv
 from torch import nn
 
 from course_lib.nets import QNetwork
 from course_lib.replay import Batch, NStepAggregator, PrioritizedReplayBuffer, ReplayBuffer
+from course_lib.schedules import exponential_schedule, linear_schedule
+from course_lib.training import Transition
 
 CHECKPOINT_FORMAT = "course_lib.dqn/1"
 
@@ -151,23 +150,6 @@ def update_target(online: nn.Module, target: nn.Module, tau: float = 1.0) -> Non
             target_param.lerp_(online_param, tau)  # theta^- + tau (theta - theta^-)
 
 
-def linear_schedule(step: int, start: float, end: float, duration: int) -> float:
-    """Linearly annealed value: ``start`` at step 0, ``end`` from step ``duration`` on (Mnih et al.: epsilon
-    from 1 to 0.1 over the first million frames)."""
-    if duration <= 0:
-        return end
-    fraction = min(max(step, 0) / duration, 1.0)
-    return start + fraction * (end - start)
-
-
-def exponential_schedule(step: int, start: float, end: float, decay: float) -> float:
-    """Exponentially decaying value, the Flappy Bird thesis' eq. 2.25:
-    :math:`\\epsilon_t = \\epsilon_\\infty + (\\epsilon_0 - \\epsilon_\\infty) e^{-t / \\epsilon_{decay}}`."""
-    if decay <= 0:
-        raise ValueError(f"decay must be positive, got {decay}")
-    return end + (start - end) * math.exp(-max(step, 0) / decay)
-
-
 # ------------------------------------------------------------------------------------------------------------
 # The agent
 
@@ -214,6 +196,9 @@ class DQNConfig:
         epsilon_start, epsilon_end: initial and final epsilon (defaults 1.0 and 0.05).
         epsilon_steps: the schedule's time scale in environment steps (default 10 000): the step at which the
             linear schedule reaches ``epsilon_end``, or the exponential schedule's decay constant.
+        random_warmup: act uniformly at random for the first ``learning_starts`` steps, then follow the
+            schedule from where it has got to (Stable-Baselines3's behaviour); default False, epsilon-greedy
+            from the first step.
     """
 
     hidden: tuple[int, ...] = (64, 64)
@@ -245,6 +230,7 @@ class DQNConfig:
     epsilon_start: float = 1.0
     epsilon_end: float = 0.05
     epsilon_steps: int = 10_000
+    random_warmup: bool = False
 
     def __post_init__(self) -> None:
         self.hidden = tuple(int(h) for h in self.hidden)
@@ -282,50 +268,26 @@ class DQNConfig:
             raise ValueError("prioritized=True needs replay=True")
 
 
-@dataclass
-class History:
-    """What :func:`train` returns (numpy arrays; one entry per finished episode, learning phase or
-    evaluation).
-
-    ``wall_time`` and ``cpu_time`` are the training's wall-clock and process CPU time in seconds, evaluations
-    excluded (their wall-clock time is ``eval_time``).
-    """
-
-    episode_returns: np.ndarray
-    episode_lengths: np.ndarray
-    episode_end_steps: np.ndarray
-    episode_epsilons: np.ndarray
-    loss_steps: np.ndarray
-    losses: np.ndarray
-    eval_steps: np.ndarray
-    eval_returns: np.ndarray
-    wall_time: float
-    cpu_time: float
-    eval_time: float
-    total_steps: int
-
-    def steps_to_return(self, threshold: float) -> int | None:
-        """The first evaluation step whose mean greedy return reached ``threshold`` (None if none did)."""
-        hits = np.flatnonzero(self.eval_returns >= threshold)
-        return int(self.eval_steps[hits[0]]) if hits.size else None
-
-
 class DQN:
     """A DQN agent with the options of :class:`DQNConfig`, for flat observations and discrete actions.
 
-    Use it through :func:`train`, or drive it yourself (a semi-Markov task, a team of agents)::
+    It is an :class:`~course_lib.training.Agent`: train it with :func:`course_lib.training.train`, or drive it
+    yourself (a semi-Markov task, a team of agents sharing one network)::
 
-        action = agent.act(obs, agent.epsilon())
+        action = agent.act(obs, explore=True)
         ...  # step the environment
-        agent.observe(obs, action, reward, next_obs, terminated, truncated, elapsed=duration)
+        agent.observe(Transition(obs, action, reward, next_obs, terminated, truncated, elapsed=duration))
+        agent.update()
 
     Args:
         obs_dim: length of the observation vector.
         n_actions: number of discrete actions.
         config: a :class:`DQNConfig`; keyword ``overrides`` replace single fields of it.
         seed: seeds the network initialisation, exploration and replay sampling (no global random state is
-        used).
+            used).
     """
+
+    batched = True  # act takes one observation or a batch
 
     def __init__(
         self, obs_dim: int, n_actions: int, config: DQNConfig | None = None, seed: int = 0, **overrides
@@ -344,7 +306,6 @@ class DQN:
         if cfg.target_update != "none":
             self.target_net = copy.deepcopy(self.q_net).requires_grad_(False)
         self.optimizer = self._make_optimizer()
-        self._params = list(self.q_net.parameters())  # theta, listed once for the per-step zeroing and clipping
         buffer_kwargs = dict(obs_shape=(self.obs_dim,), seed=self.rng)
         if not cfg.replay:
             self.buffer: ReplayBuffer = ReplayBuffer(cfg.batch_size, **buffer_kwargs)
@@ -358,6 +319,7 @@ class DQN:
         self.env_steps = 0  # one-step transitions observed
         self.updates = 0  # gradient steps taken
         self._fresh = 0  # transitions stored since the last update (what learning without replay uses)
+        self._due = 0  # learning phases due (one every train_freq environment steps after learning_starts)
 
     # -- acting ----------------------------------------------------------------------------------------------
 
@@ -376,10 +338,19 @@ class DQN:
         with torch.inference_mode():
             return self.q_net(torch.from_numpy(obs)).numpy()
 
-    def act(self, obs: np.ndarray, epsilon: float = 0.0) -> np.ndarray | int:
-        """Epsilon-greedy actions: with probability ``epsilon`` a uniformly random action, otherwise
-        ``argmax_a Q(s, a)``. A batch ``(B, obs_dim)`` gives ``B`` actions; a single observation gives an
-        int."""
+    def act(self, obs: np.ndarray, explore: bool = False) -> np.ndarray | int:
+        """Greedy actions ``argmax_a Q(s, a)``, or with ``explore=True`` epsilon-greedy ones at the current
+        :meth:`epsilon` (uniformly random before ``learning_starts`` when ``random_warmup`` is set).
+
+        A batch ``(B, obs_dim)`` gives ``B`` actions; a single observation gives an int.
+        """
+        if not explore:
+            return self.epsilon_greedy(obs, 0.0)
+        warming_up = self.config.random_warmup and self.env_steps < self.config.learning_starts
+        return self.epsilon_greedy(obs, 1.0 if warming_up else self.epsilon())
+
+    def epsilon_greedy(self, obs: np.ndarray, epsilon: float) -> np.ndarray | int:
+        """With probability ``epsilon`` a uniformly random action, otherwise ``argmax_a Q(s, a)``."""
         single = np.ndim(obs) == 1
         batch = self._as_obs_batch(obs)
         if epsilon <= 0.0:  # greedy: no random draw, so evaluating never disturbs the exploration stream
@@ -401,26 +372,17 @@ class DQN:
 
     # -- learning --------------------------------------------------------------------------------------------
 
-    def observe(
-        self,
-        obs: np.ndarray,
-        action: np.ndarray,
-        reward: np.ndarray,
-        next_obs: np.ndarray,
-        terminated: np.ndarray,
-        truncated: np.ndarray,
-        elapsed: np.ndarray | float = 1.0,
-        valid: np.ndarray | None = None,
-    ) -> float | None:
-        """Record one step of ``B`` environments (leading axis ``B``; a single transition may omit it), then
-        take the gradient steps that are due. Rows where ``valid`` is False are ignored (a vector
-        environment's reset step). Returns the mean loss of the updates taken, or None if none was due."""
-        obs = self._as_obs_batch(obs)
-        k = obs.shape[0]
-        action = np.asarray(action).reshape(k)
-        reward, terminated, truncated = (np.asarray(x).reshape(k) for x in (reward, terminated, truncated))
-        next_obs = self._as_obs_batch(next_obs)
-        elapsed = np.full(k, elapsed, dtype=np.float32)  # a scalar or one duration per row
+    def observe(self, transition: Transition) -> None:
+        """Store one step of ``B`` environments (a :class:`~course_lib.training.Transition`; a single
+        transition may omit the leading axis) in the replay memory, through the n-step aggregator when
+        ``n_step > 1``, and count the learning phases that fall due (run them with :meth:`update`)."""
+        obs, next_obs = self._as_obs_batch(transition.obs), self._as_obs_batch(transition.next_obs)
+        k, valid = obs.shape[0], transition.valid
+        action, reward, terminated, truncated = (
+            np.asarray(x).reshape(k)
+            for x in (transition.action, transition.reward, transition.terminated, transition.truncated)
+        )
+        elapsed = np.broadcast_to(np.asarray(transition.elapsed, dtype=np.float32), (k,))
         if self.config.n_step > 1:
             if self.n_step is None or self.n_step.n_envs != k:
                 self.n_step = NStepAggregator(self.config.n_step, self.config.gamma, n_envs=k)
@@ -438,54 +400,33 @@ class DQN:
         before = self.env_steps
         self.env_steps += k if valid is None else int(np.count_nonzero(valid))
         cfg = self.config
-        if self.env_steps < cfg.learning_starts or len(self.buffer) == 0:
-            return None
-        due = self.env_steps // cfg.train_freq - max(before, cfg.learning_starts - 1) // cfg.train_freq
-        return self.learn(due * cfg.gradient_steps) if due > 0 else None
+        if self.env_steps >= cfg.learning_starts and len(self.buffer) > 0:
+            self._due += self.env_steps // cfg.train_freq - max(before, cfg.learning_starts - 1) // cfg.train_freq
+
+    def update(self) -> dict[str, float] | None:
+        """Run the learning phases that are due (``gradient_steps`` gradient steps each); returns
+        ``{"loss": mean loss}``, or None when none was due."""
+        due, self._due = self._due, 0
+        loss = self.learn(due * self.config.gradient_steps) if due > 0 else None
+        return None if loss is None else {"loss": loss}
 
     def learn(self, gradient_steps: int = 1) -> float | None:
-        """Take ``gradient_steps`` gradient steps on minibatches from the memory; returns their mean loss.
-
-        The steps run in *segments* during which the regression targets ``y`` cannot change: with a
-        hard-copied target network, plain (not Double) targets and uniform replay, a segment lasts until the
-        next copy, and the targets of all its minibatches are computed in one pass of the frozen network
-        (between two copies DQN is supervised regression, as in neural fitted Q-iteration). Otherwise a
-        segment is one step.
-        """
-        cfg = self.config
-        if gradient_steps <= 0 or len(self.buffer) == 0 or (not cfg.replay and self._fresh == 0):
+        """Take ``gradient_steps`` gradient steps, each on a fresh minibatch; returns their mean loss."""
+        if gradient_steps <= 0 or len(self.buffer) == 0 or (not self.config.replay and self._fresh == 0):
             return None
-        frozen_targets = cfg.target_update == "hard" and not cfg.double and not cfg.prioritized
-        losses: list[float] = []
-        while len(losses) < gradient_steps:
-            remaining = gradient_steps - len(losses)
-            segment = min(remaining, cfg.target_update_interval - self.updates % cfg.target_update_interval)
-            segment = segment if frozen_targets else 1
-            batch = self._draw(segment)
-            with torch.no_grad():
-                y = self.targets(batch)
-            size = len(y) // segment
-            for i in range(segment):
-                rows = slice(i * size, (i + 1) * size)
-                losses.append(
-                    self._gradient_step(batch["obs"][rows], batch["actions"][rows], y[rows], batch, rows)
-                )
+        losses = [self.gradient_step(self._minibatch()) for _ in range(gradient_steps)]
         self._fresh = 0
         return float(np.mean(losses))
 
-    def _draw(self, segment: int) -> dict[str, torch.Tensor]:
-        """``segment`` minibatches, stacked: uniform or prioritised samples, or the fresh transitions without
-        replay."""
+    def _minibatch(self) -> dict[str, torch.Tensor]:
+        """A uniform or prioritised sample of the memory, or the fresh transitions when there is no replay."""
         cfg = self.config
         if not cfg.replay:
-            fresh = self.buffer.latest(min(self._fresh, len(self.buffer)))
-            return {
-                key: value.repeat(segment, *[1] * (value.ndim - 1)) for key, value in _to_torch(fresh).items()
-            }
+            return _to_torch(self.buffer.latest(min(self._fresh, len(self.buffer))))
         if cfg.prioritized:
             beta = linear_schedule(self.env_steps, cfg.per_beta_start, 1.0, cfg.per_beta_steps)
             return _to_torch(self.buffer.sample(cfg.batch_size, beta))
-        return _to_torch(self.buffer.sample(cfg.batch_size * segment))
+        return _to_torch(self.buffer.sample(cfg.batch_size))
 
     def targets(self, batch: Batch | dict[str, torch.Tensor]) -> torch.Tensor:
         """The TD targets ``y`` of a batch (a :class:`~course_lib.replay.Batch` or its tensors), bootstrapped
@@ -503,23 +444,24 @@ class DQN:
             )
         return td_target(batch["rewards"], next_q, batch["terminated"], discount)
 
-    def _gradient_step(
-        self, obs: torch.Tensor, actions: torch.Tensor, y: torch.Tensor, batch: dict, rows: slice
-    ) -> float:
-        """One step of gradient descent on the TD errors ``y - Q(s, a; theta)`` of a minibatch
-        (``batch[rows]``)."""
+    def gradient_step(self, batch: Batch | dict[str, torch.Tensor]) -> float:
+        """One step of gradient descent on the TD loss of a minibatch, then the target-network refresh that is
+        due; returns the loss."""
         cfg = self.config
-        weights = batch["weights"][rows] if cfg.prioritized else None  # importance-sampling correction
-        loss, td_error = td_loss(self.q_net(obs), actions, y, weights, huber=cfg.loss == "huber")
-        for param in self._params:  # what optimizer.zero_grad() does, without its profiler bookkeeping
-            param.grad = None
+        if isinstance(batch, Batch):
+            batch = _to_torch(batch)
+        with torch.no_grad():
+            y = self.targets(batch)
+        weights = batch["weights"] if cfg.prioritized else None  # importance-sampling correction
+        loss, td_error = td_loss(self.q_net(batch["obs"]), batch["actions"], y, weights, huber=cfg.loss == "huber")
+        self.optimizer.zero_grad()
         loss.backward()
         if cfg.max_grad_norm is not None:
-            nn.utils.clip_grad_norm_(self._params, cfg.max_grad_norm, foreach=True)
+            nn.utils.clip_grad_norm_(self.q_net.parameters(), cfg.max_grad_norm)
         self.optimizer.step()
         self.updates += 1
         if cfg.prioritized:
-            self.buffer.update_priorities(batch["indices"][rows].numpy(), td_error.numpy())
+            self.buffer.update_priorities(batch["indices"].numpy(), td_error.numpy())
         if cfg.target_update == "soft":
             update_target(self.q_net, self.target_net, cfg.tau)
         elif cfg.target_update == "hard" and self.updates % cfg.target_update_interval == 0:
@@ -614,159 +556,4 @@ def _to_torch(batch: Batch) -> dict[str, torch.Tensor]:
     }
 
 
-# ------------------------------------------------------------------------------------------------------------
-# Training and evaluation on gymnasium environments
-
-
-def as_vector_env(env: gym.Env | VectorEnv) -> VectorEnv:
-    """``env`` itself if it is a vector environment, else a one-copy :class:`SyncVectorEnv` around it."""
-    if isinstance(env, VectorEnv):
-        return env
-    return SyncVectorEnv([lambda: env], autoreset_mode=AutoresetMode.SAME_STEP)
-
-
-def train(
-    agent: DQN,
-    env: gym.Env | VectorEnv,
-    total_steps: int,
-    *,
-    seed: int | None = None,
-    eval_env: gym.Env | VectorEnv | None = None,
-    eval_every: int = 0,
-    eval_episodes: int = 10,
-    progress: bool = False,
-) -> History:
-    """Train ``agent`` for ``total_steps`` environment steps (summed over the copies of a vector environment).
-
-    Exploration follows ``agent.epsilon()``. A vector environment may reset its copies in the same step (the
-    final observation is then read from ``info["final_obs"]``) or in the next step (that step's row is
-    skipped).
-
-    Args:
-        agent: the learner.
-        env: a gymnasium environment with a flat Box observation and a Discrete action space, or a vector one.
-        total_steps: number of environment steps to collect.
-        seed: seed of the first ``reset``.
-        eval_env: if given, the greedy policy is evaluated on it every ``eval_every`` steps (and at the end)
-        for
-            ``eval_episodes`` episodes with :func:`evaluate`; evaluation time is not counted in ``wall_time``.
-        progress: show a tqdm progress bar.
-    """
-    vec = as_vector_env(env)
-    if eval_env is not None and eval_every <= 0:
-        raise ValueError(f"eval_every must be positive when an eval_env is given, got {eval_every}")
-    next_step_reset = vec.metadata.get("autoreset_mode", AutoresetMode.NEXT_STEP) == AutoresetMode.NEXT_STEP
-    n = vec.num_envs
-    obs, _ = vec.reset(seed=seed)
-    returns, lengths = np.zeros(n), np.zeros(n, dtype=np.int64)
-    episodes: list[tuple[float, int, int, float]] = []
-    loss_log: list[tuple[int, float]] = []
-    evals: list[tuple[int, float]] = []
-    just_reset = np.zeros(n, dtype=bool)
-    eval_time, eval_cpu, start, start_cpu = 0.0, 0.0, time.perf_counter(), time.process_time()
-    bar = _progress_bar(total_steps, progress)
-    steps, next_eval = 0, eval_every
-    while steps < total_steps:
-        epsilon = agent.epsilon()
-        actions = agent.act(obs, epsilon)
-        next_obs, rewards, terminated, truncated, info = vec.step(actions)
-        done = terminated | truncated
-        stored_next = next_obs
-        if not next_step_reset and done.any():
-            stored_next = next_obs.copy()
-            for i in np.flatnonzero(done):
-                stored_next[i] = info["final_obs"][i]
-        valid = ~just_reset if next_step_reset and just_reset.any() else None
-        loss = agent.observe(obs, actions, rewards, stored_next, terminated, truncated, valid=valid)
-        counted = n if valid is None else int(valid.sum())
-        steps += counted
-        if loss is not None:
-            loss_log.append((steps, loss))
-        live = slice(None) if valid is None else valid  # every copy, or those not in their reset step
-        finished = done if valid is None else done & valid
-        returns[live] += rewards[live]
-        lengths[live] += 1
-        for i in np.flatnonzero(finished):
-            episodes.append((returns[i], lengths[i], steps, epsilon))
-            returns[i], lengths[i] = 0.0, 0
-        just_reset = finished if next_step_reset else just_reset
-        obs = next_obs
-        bar.update(counted)
-        if eval_env is not None and (steps >= next_eval or steps >= total_steps):
-            t0, c0 = time.perf_counter(), time.process_time()
-            evals.append(
-                (steps, float(np.mean(evaluate(agent.act, eval_env, eval_episodes, seed=len(evals)))))
-            )
-            eval_time, eval_cpu = eval_time + time.perf_counter() - t0, eval_cpu + time.process_time() - c0
-            next_eval += eval_every * max(1, (steps - next_eval) // eval_every + 1)
-    bar.close()
-    wall, cpu = time.perf_counter() - start - eval_time, time.process_time() - start_cpu - eval_cpu
-    ep = np.array(episodes, dtype=float).reshape(-1, 4)
-    ls = np.array(loss_log, dtype=float).reshape(-1, 2)
-    ev = np.array(evals, dtype=float).reshape(-1, 2)
-    return History(
-        episode_returns=ep[:, 0],
-        episode_lengths=ep[:, 1].astype(np.int64),
-        episode_end_steps=ep[:, 2].astype(np.int64),
-        episode_epsilons=ep[:, 3],
-        loss_steps=ls[:, 0].astype(np.int64),
-        losses=ls[:, 1],
-        eval_steps=ev[:, 0].astype(np.int64),
-        eval_returns=ev[:, 1],
-        wall_time=wall,
-        cpu_time=cpu,
-        eval_time=eval_time,
-        total_steps=steps,
-    )
-
-
-def evaluate(
-    policy: Callable[[np.ndarray], np.ndarray],
-    env: gym.Env | VectorEnv,
-    episodes: int = 10,
-    seed: int | None = None,
-) -> np.ndarray:
-    """Returns of ``episodes`` episodes of ``policy``, a function from a batch of observations
-    ``(B, obs_dim)`` to ``B`` actions (e.g. ``agent.act``, whose default epsilon is 0). A vector environment
-    with ``m`` copies runs ``ceil(episodes / m)`` episodes in each copy, in parallel."""
-    vec = as_vector_env(env)
-    n = vec.num_envs
-    per_copy = -(-episodes // n)
-    next_step_reset = vec.metadata.get("autoreset_mode", AutoresetMode.NEXT_STEP) == AutoresetMode.NEXT_STEP
-    obs, _ = vec.reset(seed=seed)
-    finished = [[] for _ in range(n)]
-    running = np.zeros(n)
-    just_reset = np.zeros(n, dtype=bool)
-    while min(len(f) for f in finished) < per_copy:
-        obs, rewards, terminated, truncated, _ = vec.step(np.asarray(policy(obs)))
-        live = ~just_reset
-        running[live] += rewards[live]
-        done = (terminated | truncated) & live
-        for i in np.flatnonzero(done):
-            finished[i].append(running[i])
-            running[i] = 0.0
-        just_reset = done if next_step_reset else just_reset
-    # round-robin over the copies, so that the first `episodes` returns are spread over all of them
-    return np.array([copy[k] for k in range(per_copy) for copy in finished][:episodes])
-
-
-def _progress_bar(total: int, enabled: bool):
-    from tqdm.auto import tqdm
-
-    return tqdm(total=total, disable=not enabled, unit="step", leave=False)
-
-
-__all__ = [
-    "DQN",
-    "DQNConfig",
-    "td_loss",
-    "History",
-    "as_vector_env",
-    "double_td_target",
-    "evaluate",
-    "exponential_schedule",
-    "linear_schedule",
-    "td_target",
-    "train",
-    "update_target",
-]
+__all__ = ["DQN", "DQNConfig", "double_td_target", "td_loss", "td_target", "update_target"]

@@ -42,7 +42,8 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from course_lib.agents.dqn import DQN, evaluate, train
+from course_lib.agents.dqn import DQN
+from course_lib.training import evaluate, train
 
 ENV_ID = "CartPole-v1"
 THRESHOLD = 475.0
@@ -115,6 +116,18 @@ def run_ours(seed: int, steps: int, eval_every: int, hidden: tuple[int, ...]) ->
     )
 
 
+class Greedy:
+    """A Stable-Baselines3 model's deterministic policy, as a course :class:`~course_lib.training.Policy`."""
+
+    batched = True
+
+    def __init__(self, model):
+        self.model = model
+
+    def act(self, obs: np.ndarray, explore: bool = False) -> np.ndarray:
+        return self.model.predict(obs, deterministic=not explore)[0]
+
+
 def run_sb3(seed: int, steps: int, eval_every: int) -> Run:
     from stable_baselines3 import DQN as SB3DQN  # imported here: SB3 is optional
     from stable_baselines3.common.callbacks import BaseCallback
@@ -131,7 +144,7 @@ def run_sb3(seed: int, steps: int, eval_every: int) -> Run:
             if self.num_timesteps % eval_every == 0 or self.num_timesteps >= steps:
                 t0, c0 = time.perf_counter(), time.process_time()
                 returns = evaluate(
-                    lambda obs: self.model.predict(obs, deterministic=True)[0],
+                    Greedy(self.model),
                     self.env,
                     10,
                     len(self.records),

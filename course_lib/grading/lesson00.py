@@ -6,7 +6,7 @@ import numpy as np
 
 from course_lib.grading.expect import CheckFailed, expect_close, expect_finite
 from course_lib.grading.registry import exercise
-from course_lib.metrics import discounted_return as reference_return
+from course_lib.returns import discounted_return as reference_return
 
 
 @exercise("00.discounted_return", points=1, reference=reference_return)

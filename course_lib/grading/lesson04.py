@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from course_lib import schedules
 from course_lib.agents import dqn
 from course_lib.grading.expect import CheckFailed, as_array, expect, expect_close, expect_finite
 from course_lib.grading.registry import exercise
@@ -137,7 +138,7 @@ def td_loss(fn, rng):
         )
 
 
-@exercise("04.linear_schedule", points=1, reference=dqn.linear_schedule)
+@exercise("04.linear_schedule", points=1, reference=schedules.linear_schedule)
 def linear_schedule(fn, rng):
     """start at step 0, linearly to end at step duration, then end for ever."""
     cases = [
@@ -159,7 +160,7 @@ def linear_schedule(fn, rng):
     for step, start, end, duration in cases:
         got = as_array(fn(step, start, end, duration), "epsilon")
         expect(got.shape == (), f"the schedule should return one number, got shape {got.shape}.")
-        want = dqn.linear_schedule(step, start, end, duration)
+        want = schedules.linear_schedule(step, start, end, duration)
         if np.isclose(got, start + (end - start) * step / duration) and step > duration:
             raise CheckFailed("after `duration` steps epsilon must stay at `end`; yours keeps going past it.")
         expect_close(

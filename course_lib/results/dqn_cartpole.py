@@ -1,9 +1,10 @@
-"""Train DQN configurations over several seeds and keep what lessons 04 and 05 plot (shared by the result
-makers ``dqn_ablation`` and ``dqn_rainbow``; the leading underscore keeps it out of ``python -m
-course_lib.results``).
+"""DQN runs on CartPole-v1 that lessons 04 and 05 plot: the task, the grid and the summaries their result makers
+(``dqn_ablation``, ``dqn_rainbow``) share.
 
-Each run is evaluated greedily every ``eval_every`` environment steps (``eval_episodes`` episodes), and at the
-end its value estimates are compared with the returns it actually obtains (:func:`value_check`).
+Each run (:func:`run_one`) trains ``DQN(**config)`` for one seed, evaluates its greedy policy every
+``eval_every`` environment steps (``eval_episodes`` episodes), and at the end compares its value estimates with
+the returns it actually obtains (:func:`value_check`). A grid is every configuration for every seed, run and
+cached by :func:`course_lib.results.grid.run_grid`.
 """
 
 from __future__ import annotations
@@ -15,10 +16,14 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import torch
-from tqdm.auto import tqdm
 
-from course_lib.agents.dqn import DQN, train
+from course_lib.agents.dqn import DQN
 from course_lib.metrics import mean_ci
+from course_lib.results import grid
+from course_lib.returns import discounted_cumsum
+from course_lib.training import train
+
+ENV_ID = "CartPole-v1"
 
 # The DQN settings the CartPole result makers share (lesson 04's values); each maker overrides what differs.
 CARTPOLE_BASE = dict(
@@ -39,10 +44,11 @@ CARTPOLE_BASE = dict(
 
 @contextlib.contextmanager
 def torch_settings():
-    """One torch thread and denormals flushed to zero while a result is made (a maker runs as its own command,
-    so it chooses these process-wide settings; they are restored afterwards). Small networks are fastest on
-    one thread, and flushing avoids the slow arithmetic of the denormal numbers Adam's tiny second moments
-    become."""
+    """One torch thread and denormals flushed to zero while a run trains (restored afterwards).
+
+    Small networks are fastest on one thread, and flushing avoids the slow arithmetic of the denormal numbers
+    that Adam's tiny second moments become.
+    """
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     torch.set_flush_denormal(True)
@@ -58,11 +64,10 @@ def value_check(agent: DQN, env: gym.Env, episodes: int = 5, first_steps: int = 
     over the first ``first_steps`` steps of ``episodes`` greedy episodes (van Hasselt, Guez & Silver 2016,
     Fig. 3).
 
-    The realised return is cut where the episode ends; for a time-limited task that is a slight underestimate
-    of the true value (by at most ``gamma ** (limit - first_steps)`` times the value), so a predicted value
-    far above it is overestimation.
+    The realised return is cut where the episode ends.
+    For a time-limited task that slightly underestimates the true value (by at most
+    ``gamma ** (limit - first_steps)`` times the value), so a predicted value far above it is overestimation.
     """
-    gamma = agent.config.gamma
     predicted, realised = [], []
     for episode in range(episodes):
         obs, _ = env.reset(seed=seed + episode)
@@ -74,29 +79,43 @@ def value_check(agent: DQN, env: gym.Env, episodes: int = 5, first_steps: int = 
             obs, reward, terminated, truncated, _ = env.step(action)
             rewards.append(float(reward))
             done = terminated or truncated
-        returns = np.zeros(len(rewards))
-        running = 0.0
-        for t in range(len(rewards) - 1, -1, -1):
-            running = rewards[t] + gamma * running
-            returns[t] = running
         predicted += q_taken[:first_steps]
-        realised += list(returns[:first_steps])
+        realised += list(discounted_cumsum(rewards, agent.config.gamma)[:first_steps])
     return {"predicted": float(np.mean(predicted)), "actual": float(np.mean(realised))}
 
 
 def run_one(config: dict, seed: int, steps: int, env_id: str, eval_every: int, eval_episodes: int) -> dict:
-    """One training run of ``DQN(**config)``: its evaluation curve, wall time and value check."""
-    env = gym.make(env_id)
-    agent = DQN(env.observation_space.shape[0], env.action_space.n, seed=seed, **config)
-    evaluation = gym.vector.SyncVectorEnv([lambda: gym.make(env_id) for _ in range(min(eval_episodes, 10))])
-    history = train(
-        agent, env, steps, seed=seed, eval_env=evaluation, eval_every=eval_every, eval_episodes=eval_episodes
-    )
+    """One training run of ``DQN(**config)``: its evaluation curve and value check (the grid's task)."""
+    with torch_settings():
+        env = gym.make(env_id)
+        agent = DQN(env.observation_space.shape[0], env.action_space.n, seed=seed, **config)
+        evaluation = gym.vector.SyncVectorEnv([lambda: gym.make(env_id) for _ in range(min(eval_episodes, 10))])
+        history = train(
+            agent, env, steps, seed=seed, eval_env=evaluation, eval_every=eval_every, eval_episodes=eval_episodes
+        )
+        return {
+            "eval_steps": history.eval_steps.tolist(),
+            "eval_returns": history.eval_returns.tolist(),
+            **value_check(agent, gym.make(env_id), seed=10_000 + seed),
+        }
+
+
+def grid_runs(
+    configs: dict[str, dict], seeds: list[int], steps: int, env_id: str, eval_every: int, eval_episodes: int
+) -> dict[str, dict]:
+    """The grid as :func:`~course_lib.results.grid.run_grid` takes it: key ``"NAME/seed=S"`` -> run_one's
+    arguments."""
     return {
-        "eval_steps": history.eval_steps.tolist(),
-        "eval_returns": history.eval_returns.tolist(),
-        "wall_time": history.wall_time,
-        **value_check(agent, gym.make(env_id), seed=10_000 + seed),
+        f"{name}/seed={seed}": dict(
+            config=configs[name],
+            seed=seed,
+            steps=steps,
+            env_id=env_id,
+            eval_every=eval_every,
+            eval_episodes=eval_episodes,
+        )
+        for seed in seeds
+        for name in configs
     }
 
 
@@ -104,16 +123,17 @@ def run_grid(
     configs: dict[str, dict],
     seeds: list[int],
     steps: int,
-    env_id: str = "CartPole-v1",
+    cache_dir: str | Path | None = None,
+    env_id: str = ENV_ID,
     eval_every: int = 2500,
     eval_episodes: int = 10,
-    progress: bool = False,
+    **options,
 ) -> dict:
-    """Every configuration (a dict of :class:`~course_lib.agents.dqn.DQNConfig` fields) for every seed."""
-    runs: dict[str, list[dict]] = {name: [] for name in configs}
-    jobs = [(name, seed) for seed in seeds for name in configs]
-    for name, seed in tqdm(jobs, disable=not progress, desc="runs"):
-        runs[name].append(run_one(configs[name], seed, steps, env_id, eval_every, eval_episodes))
+    """Every configuration (a dict of :class:`~course_lib.agents.dqn.DQNConfig` fields) for every seed, cached
+    in ``cache_dir`` if given; ``options`` go to :func:`course_lib.results.grid.run_grid` (backend, cpus,
+    address, progress). Returns the results file's contents."""
+    runs = grid_runs(configs, seeds, steps, env_id, eval_every, eval_episodes)
+    results = grid.run_grid(run_one, runs, cache_dir, **options)
     return {
         "env_id": env_id,
         "steps": steps,
@@ -121,7 +141,7 @@ def run_grid(
         "eval_every": eval_every,
         "eval_episodes": eval_episodes,
         "configs": configs,
-        "runs": runs,
+        "runs": {name: [results[f"{name}/seed={seed}"] for seed in seeds] for name in configs},
     }
 
 
@@ -161,3 +181,6 @@ def save(results: dict, path: Path) -> None:
 
 def load(path: Path) -> dict:
     return json.loads(Path(path).read_text(encoding="utf-8"))
+
+
+__all__ = ["CARTPOLE_BASE", "ENV_ID", "curves", "grid_runs", "load", "run_grid", "run_one", "save", "summary"]

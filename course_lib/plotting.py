@@ -44,9 +44,11 @@ def tilings(ax: plt.Axes, offsets: np.ndarray, point: np.ndarray, span: int = 3,
     """Draw offset tilings of a 2-D state space in tile units, and the tile of each tiling holding ``point``.
 
     Tiling t puts a point u in the tile floor(u + offsets[t]), so its tile boundaries lie at integers minus
-    ``offsets[t]``. ``offsets`` has shape (n_tilings, 2) (e.g. ``linear.tiling_offsets(8, 2)``); ``point``
-    is a state in tile units; the picture shows [0, span]^2, with the grid lines of the first ``grids``
-    tilings and the active tile of every tiling.
+    ``offsets[t]``.
+    ``offsets`` has shape (n_tilings, 2) (e.g. ``tile_coding.tiling_offsets(8, 2)``); ``point`` is a state in
+    tile units.
+    The picture shows [0, span]^2, with the grid lines of the first ``grids`` tilings and the active tile of
+    every tiling.
     """
     colours = plt.cm.viridis(np.linspace(0, 0.9, len(offsets)))
     for t, (offset, colour) in enumerate(zip(offsets, colours)):

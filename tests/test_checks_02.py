@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from course_lib.agents import linear
+from course_lib.agents import linear_sarsa, tile_coding
 from course_lib.grading.runner import run_check
 
 
@@ -10,7 +10,7 @@ def _offset_mutant(offsets_of):
         scaled = (state - low) / (high - low) * tiles_per_dim
         offsets = offsets_of(np.arange(n_tilings)[:, None], np.arange(len(low))[None, :], n_tilings)
         coordinates = np.floor(scaled + offsets + np.zeros((n_tilings, len(low)))).astype(np.int64)
-        return linear.hash_tiles(coordinates, table_size)
+        return tile_coding.hash_tiles(coordinates, table_size)
 
     return tile_indices
 
@@ -22,11 +22,12 @@ tiles_offsets_not_divided = _offset_mutant(lambda t, k, n: t * (2 * k + 1))
 
 def tiles_not_scaled(state, low, high, n_tilings, tiles_per_dim, table_size):
     offsets = np.arange(n_tilings)[:, None] * (2 * np.arange(len(low)) + 1)[None, :] / n_tilings
-    return linear.hash_tiles(np.floor((state - low) / (high - low) + offsets).astype(np.int64), table_size)
+    coordinates = np.floor((state - low) / (high - low) + offsets).astype(np.int64)
+    return tile_coding.hash_tiles(coordinates, table_size)
 
 
 def tiles_unhashed(state, low, high, n_tilings, tiles_per_dim, table_size):
-    return linear.tile_indices(state, low, high, n_tilings, tiles_per_dim, 2**40)
+    return tile_coding.tile_indices(state, low, high, n_tilings, tiles_per_dim, 2**40)
 
 
 def phi_binary(indices, table_size):
@@ -55,11 +56,11 @@ def sarsa_updates_every_row(w, phi, a, r, next_phi, next_a, terminated, alpha, g
 
 def sarsa_not_in_place(w, phi, a, r, next_phi, next_a, terminated, alpha, gamma):
     w = w.copy()
-    return linear.sarsa_update(w, phi, a, r, next_phi, next_a, terminated, alpha, gamma)
+    return linear_sarsa.sarsa_update(w, phi, a, r, next_phi, next_a, terminated, alpha, gamma)
 
 
 def sarsa_returns_nothing(w, phi, a, r, next_phi, next_a, terminated, alpha, gamma):
-    linear.sarsa_update(w, phi, a, r, next_phi, next_a, terminated, alpha, gamma)
+    linear_sarsa.sarsa_update(w, phi, a, r, next_phi, next_a, terminated, alpha, gamma)
 
 
 def targets_max(next_values, terminated, cost=1.0):

@@ -1,6 +1,6 @@
 import pytest
 
-from course_lib.agents import linear
+from course_lib.agents import off_policy_td
 from course_lib.grading.runner import run_check
 
 
@@ -36,8 +36,8 @@ def dp_without_reward(w, features, p, rewards, gamma, alpha):
 
 
 def tdc_without_correction(w, v, x, x_next, reward, rho, alpha, beta, gamma):
-    _, new_v = linear.tdc_update(w, v, x, x_next, reward, rho, alpha, beta, gamma)
-    return linear.td_update(w, x, x_next, reward, rho, alpha, gamma), new_v
+    _, new_v = off_policy_td.tdc_update(w, v, x, x_next, reward, rho, alpha, beta, gamma)
+    return off_policy_td.td_update(w, x, x_next, reward, rho, alpha, gamma), new_v
 
 
 def tdc_correction_with_x(w, v, x, x_next, reward, rho, alpha, beta, gamma):

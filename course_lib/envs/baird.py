@@ -7,8 +7,8 @@ Learning" (ATR Computational Neuroscience Labs, course "Brain-Inspired Artificia
 Two objects live here:
 
 * :class:`BairdCounterexample` is the *problem*: the transition probabilities, the 7 x 8 feature matrix, the
-  discount, the behaviour and target policies. The algorithms of ``course_lib.agents.linear`` take it as
-  input.
+  discount, the behaviour and target policies. The algorithms of ``course_lib.agents.off_policy_td`` take it
+  as input.
 * :class:`BairdEnv` is the same process as a ``gymnasium.Env`` (registered as ``course/Baird-v0``) for
   learners who want to step through it by hand. It samples its transitions with the problem's own
   :meth:`BairdCounterexample.sample_next_state`, so the two can never disagree.

@@ -4,14 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from course_lib.agents import linear
+from course_lib.agents import fitted_vi, linear_sarsa, tile_coding
+from course_lib.envs import mountain_car
 from course_lib.grading.expect import CheckFailed, as_array, expect, expect_close, expect_shape
 from course_lib.grading.registry import exercise
 
 
 def _tile_cases(rng):
     """(state, low, high, n_tilings, tiles_per_dim, table_size): fixed Mountain Car cases, random boxes."""
-    low, high = linear.MOUNTAIN_CAR_LOW, linear.MOUNTAIN_CAR_HIGH
+    low, high = mountain_car.LOW, mountain_car.HIGH
     cases = [
         (np.array([-0.5, 0.0]), low, high, 8, 8, 4096),
         (np.array([0.3, -0.05]), low, high, 8, 8, 4096),
@@ -37,10 +38,10 @@ def _tile_cases(rng):
 
 def _hashed(state, low, high, n_tilings, tiles_per_dim, table_size, offsets):
     scaled = (state - low) / (high - low) * tiles_per_dim
-    return linear.hash_tiles(np.floor(scaled + offsets).astype(np.int64), table_size)
+    return tile_coding.hash_tiles(np.floor(scaled + offsets).astype(np.int64), table_size)
 
 
-@exercise("02.tile_indices", points=3, reference=linear.tile_indices)
+@exercise("02.tile_indices", points=3, reference=tile_coding.tile_indices)
 def tile_indices(fn, rng):
     """One hashed entry per tiling: floor(tiles_per_dim (s - low)/(high - low) + t (2k + 1)/n_tilings)."""
     generic = (
@@ -57,7 +58,7 @@ def tile_indices(fn, rng):
             f"indices must lie in [0, table_size) = [0, {size}): hash "
             "the coordinates with hash_tiles(coordinates, table_size).",
         )
-        want = linear.tile_indices(state, low, high, n_tilings, tiles, size)
+        want = tile_coding.tile_indices(state, low, high, n_tilings, tiles, size)
         if np.array_equal(got, want):
             continue
         t = np.arange(n_tilings)[:, None]
@@ -83,7 +84,7 @@ def tile_indices(fn, rng):
         raise CheckFailed(f"the tile indices are not right on a test case. {first_failure}")
 
 
-@exercise("02.feature_vector", points=1, reference=linear.feature_vector)
+@exercise("02.feature_vector", points=1, reference=tile_coding.feature_vector)
 def feature_vector(fn, rng):
     """phi_j = the number of tilings whose active tile is entry j of the table (a float vector)."""
     cases = [(np.array([3, 0, 7]), 8), (np.array([5, 2, 5, 9]), 12)]  # the second has a hash collision
@@ -93,7 +94,7 @@ def feature_vector(fn, rng):
     for indices, size in cases:
         got = fn(indices.copy(), size)
         got = expect_shape(got, (size,), f"phi for a table of {size} entries")
-        want = linear.feature_vector(indices, size)
+        want = tile_coding.feature_vector(indices, size)
         if len(set(indices.tolist())) < len(indices) and np.array_equal(got, np.minimum(want, 1)):
             raise CheckFailed(
                 "when two tilings hash to the same entry, that entry's feature is 2: q = w . phi must "
@@ -127,13 +128,13 @@ def _sarsa_cases(rng):
     return cases
 
 
-@exercise("02.sarsa_update", points=3, reference=linear.sarsa_update)
+@exercise("02.sarsa_update", points=3, reference=linear_sarsa.sarsa_update)
 def sarsa_update(fn, rng):
     """In place: w_a += alpha (r + gamma w_a' . phi' (1 - terminated) - w_a . phi) phi; return delta."""
     for w, phi, a, r, next_phi, next_a, done, alpha, gamma in _sarsa_cases(rng):
         got_w, want_w = w.copy(), w.copy()
         delta = fn(got_w, phi.copy(), a, r, next_phi.copy(), next_a, done, alpha, gamma)
-        want_delta = linear.sarsa_update(want_w, phi, a, r, next_phi, next_a, done, alpha, gamma)
+        want_delta = linear_sarsa.sarsa_update(want_w, phi, a, r, next_phi, next_a, done, alpha, gamma)
         expect(
             not np.array_equal(got_w, w) or np.array_equal(want_w, w),
             "w was not changed: update the weights in place (w[action] += ...), do not build a new array.",
@@ -169,7 +170,7 @@ def sarsa_update(fn, rng):
         expect_close(as_array(delta, "the returned delta"), want_delta, "the returned TD error delta")
 
 
-@exercise("02.bellman_targets", points=2, reference=linear.bellman_targets)
+@exercise("02.bellman_targets", points=2, reference=fitted_vi.bellman_targets)
 def bellman_targets(fn, rng):
     """y_i = min_a [cost + (1 - terminated_ia) J(s'_ia)]: fitted value iteration targets of a cost-to-go."""
     cases = [
@@ -187,7 +188,7 @@ def bellman_targets(fn, rng):
     for next_values, terminated, cost in cases:
         got = fn(next_values.copy(), terminated.copy(), cost)
         got = expect_shape(got, (len(next_values),), "the targets (one per sample state)")
-        want = linear.bellman_targets(next_values, terminated, cost)
+        want = fitted_vi.bellman_targets(next_values, terminated, cost)
         if np.allclose(got, want):
             continue
         continued = cost + np.where(terminated, 0.0, next_values)

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from course_lib.agents import linear
+from course_lib.agents import off_policy_td
 from course_lib.envs.baird import BairdCounterexample
 from course_lib.grading.expect import CheckFailed, as_array, expect, expect_close, expect_shape
 from course_lib.grading.registry import exercise
 
 
-@exercise("03.importance_ratio", points=1, reference=linear.importance_ratio)
+@exercise("03.importance_ratio", points=1, reference=off_policy_td.importance_ratio)
 def importance_ratio(fn, rng):
     """rho = pi(a given s) / b(a given s) for the action the behaviour policy took."""
     baird = BairdCounterexample()
@@ -62,7 +62,7 @@ def _transition_cases(rng):
     return cases
 
 
-@exercise("03.td_update", points=2, reference=linear.td_update)
+@exercise("03.td_update", points=2, reference=off_policy_td.td_update)
 def td_update(fn, rng):
     """New w = w + alpha rho (r + gamma w . x' - w . x) x (off-policy semi-gradient TD(0))."""
     for w, x, x_next, r, rho, alpha, gamma in _transition_cases(rng):
@@ -70,7 +70,7 @@ def td_update(fn, rng):
         if got is None:
             raise CheckFailed("return the new weight vector (your function returned None).")
         got = expect_shape(got, w.shape, "the new w")
-        want = linear.td_update(w, x, x_next, r, rho, alpha, gamma)
+        want = off_policy_td.td_update(w, x, x_next, r, rho, alpha, gamma)
         if np.allclose(got, want):
             continue
         delta = r + gamma * w @ x_next - w @ x
@@ -87,7 +87,7 @@ def td_update(fn, rng):
         expect_close(got, want, "the new w", hint="w + alpha rho delta x, with delta = r + gamma w.x' - w.x.")
 
 
-@exercise("03.expected_dp_update", points=2, reference=linear.expected_dp_update)
+@exercise("03.expected_dp_update", points=2, reference=off_policy_td.expected_dp_update)
 def expected_dp_update(fn, rng):
     """New w = w + (alpha / |S|) X^T (r_pi + gamma P_pi X w - X w) (one sweep of semi-gradient DP)."""
     baird = BairdCounterexample()
@@ -113,7 +113,7 @@ def expected_dp_update(fn, rng):
         if got is None:
             raise CheckFailed("return the new weight vector (your function returned None).")
         got = expect_shape(got, w.shape, "the new w")
-        want = linear.expected_dp_update(w, features, p, rewards, gamma, alpha)
+        want = off_policy_td.expected_dp_update(w, features, p, rewards, gamma, alpha)
         if np.allclose(got, want):
             continue
         values = features @ w
@@ -137,7 +137,7 @@ def expected_dp_update(fn, rng):
         )
 
 
-@exercise("03.tdc_update", points=3, reference=linear.tdc_update)
+@exercise("03.tdc_update", points=3, reference=off_policy_td.tdc_update)
 def tdc_update(fn, rng):
     """TDC: w += alpha rho (delta x - gamma x' (x . v)), v += beta rho (delta - v . x) x; return (w, v)."""
     for w, x, x_next, r, rho, alpha, gamma in _transition_cases(rng):
@@ -148,7 +148,7 @@ def tdc_update(fn, rng):
             raise CheckFailed("return a pair (new_w, new_v).")
         got_w = expect_shape(got[0], w.shape, "the new w")
         got_v = expect_shape(got[1], v.shape, "the new v")
-        want_w, want_v = linear.tdc_update(w, v, x, x_next, r, rho, alpha, beta, gamma)
+        want_w, want_v = off_policy_td.tdc_update(w, v, x, x_next, r, rho, alpha, beta, gamma)
         delta = r + gamma * w @ x_next - w @ x
         if not np.allclose(got_w, want_w):
             mistakes = {

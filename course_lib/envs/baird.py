@@ -36,9 +36,8 @@ class BairdCounterexample:
     """Baird's counterexample as a linear policy-evaluation problem (Sutton & Barto, section 11.2).
 
     Dynamics: the dashed action moves to one of the six upper states (0..5) with probability 1/6 each, the
-        solid
-    action moves to the lower state 6. Every reward is 0, so the true value of every state is 0 under any
-    policy.
+    solid action moves to the lower state 6.
+    Every reward is 0, so the true value of every state is 0 under any policy.
 
     Linear features (one row per state, one column per weight)::
 
@@ -176,9 +175,9 @@ class BairdEnv(gym.Env):
 
     ## Episode end
 
-    The task is continuing: it never terminates. The registered ``course/Baird-v0`` truncates after 1000
-        steps,
-    the length of the runs in Sutton & Barto's Figure 11.2.
+    The task is continuing: it never terminates.
+    The registered ``course/Baird-v0`` truncates after 1000 steps, the length of the runs in Sutton & Barto's
+    Figure 11.2.
 
     ## Starting state
 
@@ -188,10 +187,8 @@ class BairdEnv(gym.Env):
 
     | Argument | Default | Meaning |
     |---|---|---|
-    | ``render_mode`` | None | None or ``"rgb_array"`` (a picture of the seven states, the current one filled)
-        |
-    | ``problem`` | ``BairdCounterexample()`` | the process to simulate (its policies and features are
-        ``env.problem``) |
+    | ``render_mode`` | None | None or ``"rgb_array"``: the seven states drawn, the current one filled |
+    | ``problem`` | ``BairdCounterexample()`` | the process to simulate, ``env.problem`` |
 
     The behaviour policy (dashed 6/7, solid 1/7) and the target policy (always solid) are
     ``env.problem.behaviour_policy`` and ``env.problem.target_policy``; the features ``env.problem.features``.

@@ -9,7 +9,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import course_lib  # noqa: F401  (registers course/Keepaway-v0)
-from course_lib.envs.keepaway import AlwaysHold, HandCoded, Keepaway, RandomPolicy, StateLayout, hold_times
+from course_lib.envs.keepaway import AlwaysHold, HandCoded, KeepawayEnv, RandomPolicy, StateLayout, hold_times
 from course_lib.envs.keepaway.perception import seen_distance
 from course_lib.envs.keepaway.physics import KICK, NO_COMMAND, ServerParams, Simulator
 from course_lib.envs.keepaway.skills import Skills
@@ -85,15 +85,15 @@ def test_hold_ball_keeps_the_ball_when_alone():
 
 def test_check_env_and_registration():
     env = gym.make("course/Keepaway-v0")
-    assert isinstance(env.unwrapped, Keepaway)
+    assert isinstance(env.unwrapped, KeepawayEnv)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        check_env(Keepaway())
+        check_env(KeepawayEnv())
 
 
 def test_seed_reproduces_an_episode_exactly():
     def run(seed):
-        env, policy = Keepaway(), RandomPolicy(3, seed=7)
+        env, policy = KeepawayEnv(), RandomPolicy(3, seed=7)
         obs, info = env.reset(seed=seed)
         trace = [obs]
         done = False
@@ -111,14 +111,15 @@ def test_seed_reproduces_an_episode_exactly():
 
 
 def test_rewards_add_up_to_the_hold_time_and_info_is_complete():
-    env = Keepaway()
+    env = KeepawayEnv()
     obs, info = env.reset(seed=5)
     opening = info["hold_time"]  # the cycles before the first keeper reaches the ball earn no reward
+    assert info["elapsed"] == 0 and "tau" not in info  # one key for a transition's duration
     assert env.observation_space.contains(obs) and opening > 0
     total, done = 0.0, False
     while not done:
         obs, reward, terminated, truncated, info = env.step(1)
-        assert reward == pytest.approx(0.1 * info["tau"]) and info["tau"] >= 1
+        assert reward == pytest.approx(0.1 * info["elapsed"]) and info["elapsed"] >= 1
         assert env.observation_space.contains(obs)
         total += reward
         done = terminated or truncated
@@ -131,22 +132,22 @@ def test_rewards_add_up_to_the_hold_time_and_info_is_complete():
 
 @pytest.mark.parametrize("action", [3, -1, 1.5, "1", True, None])
 def test_invalid_actions_are_rejected(action):
-    env = Keepaway()
+    env = KeepawayEnv()
     env.reset(seed=0)
     with pytest.raises(ValueError, match="action must be"):
         env.step(action)
 
 
 def test_constructor_arguments():
-    env = Keepaway(n_keepers=4, region_size=25.0, noise=False, ball_decay=0.9)
+    env = KeepawayEnv(n_keepers=4, region_size=25.0, noise=False, ball_decay=0.9)
     assert env.observation_space.shape == (19,) and env.action_space.n == 4
     assert env.params.ball_decay == 0.9 and env.quantize_step == 0.0
     times, causes = hold_times(env, HandCoded(env.layout), 2, seed=0)
     assert (times > 0).all() and set(causes) <= {"o", "t"}
-    with pytest.raises(TypeError, match="unknown Keepaway arguments"):
-        Keepaway(ball_decayy=0.9)
+    with pytest.raises(TypeError, match="unknown KeepawayEnv arguments"):
+        KeepawayEnv(ball_decayy=0.9)
     with pytest.raises(ValueError, match="n_keepers"):
-        Keepaway(n_keepers=1)
+        KeepawayEnv(n_keepers=1)
 
 
 POLICY_FACTORIES = [lambda env: AlwaysHold(), lambda env: RandomPolicy(3, seed=1), lambda env: HandCoded(env.layout)]
@@ -154,7 +155,7 @@ POLICY_FACTORIES = [lambda env: AlwaysHold(), lambda env: RandomPolicy(3, seed=1
 
 @pytest.mark.parametrize("policy_factory", POLICY_FACTORIES)
 def test_benchmark_policies_smoke(policy_factory):
-    env = Keepaway()
+    env = KeepawayEnv()
     times, causes = hold_times(env, policy_factory(env), 5, seed=100)
     assert times.shape == (5,) and (times >= 0.5).all() and (times < 300).all()
     assert set(causes) <= {"o", "t"}
@@ -179,10 +180,10 @@ def test_hand_coded_rule():
 
 
 def test_render_marks_the_holder():
-    env = Keepaway(render_mode="rgb_array")
+    env = KeepawayEnv(render_mode="rgb_array")
     env.reset(seed=0)
     frame = env.render()
     assert frame.shape == (400, 400, 3) and frame.dtype == np.uint8
     yellow = (frame[..., 0] > 200) & (frame[..., 1] > 180) & (frame[..., 2] < 80)
     assert yellow.any()
-    assert Keepaway().render() is None
+    assert KeepawayEnv().render() is None

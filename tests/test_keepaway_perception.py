@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from course_lib.envs.keepaway import HandCoded, Keepaway, hold_times
+from course_lib.envs.keepaway import HandCoded, KeepawayEnv, hold_times
 from course_lib.envs.keepaway.perception import (
     HEAR_MAX,
     SAY_MSG_SIZE,
@@ -95,14 +95,14 @@ def test_prediction_includes_the_owners_own_kick():
 
 
 def test_world_model_differs_from_truth_with_noise_and_is_the_truth_without():
-    env = Keepaway(world_models=True)
+    env = KeepawayEnv(world_models=True)
     env.reset(seed=3)
     sim = env._sim
     for _ in range(3):
         env.step(1)
     errors = [math.hypot(m.px[j] - sim.px[j], m.py[j] - sim.py[j]) for m in env._models for j in range(sim.n)]
     assert max(errors) > 0.05 and min(errors) == 0.0  # others are seen with noise, the owner exactly
-    quiet = Keepaway(noise=False, world_models=True)
+    quiet = KeepawayEnv(noise=False, world_models=True)
     quiet.reset(seed=3)
     assert quiet._models == [] and all(s.world is quiet._sim for s in quiet._skills)
 
@@ -114,11 +114,11 @@ def test_bad_perception_arguments_are_rejected():
     with pytest.raises(ValueError, match="owner"):
         WorldModel(3, sim, 1)
     with pytest.raises(ValueError, match="sense_step"):
-        Keepaway(sense_step=0.0)
+        KeepawayEnv(sense_step=0.0)
 
 
 def test_world_model_episodes_are_seeded_and_short_runs_work():
-    env = Keepaway(world_models=True)
+    env = KeepawayEnv(world_models=True)
     a, ca = hold_times(env, HandCoded(env.layout), 3, seed=21)
     b, cb = hold_times(env, HandCoded(env.layout), 3, seed=21)
     np.testing.assert_array_equal(a, b)
@@ -189,7 +189,7 @@ def test_messages_respect_the_servers_limits(monkeypatch):
         original(self, message)
 
     monkeypatch.setattr(WorldModel, "hear", spy)
-    env = Keepaway(world_models=True)
+    env = KeepawayEnv(world_models=True)
     hold_times(env, HandCoded(env.layout), 1, seed=4)
     assert heard
     per_cycle = {}
@@ -197,7 +197,7 @@ def test_messages_respect_the_servers_limits(monkeypatch):
         assert size <= SAY_MSG_SIZE and sender != owner and (sender < 3) == (owner < 3)   # a teammate's message
         per_cycle[cycle, owner] = per_cycle.get((cycle, owner), 0) + 1
     assert max(per_cycle.values()) <= HEAR_MAX
-    quiet = Keepaway(world_models=True, communication=False)
+    quiet = KeepawayEnv(world_models=True, communication=False)
     heard.clear()
     hold_times(quiet, HandCoded(quiet.layout), 1, seed=4)
     assert heard == []

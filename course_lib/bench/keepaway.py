@@ -8,7 +8,7 @@ simulator's throughput in simulated cycles per second on one core with the hand-
 measured over the hand-coded calibration episodes (environment, skills, referee and policy all included), per
 second of this process's CPU time (the target) and per second of wall-clock time (lower on a shared machine).
 ``--world-models`` makes every player decide from its own quantised, possibly stale world model
-(``Keepaway(world_models=True)``, see ``envs.keepaway.perception``), with the players' say/hear communication
+(``KeepawayEnv(world_models=True)``, see ``envs.keepaway.perception``), with the players' say/hear communication
 unless ``--no-communication``; ``--sense-step`` sets the see interval.
 """
 
@@ -21,7 +21,7 @@ import time
 
 import numpy as np
 
-from course_lib.envs.keepaway import PUBLISHED_HOLD_TIMES, Keepaway, hold_times, make_policy
+from course_lib.envs.keepaway import PUBLISHED_HOLD_TIMES, KeepawayEnv, hold_times, make_policy
 from course_lib.envs.keepaway.perception import SENSE_STEP
 
 TOLERANCE = 0.20
@@ -34,9 +34,9 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--episodes", type=int, default=1000, help="episodes per policy (default 1000)")
     parser.add_argument("--seed", type=int, default=0, help="episode e of a policy resets with seed + e")
     parser.add_argument("--world-models", action="store_true",
-                        help="every player decides from its own noisy world model (Keepaway(world_models=True))")
+                        help="every player decides from its own noisy world model (KeepawayEnv(world_models=True))")
     parser.add_argument("--no-communication", action="store_true",
-                        help="with --world-models: the players do not say or hear (Keepaway(communication=False))")
+                        help="with --world-models: the players do not say or hear (KeepawayEnv(communication=False))")
     parser.add_argument("--sense-step", type=float, default=SENSE_STEP,
                         help=f"cycles between see messages with --world-models (default {SENSE_STEP})")
     args = parser.parse_args(argv)
@@ -57,7 +57,7 @@ def main(argv: list[str]) -> int:
     all_ok = True
     speed = speed_wall = 0.0
     for name, (pub_mean, pub_std) in PUBLISHED_HOLD_TIMES.items():
-        env = Keepaway(world_models=args.world_models, communication=not args.no_communication,
+        env = KeepawayEnv(world_models=args.world_models, communication=not args.no_communication,
                        sense_step=args.sense_step)
         policy = make_policy(name, env, seed=args.seed)
         start, start_cpu = time.perf_counter(), time.process_time()

@@ -10,7 +10,7 @@ COURSE_ENVS: dict[str, dict] = {
     "course/HumanoidWalkSpeed-v0": {"entry_point": "course_lib.envs.humanoid.walk_speed:HumanoidWalkSpeedEnv"},
     "course/HumanoidRace-v0": {"entry_point": "course_lib.envs.humanoid.race:HumanoidRaceEnv"},
     "course/Baird-v0": {"entry_point": "course_lib.envs.baird:BairdEnv", "max_episode_steps": 1000},
-    "course/Keepaway-v0": {"entry_point": "course_lib.envs.keepaway.env:Keepaway"},
+    "course/Keepaway-v0": {"entry_point": "course_lib.envs.keepaway.env:KeepawayEnv"},
 }
 
 

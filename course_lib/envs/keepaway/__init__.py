@@ -3,11 +3,11 @@
 Modules: ``physics`` (movement model, commands, stamina, collisions), ``perception`` (the server's visual sensor
 and each player's world model), ``region`` (start formation and referee),
 ``skills`` (HoldBall, PassBall, GoToBall, GetOpen, BlockPass, Receive and the taker policy), ``state`` (the
-learner's state variables), ``policies`` (Always Hold, Random, Hand-coded) and ``env`` (the gymnasium
-environment ``course/Keepaway-v0``).
+learner's state variables), ``policies`` (Always Hold, Random, Hand-coded) and ``env`` (``KeepawayEnv``, the
+gymnasium environment ``course/Keepaway-v0``).
 """
 
-from course_lib.envs.keepaway.env import Keepaway
+from course_lib.envs.keepaway.env import KeepawayEnv
 from course_lib.envs.keepaway.physics import ServerParams
 from course_lib.envs.keepaway.policies import (
                                                PUBLISHED_HOLD_TIMES,
@@ -19,5 +19,5 @@ from course_lib.envs.keepaway.policies import (
 )
 from course_lib.envs.keepaway.state import StateLayout
 
-__all__ = ["PUBLISHED_HOLD_TIMES", "AlwaysHold", "HandCoded", "Keepaway", "RandomPolicy", "ServerParams",
+__all__ = ["PUBLISHED_HOLD_TIMES", "AlwaysHold", "HandCoded", "KeepawayEnv", "RandomPolicy", "ServerParams",
            "StateLayout", "hold_times", "make_policy"]

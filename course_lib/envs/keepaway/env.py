@@ -15,7 +15,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from course_lib.envs.keepaway.perception import HEAR_MAX, SENSE_STEP, Message, WorldModel
+from course_lib.envs.keepaway.perception import HEAR_MAX, QUANTIZE_STEP, SENSE_STEP, Message, WorldModel
 from course_lib.envs.keepaway.physics import ServerParams, Simulator
 from course_lib.envs.keepaway.region import Referee
 from course_lib.envs.keepaway.skills import HOLD_RATIO_KEEPER, Skills
@@ -25,89 +25,157 @@ CYCLE_SECONDS = 0.1
 _PARAM_NAMES = {f.name for f in fields(ServerParams)}
 
 
-class Keepaway(gym.Env):
+class KeepawayEnv(gym.Env):
     """Keepaway: K keepers try to keep the ball inside a square region away from K - 1 takers.
 
-    The environment is the learning interface of the standardized keepaway framework: an episode is the sequence
-    of decision points of whichever keeper has the ball (K1). At each one, K1 picks a macro-action; the simulator
-    then runs 100 ms cycles (every other keeper plays Receive, the takers play the hand-coded taker policy) until
-    some keeper has the ball within kicking distance again, or the episode ends.
+    ## Description
 
-    ## Observation
+    Keepaway is the keepers' half of soccer: a team of K keepers passes the ball around inside a square region
+    while K - 1 takers try to win it or knock it out of the region.
+    The environment is the learning interface of the standardized keepaway framework (the keepaway thesis,
+    Section 4.4): an episode is the sequence of decision points of whichever keeper has the ball, K1.
+    At each one, K1 picks a macro-action; the simulator then runs 100 ms cycles, with every other keeper
+    playing Receive and the takers playing the hand-coded taker policy, until some keeper has the ball within
+    kicking distance again or the episode ends.
+    This makes the task a semi-Markov decision process: a transition lasts a variable number of cycles, given
+    in ``info["elapsed"]``.
+    The game runs in the course's own soccer-server-style simulator: rcssserver's movement model
+    (``physics``), its keepaway referee (``region``), the players' skills (``skills``) and, optionally, the
+    players' own world models and say/hear messages (``perception``).
 
-    ``Box(4K + 2T - 3,)``, float32: the state variables from K1's point of view (13 in 3 vs 2), distances in
-    metres (capped at twice the region's diagonal) and angles in degrees. With ``noise`` on they carry the soccer
-    server's distance quantisation (from K1's own world model when ``world_models`` is on, see ``perception``);
-    with it off they are exact:
+    ## Action Space
 
-    | index (3 vs 2) | variable |
-    |---|---|
-    | 0-2 | dist(K1, C), dist(K2, C), dist(K3, C) (C: the region's centre) |
-    | 3-4 | dist(T1, C), dist(T2, C) |
-    | 5-6 | dist(K1, K2), dist(K1, K3) |
-    | 7-8 | dist(K1, T1), dist(K1, T2) |
-    | 9-10 | min over takers of dist(K2, T), dist(K3, T) |
-    | 11-12 | min over takers of the angle K2-K1-T, K3-K1-T (vertex at K1) |
+    ``Discrete(K)``, the macro-actions of Stone, Sutton & Kuhlmann (2005):
 
-    Keepers K2..KK and takers T1..TT are numbered by their distance to K1. ``state.StateLayout`` gives the blocks
-    for other sizes.
+    - 0: HoldBall for one cycle;
+    - k = 1 .. K - 1: PassBall to K(k+1), then Receive (the kicks continue automatically while the ball stays
+      kickable).
 
-    ## Action
+    Anything else (a float, a bool, a string, an int out of range) raises ``ValueError``.
 
-    ``Discrete(K)``: 0 = HoldBall (for one cycle), k = PassBall to K(k+1) then Receive (the pass continues
-    automatically while the ball stays kickable). Anything else raises ``ValueError``.
+    ## Observation Space
 
-    ## Reward
+    ``Box(0, high, (4K + 2T - 3,), float32)``: the state variables of the keepaway thesis (Section 4.3.1)
+    from K1's point of view, 13 in 3 vs 2.
+    Keepers K2..KK and takers T1..TT are numbered by their distance to K1, and C is the centre of the region.
+    Distances are in metres, capped at twice the region's diagonal (56.6 m in a 20 m region); angles are in
+    degrees.
+    With ``noise`` on, the distances carry the soccer server's log quantisation (read from K1's own world
+    model when ``world_models`` is on, see ``perception``); with it off they are exact.
 
-    The time elapsed since the previous decision point, in seconds (0.1 s per cycle), so that an episode's return
-    is its hold time less the opening cycles before a keeper first reaches the ball (``reset``'s
-    ``info["hold_time"]``, about 0.3 s). ``info["tau"]`` gives the same in cycles, for discounting by gamma ** tau.
+    | Num (3 vs 2) | Observation | Min | Max |
+    |---|---|---|---|
+    | 0-2 | dist(K1, C), dist(K2, C), dist(K3, C) | 0 | 2 sqrt(2) region_size |
+    | 3-4 | dist(T1, C), dist(T2, C) | 0 | 2 sqrt(2) region_size |
+    | 5-6 | dist(K1, K2), dist(K1, K3) | 0 | 2 sqrt(2) region_size |
+    | 7-8 | dist(K1, T1), dist(K1, T2) | 0 | 2 sqrt(2) region_size |
+    | 9-10 | min over takers of dist(K2, T), dist(K3, T) | 0 | 2 sqrt(2) region_size |
+    | 11-12 | min over takers of the angle K2-K1-T, K3-K1-T (vertex at K1) | 0 | 180 |
 
-    ## Episode end
+    ``env.layout`` (a ``state.StateLayout``) gives the blocks for other team sizes.
 
-    Terminated when the ball leaves the region (``info["end_cause"] == "o"``) or the takers control it for 4
-    cycles (``"t"``); truncated after ``max_cycles`` cycles.
+    ## Rewards
+
+    The time elapsed since the previous decision point, in seconds: 0.1 s per cycle, so the reward is
+    ``0.1 * info["elapsed"]``.
+    An episode's return is its hold time less the opening cycles before a keeper first reaches the ball
+    (``reset``'s ``info["hold_time"]``, about 0.3 s).
+
+    ## Starting State
+
+    The start formation of the keepaway thesis (Section 4.2.1) and rcssserver's keepaway referee
+    (``region.Referee``).
+    The takers start at random in the 3 m x 3 m square in the bottom-left corner of the region.
+    The keepers take the same squares in the other three corners, in an order that starts at a random corner;
+    keepers beyond three start in the 2 m x 2 m square at the centre.
+    Every player faces a random direction.
+    The ball lies 4 m in from the top-left corner along both sides.
+    ``reset`` then plays the opening cycles until a keeper has the ball within kicking distance and returns
+    that first decision point; an opening that ends the episode before any decision is drawn again.
+
+    ## Episode End
+
+    The episode ends if any one of the following occurs:
+
+    1. Termination: the ball leaves the region (``info["end_cause"] == "o"``).
+    2. Termination: the takers win the ball (``info["end_cause"] == "t"``).
+       Each cycle with a taker within kicking distance of the ball counts one, and a cycle with only keepers
+       there resets the count; the episode ends in the cycle after the count reaches 4 (rcssserver's
+       ``TURNOVER_TIME``, see ``region``).
+    3. Truncation: the episode has lasted ``max_cycles`` cycles (``info["end_cause"] is None``).
 
     ## Info
 
-    ``keeper``: id (0..K-1, fixed for the episode) of the keeper who decides at this observation (after the end:
-    the last one who did); ``keepers``: ids in the order K1, K2, ..., KK of the observation; ``tau``: cycles of this
-    transition; ``cycle``: cycles since the episode started; ``hold_time``: the same in seconds; ``end_cause``:
-    ``"o"``, ``"t"`` or ``None``. A heterogeneous team (one learner per keeper) gets each keeper's own SMDP reward
-    as the difference of ``cycle`` between its consecutive decisions.
+    | key | meaning |
+    |---|---|
+    | ``elapsed`` | the transition's duration in cycles (0 after ``reset``) |
+    | ``keeper`` | id (0..K-1, fixed for the episode) of the keeper who decides at this observation |
+    | ``keepers`` | keeper ids in the order K1, K2, ..., KK of the observation |
+    | ``cycle`` | cycles since the episode started |
+    | ``hold_time`` | the same in seconds, the score of keepaway |
+    | ``end_cause`` | ``"o"``, ``"t"`` or None |
+
+    ``elapsed`` counts time steps of the simulator (cycles of 100 ms): a learner discounts a transition's
+    bootstrap by ``gamma ** elapsed``, and its reward is ``0.1 * elapsed`` seconds.
+    After the episode's end ``keeper`` is the last keeper who decided.
+    A heterogeneous team (one learner per keeper) gets each keeper's own SMDP reward as the difference of
+    ``cycle`` between its consecutive decisions, as the keepaway framework rewards each keeper.
 
     ## Arguments
 
-    | argument | default | meaning |
-    |---|---|---|
-    | n_keepers | 3 | keepers K (takers default to K - 1) |
-    | n_takers | None | takers T (None: K - 1) |
-    | region_size | 20.0 | side of the square region in metres (15, 25, 30 in the literature) |
-    | noise | True | the server's motion, turn and perception noise |
-    | world_models | False | with noise: every player decides from its own world model (seen distances and
-    directions quantised, a see every ``sense_step`` cycles, dead reckoning between; see ``perception``); False:
-    the players' skills read the true world and perception noise reaches only the state variables |
-    | communication | True | with world models: the players say and hear the ball's state and nearby opponents
-    every cycle within the server's message limits, as the keepaway framework's players do (``perception``) |
-    | quantize_step | 0.1 | log-quantisation step of perceived distances (only with noise) |
-    | sense_step | 1.5 | cycles between a player's see messages (150 ms; only with world models) |
-    | pass_end_speed | 1.2 | pass speed on arrival, m/cycle |
-    | max_cycles | 36000 | truncation (one simulated hour) |
-    | params | None | a ``ServerParams``; keyword arguments named like its fields override single values |
-    | render_mode | None | ``"rgb_array"`` for a top-down picture |
+    | Argument | Default | Meaning | Default from |
+    |---|---|---|---|
+    | ``n_keepers`` | 3 | keepers K | the thesis, Section 4.2 (3 vs 2) |
+    | ``n_takers`` | None | takers T; None means K - 1 | the thesis, Section 4.2 |
+    | ``region_size`` | 20.0 | side of the square region (m) | the thesis, Section 4.2 |
+    | ``noise`` | True | the server's motion, turn and perception noise | rcssserver (the thesis, 4.1) |
+    | ``world_models`` | False | with noise: each player decides from its own world model | the course |
+    | ``communication`` | True | with world models: players say and hear every cycle | keepaway framework |
+    | ``quantize_step`` | 0.1 | log-quantisation step of perceived distances | rcssserver |
+    | ``sense_step`` | 1.5 | cycles between a player's see messages | rcssserver |
+    | ``pass_end_speed`` | 1.2 | speed of a pass on arrival (m/cycle) | UvA Trilearn |
+    | ``max_cycles`` | 36000 | truncation (cycles) | the course |
+    | ``params`` | None | a ``ServerParams``; None means ``ServerParams()`` | rcssserver's defaults |
+    | ``**physics`` | | ``ServerParams`` fields by name, overriding ``params`` | |
+    | ``render_mode`` | None | None or ``"rgb_array"`` (a top-down picture) | |
 
-    Physical defaults are the soccer server's (see ``physics.ServerParams``).
+    The keepaway thesis is "Deep Reinforcement Learning in Keepaway Soccer" (master's thesis); its task,
+    skills and benchmark policies are those of Stone, Sutton & Kuhlmann (2005).
+    Its region is 20 m x 20 m; 15, 25 and 30 m regions and 4 vs 3 and 5 vs 4 teams also appear in the
+    literature.
+    ``noise=False`` turns every kind of noise off, and with it ``world_models``, ``communication`` and the
+    quantisation.
+    ``world_models=True`` makes every player decide from its own quantised, possibly stale world model, with a
+    see message every ``sense_step`` cycles and dead reckoning in between, as the keepaway framework's players
+    do.
+    The default, False, lets the players' skills read the true world, so that perception noise reaches only
+    the learner's state variables.
+    With ``communication`` the players say and hear the ball's state and nearby opponents within the server's
+    message limits (``perception``).
+    The quantisation step is rcssserver's ``quantize_step`` for the ball and players, and the sense step its
+    ``sense_step`` of 150 ms, the visual period the thesis quotes (Section 4.1).
+    The pass speed on arrival is that of UvA Trilearn, the base of the keepaway framework's players.
+    ``max_cycles`` is one simulated hour, a course choice.
+    Physical defaults are the soccer server's, as ``physics.ServerParams`` lists them; keyword arguments named
+    like its fields (``ball_decay=0.9``) override single values.
+
+    ## Version History
+
+    - v0: first version: 3 vs 2 keepaway (K vs T in general) in the course's own soccer-server-style
+      simulator, with the standardized keepaway framework's macro-actions and state variables, rewards in
+      seconds and each transition's duration in cycles in ``info["elapsed"]``.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 10}
 
     def __init__(self, n_keepers: int = 3, n_takers: int | None = None, region_size: float = 20.0,
-                 noise: bool = True, world_models: bool = False, communication: bool = True, quantize_step: float = 0.1,
+                 noise: bool = True, world_models: bool = False, communication: bool = True,
+                 quantize_step: float = QUANTIZE_STEP,
                  sense_step: float = SENSE_STEP, pass_end_speed: float = 1.2, max_cycles: int = 36000,
                  params: ServerParams | None = None, render_mode: str | None = None, **physics: float) -> None:
         unknown = sorted(set(physics) - _PARAM_NAMES)
         if unknown:
-            raise TypeError(f"unknown Keepaway arguments {unknown}; physical parameters are {sorted(_PARAM_NAMES)}")
+            raise TypeError(f"unknown KeepawayEnv arguments {unknown}; physical parameters are {sorted(_PARAM_NAMES)}")
         if not isinstance(n_keepers, int) or n_keepers < 2:
             raise ValueError(f"n_keepers must be an int >= 2, got {n_keepers!r}")
         n_takers = n_keepers - 1 if n_takers is None else n_takers
@@ -191,7 +259,7 @@ class Keepaway(gym.Env):
         skills = self._skills[k1]
         target = self._order[action] if action > 0 else -1
         takers = range(self.n_keepers, self.n_keepers + self.n_takers)
-        tau, acting, end, truncated = 0, True, None, False
+        elapsed, acting, end, truncated = 0, True, None, False
         while True:
             if acting:
                 command = skills.pass_ball(k1, target) if action > 0 else skills.hold_ball(k1, HOLD_RATIO_KEEPER,
@@ -199,7 +267,7 @@ class Keepaway(gym.Env):
                 end = self._play_cycle(k1, command)
             else:
                 end = self._play_cycle(-1, None)
-            tau += 1
+            elapsed += 1
             if end is not None:
                 break
             if self._cycles >= self.max_cycles:
@@ -214,7 +282,7 @@ class Keepaway(gym.Env):
                 break
         self._done = end is not None or truncated
         obs = self._observe()
-        return obs, tau * CYCLE_SECONDS, end is not None, truncated, self._info(tau, end)
+        return obs, elapsed * CYCLE_SECONDS, end is not None, truncated, self._info(elapsed, end)
 
     def render(self):
         if self.render_mode != "rgb_array" or self._sim is None:
@@ -268,8 +336,8 @@ class Keepaway(gym.Env):
                                                self.quantize_step)
         return np.minimum(obs, self._high)
 
-    def _info(self, tau: int, end: str | None) -> dict[str, Any]:
-        return {"keeper": self._decider, "keepers": list(self._order), "tau": tau, "cycle": self._cycles,
+    def _info(self, elapsed: int, end: str | None) -> dict[str, Any]:
+        return {"keeper": self._decider, "keepers": list(self._order), "elapsed": elapsed, "cycle": self._cycles,
                 "hold_time": self._cycles * CYCLE_SECONDS, "end_cause": end}
 
 

@@ -1,5 +1,6 @@
 """Smoke test of ``python -m course_lib.bench humanoid`` (the figures themselves are the benchmark's job)."""
 
+import numpy as np
 import pytest
 
 from course_lib.bench import humanoid
@@ -15,3 +16,12 @@ def test_benchmark_prints_every_figure(capsys):
 def test_benchmark_rejects_bad_arguments():
     with pytest.raises(SystemExit):
         humanoid.main(["--runs", "0"])
+
+
+def test_steering_reference_acts_on_one_observation_or_a_batch():
+    policy = humanoid.SteeringReference(np.array([-0.3, -0.2, -0.8]), np.array([0.8, 0.2, 0.8]))
+    batch = np.random.default_rng(0).normal(0.0, 0.5, (5, 7)).astype(np.float32)
+    rows = np.array([policy.act(row) for row in batch])
+    np.testing.assert_array_equal(policy.act(batch, explore=True), rows)
+    assert policy.batched and rows.dtype == np.float32 and rows.shape == (5, 3)
+    assert (rows[:, 0] == np.float32(0.8)).all() and (np.abs(rows[:, 2]) <= np.float32(0.8)).all()

@@ -78,6 +78,17 @@ def test_constructor_rejects_bad_arguments():
         HumanoidWalkSpeedEnv(epsilon=0.0)
 
 
+def test_go_straight_follows_the_policy_contract():
+    policy = GoStraightPolicy()
+    obs = np.zeros(7, dtype=np.float32)
+    np.testing.assert_array_equal(policy.act(obs), np.array([0.8, 0.0, 0.0], dtype=np.float32))
+    np.testing.assert_array_equal(policy.act(obs, explore=True), policy.act(obs))
+    assert policy.batched and policy.act(np.zeros((4, 7))).shape == (4, 3)
+    assert GoStraightPolicy(0.5, action_dim=1).act(np.zeros((2, 1))).tolist() == [[0.5], [0.5]]
+    training = pytest.importorskip("course_lib.training")
+    assert isinstance(policy, training.Policy)
+
+
 def test_race_reward_terms_are_the_thesis_equation():
     env = HumanoidRaceEnv()
     env.reset(seed=0)
@@ -102,7 +113,7 @@ def test_race_ends_at_the_finish_line():
     obs, _ = env.reset(seed=0)
     policy = GoStraightPolicy()
     for steps in range(1, 400):
-        obs, _, terminated, _, info = env.step(policy(obs))
+        obs, _, terminated, _, info = env.step(policy.act(obs))
         if terminated:
             break
     assert info["finished"] and not info["left_track"] and obs[0] >= 1.0

@@ -161,6 +161,23 @@ def test_benchmark_policies_smoke(policy_factory):
     assert set(causes) <= {"o", "t"}
 
 
+def test_benchmark_policies_follow_the_policy_contract():
+    env = KeepawayEnv()
+    obs, _ = env.reset(seed=0)
+    for policy in (AlwaysHold(), RandomPolicy(3, seed=1), HandCoded(env.layout)):
+        assert policy.act(obs, explore=True) in range(3) and not getattr(policy, "batched", False)
+    hand = HandCoded(env.layout)
+    assert hand.act(obs, explore=True) == hand.act(obs)
+    a, b = RandomPolicy(3, seed=1), RandomPolicy(3, seed=1)
+    first = [a.act(obs) for _ in range(30)]
+    a.reset(seed=1)  # a seed restarts the stream...
+    assert [a.act(obs) for _ in range(30)] == first
+    b.reset()  # ...None keeps it going, as env.reset() does
+    assert [b.act(obs) for _ in range(30)] == first
+    training = pytest.importorskip("course_lib.training")
+    assert all(isinstance(p, training.Policy) for p in (AlwaysHold(), a, hand))
+
+
 def test_hand_coded_rule():
     layout = StateLayout(3, 2)
     policy = HandCoded(layout)

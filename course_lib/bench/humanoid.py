@@ -69,18 +69,26 @@ def top_speed(seed: int, steps: int = 2000) -> dict[str, float]:
 
 
 class SteeringReference:
-    """A hand-written closed-loop reference, not a learned policy: full speed, u_theta = -1.5 yaw - 0.8 y."""
+    """A hand-written closed-loop reference, not a learned policy: full speed, u_theta = -1.5 yaw - 0.8 y.
+
+    A fixed policy of the course's contract (``course_lib.training.Policy``): ``act(obs, explore=False)``
+    ignores ``explore`` and, with ``batched = True``, takes one race observation (7,) or a batch (B, 7).
+    """
+
+    batched = True
 
     def __init__(self, low: np.ndarray, high: np.ndarray) -> None:
         self.low, self.high = low, high
 
-    def __call__(self, obs: np.ndarray) -> np.ndarray:
-        y, yaw = float(obs[1]), float(obs[3])
-        return np.clip([self.high[0], 0.0, -1.5 * yaw - 0.8 * y], self.low, self.high).astype(np.float32)
+    def act(self, obs: np.ndarray, explore: bool = False) -> np.ndarray:
+        obs = np.asarray(obs, dtype=np.float64)
+        y, yaw = obs[..., 1], obs[..., 3]
+        command = np.stack([np.full_like(y, self.high[0]), np.zeros_like(y), -1.5 * yaw - 0.8 * y], axis=-1)
+        return np.clip(command, self.low, self.high).astype(np.float32)
 
 
 def race_runs(make_policy, runs: int) -> dict[str, float]:
-    """Episodes of ``course/HumanoidRace-v0`` for seeds 0 .. runs-1 with ``make_policy(env)``'s actions."""
+    """Episodes of ``course/HumanoidRace-v0`` for seeds 0 .. runs-1 with ``make_policy(env).act(obs)``."""
     env = HumanoidRaceEnv()
     policy = make_policy(env)
     finished, left, fell, speeds, abs_y = [], [], [], [], []
@@ -88,7 +96,7 @@ def race_runs(make_policy, runs: int) -> dict[str, float]:
         obs, _ = env.reset(seed=seed)
         steps = 0
         while True:
-            obs, _, terminated, truncated, info = env.step(policy(obs))
+            obs, _, terminated, truncated, info = env.step(policy.act(obs))
             steps += 1
             abs_y.append(abs(float(obs[1])))
             if terminated or truncated:

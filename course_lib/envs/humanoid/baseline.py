@@ -12,11 +12,17 @@ class GoStraightPolicy:
     open-loop walk drifts and turns, so on the 18 m race track it sometimes leaves the track before the
     finish.
 
+    It follows the course's policy contract (``course_lib.training.Policy``): ``act(obs, explore=False)``, with
+    ``explore`` ignored (a fixed policy); ``batched = True``: given a batch of observations with a leading axis,
+    it returns one action per row.
+
     Args:
         forward_speed: the constant u_x in m/s (default 0.8, the engine's maximum).
         action_dim: 3 for ``course/HumanoidRace-v0`` (u_x, u_y, u_theta), 1 for
             ``course/HumanoidWalkSpeed-v0``.
     """
+
+    batched = True
 
     def __init__(self, forward_speed: float = 0.8, action_dim: int = 3) -> None:
         if action_dim not in (1, 3):
@@ -24,6 +30,11 @@ class GoStraightPolicy:
         self.action = np.zeros(action_dim, dtype=np.float32)
         self.action[0] = forward_speed
 
-    def __call__(self, observation: np.ndarray) -> np.ndarray:
-        """The constant action, whatever the observation."""
-        return self.action.copy()
+    def act(self, obs: np.ndarray, explore: bool = False) -> np.ndarray:
+        """The constant action, whatever the observation: shape ``(action_dim,)`` for one observation (1-D),
+        ``(B, action_dim)`` for a batch ``(B, obs_dim)``."""
+        obs = np.asarray(obs)
+        if obs.ndim not in (1, 2):
+            raise ValueError(f"obs must be one observation (obs_dim,) or a batch (B, obs_dim), got shape "
+                             f"{obs.shape}")
+        return np.tile(self.action, (len(obs), 1)) if obs.ndim == 2 else self.action.copy()

@@ -1,4 +1,4 @@
-"""The benchmark keeper policies of the keepaway literature, as objects a learner can run on ``Keepaway``.
+"""The benchmark keeper policies of the keepaway literature, as objects a learner can run on ``KeepawayEnv``.
 
 From Stone, Sutton & Kuhlmann (2005) as the keepaway thesis ("Deep Reinforcement Learning in Keepaway Soccer",
 Section 4.4.3) lists them, with the published 3 vs 2 hold times (20 m x 20 m region):
@@ -13,35 +13,32 @@ The hand-coded policy judges "better position" and "likely to succeed" as the st
 does: teammate k scores ``dist_weight * min_j dist(Kk, Tj) + min_j ang(Kk, K1, Tj)`` (metres, degrees), holding
 scores ``hold_score``, and the best score wins (the 2005 paper used a pass evaluator trained with C4.5 instead).
 Every policy reads only the observation, so it sees the perception noise a learner sees.
+
+Each follows the course's policy contract (``course_lib.training.Policy``): ``act(obs, explore=False)`` returns
+the action for one observation; these are fixed policies, so they ignore ``explore``.
+``RandomPolicy``, the one with internal randomness, also has ``reset(seed=None)``.
 """
 
 from __future__ import annotations
 
-from typing import Protocol
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from course_lib.envs.keepaway.state import StateLayout
 
+if TYPE_CHECKING:  # environments must not import the training layer at run time
+    from course_lib.training import Policy
+
 PUBLISHED_HOLD_TIMES = {"always_hold": (2.9, 1.0), "random": (5.3, 1.8), "hand_coded": (13.3, 8.3)}
-
-
-class KeeperPolicy(Protocol):
-    """A keeper policy: ``act(observation) -> action``; ``reset(seed)`` restarts its randomness."""
-
-    def act(self, observation: np.ndarray) -> int: ...
-
-    def reset(self, seed: int | None = None) -> None: ...
 
 
 class AlwaysHold:
     """Always Hold: action 0 (HoldBall) at every decision point."""
 
-    def act(self, observation: np.ndarray) -> int:
+    def act(self, obs: np.ndarray, explore: bool = False) -> int:
+        """0 (HoldBall), whatever ``obs``; ``explore`` is ignored."""
         return 0
-
-    def reset(self, seed: int | None = None) -> None:
-        return None
 
 
 class RandomPolicy:
@@ -58,11 +55,14 @@ class RandomPolicy:
         self.n_actions = n_actions
         self.rng = np.random.default_rng(seed)
 
-    def act(self, observation: np.ndarray) -> int:
+    def act(self, obs: np.ndarray, explore: bool = False) -> int:
+        """A uniformly random macro-action, whatever ``obs``; ``explore`` is ignored."""
         return int(self.rng.integers(self.n_actions))
 
     def reset(self, seed: int | None = None) -> None:
-        self.rng = np.random.default_rng(seed)
+        """Re-seed the policy's generator with ``seed``; None keeps its stream going (as ``env.reset`` does)."""
+        if seed is not None:
+            self.rng = np.random.default_rng(seed)
 
 
 class HandCoded:
@@ -84,8 +84,10 @@ class HandCoded:
         self.hold_score = hold_score
         self.dist_weight = dist_weight
 
-    def act(self, observation: np.ndarray) -> int:
-        obs = np.asarray(observation, dtype=np.float64)
+    def act(self, obs: np.ndarray, explore: bool = False) -> int:
+        """The hand-coded rule's macro-action for one observation of shape ``(layout.size,)``; ``explore`` is
+        ignored."""
+        obs = np.asarray(obs, dtype=np.float64)
         if obs.shape != (self.layout.size,):
             raise ValueError(f"expected an observation of shape ({self.layout.size},), got {obs.shape}")
         if obs[self.layout.taker_dist].min() > self.hold_distance:
@@ -94,12 +96,9 @@ class HandCoded:
         best = int(np.argmax(scores))
         return best + 1 if scores[best] > self.hold_score else 0
 
-    def reset(self, seed: int | None = None) -> None:
-        return None
 
-
-def make_policy(name: str, env, seed: int | None = None) -> KeeperPolicy:
-    """A benchmark policy by name (``"always_hold"``, ``"random"``, ``"hand_coded"``) for a ``Keepaway`` env."""
+def make_policy(name: str, env, seed: int | None = None) -> Policy:
+    """A benchmark policy by name (``"always_hold"``, ``"random"``, ``"hand_coded"``) for a ``KeepawayEnv``."""
     base = getattr(env, "unwrapped", env)
     if name == "always_hold":
         return AlwaysHold()
@@ -110,8 +109,12 @@ def make_policy(name: str, env, seed: int | None = None) -> KeeperPolicy:
     raise ValueError(f"unknown policy {name!r}; expected one of {sorted(PUBLISHED_HOLD_TIMES)}")
 
 
-def hold_times(env, policy: KeeperPolicy, episodes: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
-    """Run ``episodes`` episodes (episode e resets with seed + e) and return hold times (s) and end causes.
+def hold_times(env, policy: Policy, episodes: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Run ``episodes`` episodes of ``policy.act(obs)`` (greedy: ``explore=False``) and return hold times (s) and
+    end causes.
+
+    Episode e resets the environment with seed + e; a policy with a ``reset`` method gets ``reset(seed)`` once,
+    before the first episode, as ``course_lib.training.evaluate`` does.
 
     Returns:
         (hold_times, end_causes): float array of shape (episodes,), and a str array of "o", "t" or "" (truncated).
@@ -120,12 +123,13 @@ def hold_times(env, policy: KeeperPolicy, episodes: int, seed: int) -> tuple[np.
         raise ValueError(f"episodes must be >= 1, got {episodes}")
     times = np.empty(episodes)
     causes = np.empty(episodes, dtype="<U1")
-    policy.reset(seed)
+    if callable(getattr(policy, "reset", None)):
+        policy.reset(seed)
     for e in range(episodes):
         obs, info = env.reset(seed=seed + e)
         done = False
         while not done:
-            obs, _, terminated, truncated, info = env.step(policy.act(obs))
+            obs, _, terminated, truncated, info = env.step(policy.act(obs, explore=False))
             done = terminated or truncated
         times[e] = info["hold_time"]
         causes[e] = info["end_cause"] or ""

@@ -8,6 +8,7 @@ from gymnasium.utils.env_checker import check_env
 import course_lib  # noqa: F401  (registers the environments)
 from course_lib.envs.humanoid.baseline import GoStraightPolicy
 from course_lib.envs.humanoid.race import HumanoidRaceEnv
+from course_lib.envs.humanoid.task import HumanoidTaskConfig
 from course_lib.envs.humanoid.walk_speed import HumanoidWalkSpeedEnv
 
 
@@ -26,7 +27,7 @@ def test_spaces_match_the_thesis():
     walk, race = HumanoidWalkSpeedEnv(), HumanoidRaceEnv()
     assert walk.observation_space.shape == (1,) and walk.action_space.shape == (1,)
     assert race.observation_space.shape == (7,) and race.action_space.shape == (3,)
-    assert walk.dt == race.dt == 0.016 and walk.horizon == race.horizon == 2000
+    assert walk.dt == race.dt == 0.016 and walk.config.horizon == race.config.horizon == 2000
     walk.close()
     race.close()
 
@@ -76,6 +77,34 @@ def test_constructor_rejects_bad_arguments():
         HumanoidRaceEnv(track_length=0.0)
     with pytest.raises(ValueError, match="epsilon"):
         HumanoidWalkSpeedEnv(epsilon=0.0)
+
+
+def test_config_fields_are_checked_when_made():
+    for bad, match in [({"horizon": 0}, "horizon"), ({"horizon": 20.5}, "horizon"),
+                       ({"fall_height": -0.1}, "fall_height"), ({"push_interval": 0}, "push_interval"),
+                       ({"push_force": -5.0}, "push_force"),
+                       ({"push_duration": float("nan")}, "push_duration"),
+                       ({"sim_kwargs": {"substepss": 2}}, "unknown HumanoidSim arguments")]:
+        with pytest.raises(ValueError, match=match):
+            HumanoidTaskConfig(**bad)
+    with pytest.raises(TypeError, match="walking must be a WalkingParams"):
+        HumanoidTaskConfig(walking={"step_period": 0.3})
+    with pytest.raises(TypeError, match="config must be a HumanoidTaskConfig"):
+        HumanoidRaceEnv(config={"horizon": 10})
+
+
+def test_gym_make_takes_task_arguments_and_a_config():
+    kwargs = {"substeps": 2}
+    config = HumanoidTaskConfig(horizon=5, sim_kwargs=kwargs)
+    kwargs["substeps"] = 7  # the config keeps its own copy
+    env = gym.make("course/HumanoidRace-v0", track_length=9.0, config=config)
+    race = env.unwrapped
+    assert race.track_length == 9.0 and race.config is config and race.sim.substeps == 2
+    env.reset(seed=0)
+    for steps in range(1, 6):
+        *_, terminated, truncated, _ = env.step(np.array([0.3, 0.0, 0.0], dtype=np.float32))
+    assert truncated and not terminated and steps == 5
+    env.close()
 
 
 def test_go_straight_follows_the_policy_contract():
@@ -133,7 +162,7 @@ def test_race_ends_on_leaving_the_track():
 
 
 def test_horizon_truncates():
-    env = HumanoidWalkSpeedEnv(horizon=30)
+    env = HumanoidWalkSpeedEnv(config=HumanoidTaskConfig(horizon=30))
     env.reset(seed=0)
     for steps in range(1, 31):
         _, _, terminated, truncated, _ = env.step(np.array([0.3], dtype=np.float32))
@@ -161,7 +190,7 @@ def test_walk_speed_reward_and_fall_penalty():
 
 
 def test_random_pushes_option():
-    env = HumanoidRaceEnv(push_interval=50, push_force=400.0)
+    env = HumanoidRaceEnv(config=HumanoidTaskConfig(push_interval=50, push_force=400.0))
     env.reset(seed=0)
     for _ in range(300):
         _, _, terminated, _, info = env.step(np.array([0.4, 0.0, 0.0], dtype=np.float32))

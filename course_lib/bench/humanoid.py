@@ -27,6 +27,7 @@ import pybullet
 from course_lib.envs.humanoid.baseline import GoStraightPolicy
 from course_lib.envs.humanoid.race import HumanoidRaceEnv
 from course_lib.envs.humanoid.sim import HumanoidSim
+from course_lib.envs.humanoid.task import HumanoidTaskConfig
 
 
 def throughput(steps: int, seed: int) -> dict[str, float]:
@@ -55,11 +56,11 @@ def top_speed(seed: int, steps: int = 2000) -> dict[str, float]:
     state = sim.reset(seed=seed)
     command = (sim.engine.params.limits[0][1], 0.0, 0.0)
     positions = [state.position[:2].copy()]
-    fell = False
+    fell, fall_height = False, HumanoidTaskConfig().fall_height
     for _ in range(steps):
         state = sim.step(command)
         positions.append(state.position[:2].copy())
-        fell = fell or state.position[2] < 0.35
+        fell = fell or state.position[2] < fall_height
     sim.close()
     p = np.array(positions)
     segment = np.hypot(*np.diff(p, axis=0).T)

@@ -13,70 +13,123 @@ import numpy as np
 from gymnasium import spaces
 
 from course_lib.envs.humanoid.sim import TorsoState
-from course_lib.envs.humanoid.task import HumanoidTaskEnv
-from course_lib.envs.humanoid.walking import WalkingParams
+from course_lib.envs.humanoid.task import HumanoidTaskConfig, HumanoidTaskEnv
 
 
 class HumanoidRaceEnv(HumanoidTaskEnv):
     """Race the humanoid down an 18 m track by commanding the walking engine's three velocities.
 
-    The robot and its walking engine are those of :class:`~course_lib.envs.humanoid.sim.HumanoidSim`; one step
-    lasts 0.016 s. The start line is x = 0, the finish line x = ``track_length``, the borders
-    y = +-``half_width``.
+    ## Description
 
-    ## Observation
+    The racing task of the humanoid racing thesis (section 5.5.2): a Nao-like humanoid stands at the centre of
+    the start line of an 18 m x 4 m track, facing down it, and must cross the finish line without leaving the
+    track or falling.
+    The agent never touches the joints: it commands the velocities of a ZMP walking engine
+    (:mod:`course_lib.envs.humanoid.walking`), which plans the footsteps and drives the position-controlled
+    motors of the robot in pybullet (:class:`~course_lib.envs.humanoid.sim.HumanoidSim`).
+    One step lasts 0.016 s, the SimSpark step of the thesis.
+    The engine bounds the acceleration, so a new command takes a few walking steps to show in the speed, and
+    every footstep carries a little placement noise, so an open-loop walk drifts and steering matters.
+    The start line is x = 0, the finish line x = ``track_length`` and the borders y = +-``half_width``; the
+    lines are painted on the ground for :meth:`render` and do not touch the robot.
 
-    | index | name | unit |
-    |---|---|---|
-    | 0, 1, 2 | torso x, y, z (its centre of mass, ground truth) | m |
-    | 3 | torso yaw | rad |
-    | 4, 5 | v_x, v_y: world-frame speeds, finite differences of the pose, low-pass filtered | m/s |
-    | 6 | v_theta: yaw rate, likewise | rad/s |
+    ## Action Space
 
-    ## Action
+    ``Box(low, high, (3,), float32)``, the walking command:
 
-    | index | name | range (the engine's limits) |
-    |---|---|---|
-    | 0 | u_x: forward speed command | [-0.3, 0.8] m/s |
-    | 1 | u_y: sideways speed command (+ is left) | [-0.2, 0.2] m/s |
-    | 2 | u_theta: turning-rate command (+ is anticlockwise) | [-0.8, 0.8] rad/s |
+    | Num | Action | Min | Max |
+    |---|---|---|---|
+    | 0 | u_x: forward speed command (m/s) | -0.3 | 0.8 |
+    | 1 | u_y: sideways speed command, + is left (m/s) | -0.2 | 0.2 |
+    | 2 | u_theta: turning-rate command, + is anticlockwise (rad/s) | -0.8 | 0.8 |
 
-    An action of the wrong shape, not finite or outside the ranges raises ``ValueError``.
+    The bounds are the walking engine's ``limits`` (the defaults of :class:`WalkingParams` are shown).
+    An action of the wrong shape, not finite or outside the bounds raises ``ValueError``.
 
-    ## Reward
+    ## Observation Space
+
+    ``Box(-inf, inf, (7,), float32)``, the thesis' seven variables:
+
+    | Num | Observation | Min | Max |
+    |---|---|---|---|
+    | 0 | torso x: its centre of mass, ground truth (m) | -Inf | Inf |
+    | 1 | torso y (m) | -Inf | Inf |
+    | 2 | torso z (m) | -Inf | Inf |
+    | 3 | torso yaw (rad) | -pi | pi |
+    | 4 | v_x: speed along the track, world x (m/s) | -Inf | Inf |
+    | 5 | v_y: speed across the track, world y (m/s) | -Inf | Inf |
+    | 6 | v_theta: yaw rate (rad/s) | -Inf | Inf |
+
+    The speeds are finite differences of the pose, smoothed by a low-pass filter as the thesis smooths them
+    (section 5.5); the filter's time constant is 0.2 s by default (see :mod:`course_lib.envs.humanoid.sim`).
+
+    ## Rewards
+
+    The thesis' reward (section 5.5.2):
 
         r = v_x - c_v (v_theta^2 + v_y^2) - c_u (u_x^2 + u_y^2 + u_theta^2) - c_y y^2
             + finish_bonus 1[finish] - leave_penalty 1[left the track] - fall_penalty 1[fell]
 
-    with the thesis' c_v = 0.005 (its equation; its prose says 0.05), c_u = 0.05, c_y = 0.05, 50, 10 and 10.
+    with c_v = ``velocity_cost``, c_u = ``action_cost`` and c_y = ``lateral_cost``.
     ``info["reward_terms"]`` holds each of the seven terms of the step separately (they sum to the reward).
 
-    ## Episode end
+    ## Starting State
 
-    Terminates when the robot falls (torso centre of mass below ``fall_height``), leaves the track
-    (|y| > ``half_width``) or crosses the finish line (x >= ``track_length``); truncated after ``horizon``
-    steps. ``info`` also holds ``finished``, ``left_track`` and ``fell``.
+    The robot stands at the origin facing +x, in the same settled standing posture every episode (torso centre
+    of mass at about (0.02, 0, 0.59) m, speeds 0), and its walking engine has started.
+    The seed of ``reset`` draws the engine's per-walk bias and its footstep placement noise, and the
+    directions of the pushes if ``config`` asks for them.
+
+    ## Episode End
+
+    The episode ends if any one of the following occurs:
+
+    1. Termination: the robot falls: its torso's centre of mass is below ``config.fall_height``.
+    2. Termination: it leaves the track: |y| > ``half_width``.
+    3. Termination: it crosses the finish line: x >= ``track_length``.
+    4. Truncation: the episode has lasted ``config.horizon`` steps (2000, the thesis' T).
+
+    The thesis ends its episodes on a fall or on leaving the track and rewards crossing the finish line; that
+    the crossing also ends the episode is the course's humanoid racing spec.
+
+    ``info`` holds ``finished``, ``left_track``, ``fell``, ``reward_terms`` and the torso's position, yaw,
+    filtered velocity (v_x, v_y, v_theta) and tilt.
 
     ## Arguments
 
-    | argument | default | meaning |
-    |---|---|---|
-    | track_length, half_width | 18.0, 2.0 | the track (m) |
-    | velocity_cost, action_cost, lateral_cost | 0.005, 0.05, 0.05 | c_v, c_u, c_y |
-    | finish_bonus, leave_penalty, fall_penalty | 50.0, 10.0, 10.0 | the terminal terms |
-    | horizon, fall_height, push_*, walking, sim_kwargs, render_mode | | see :class:`HumanoidTaskEnv` |
+    | Argument | Default | Meaning | Default from |
+    |---|---|---|---|
+    | ``track_length`` | 18.0 | distance from the start to the finish line (m) | the thesis |
+    | ``half_width`` | 2.0 | half the track's width (m) | the thesis (4 m wide) |
+    | ``velocity_cost`` | 0.005 | c_v | the thesis' equation |
+    | ``action_cost`` | 0.05 | c_u | the thesis |
+    | ``lateral_cost`` | 0.05 | c_y | the thesis |
+    | ``finish_bonus`` | 50.0 | reward for crossing the finish line | the thesis |
+    | ``leave_penalty`` | 10.0 | subtracted on leaving the track | the thesis |
+    | ``fall_penalty`` | 10.0 | subtracted on falling | the thesis |
+    | ``config`` | ``HumanoidTaskConfig()`` | horizon, fall height, pushes, walking engine, simulation | |
+    | ``render_mode`` | None | None or ``"rgb_array"`` (a chase-camera image) | |
+
+    The thesis is Muzio, *Deep Reinforcement Learning Applied to Humanoid Robots* (bachelor's thesis, ITA,
+    2017); the track and every reward coefficient are those of its section 5.5.2.
+    Its equation has c_v = 0.005 while its prose says 0.05: the equation is the default.
+    The shared settings go in ``config``, for example
+    ``HumanoidRaceEnv(track_length=10.0, config=HumanoidTaskConfig(horizon=1000))``.
+
+    ## Version History
+
+    - v0: first version: the thesis' racing task on the course's pybullet humanoid and ZMP walking engine,
+      with the thesis' track, observation, action and reward.
     """
 
-    def __init__(self, track_length: float = 18.0, half_width: float = 2.0, velocity_cost: float = 0.005,
+    def __init__(self, *, track_length: float = 18.0, half_width: float = 2.0, velocity_cost: float = 0.005,
                  action_cost: float = 0.05, lateral_cost: float = 0.05, finish_bonus: float = 50.0,
-                 leave_penalty: float = 10.0, fall_penalty: float = 10.0, render_mode: str | None = None,
-                 horizon: int = 2000, fall_height: float = 0.35, push_interval: int | None = None,
-                 push_force: float = 0.0, push_duration: float = 0.1, walking: WalkingParams | None = None,
-                 sim_kwargs: dict[str, Any] | None = None) -> None:
-        super().__init__(render_mode, horizon, fall_height, push_interval, push_force, push_duration, walking,
-                         sim_kwargs)
-        if track_length <= 0 or half_width <= 0:
-            raise ValueError(f"need track_length > 0 and half_width > 0, got {track_length}, {half_width}")
+                 leave_penalty: float = 10.0, fall_penalty: float = 10.0,
+                 config: HumanoidTaskConfig | None = None, render_mode: str | None = None) -> None:
+        if not (track_length > 0 and half_width > 0):
+            raise ValueError(f"need track_length > 0 and half_width > 0 (metres), got {track_length}, "
+                             f"{half_width}")
+        super().__init__(config=config, render_mode=render_mode)
         self.track_length, self.half_width = track_length, half_width
         self.velocity_cost, self.action_cost, self.lateral_cost = velocity_cost, action_cost, lateral_cost
         self.finish_bonus, self.leave_penalty, self.fall_penalty = finish_bonus, leave_penalty, fall_penalty

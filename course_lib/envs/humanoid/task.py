@@ -1,11 +1,23 @@
-"""What the two humanoid tasks share: the simulation, seeding, action checks, falls, pushes and rendering.
+"""What the two humanoid tasks share: their configuration, the simulation, seeding, action checks, falls,
+pushes and rendering.
 
-Subclasses define the observation, the reward and the task's own terminations; see
+:class:`HumanoidTaskConfig` holds the settings both tasks have (episode length, the fall rule, random pushes,
+the walking engine and the simulation).
+Each task's constructor takes one as ``config=`` next to its own reward and track arguments, for example::
+
+    gym.make("course/HumanoidRace-v0", track_length=10.0,
+             config=HumanoidTaskConfig(horizon=1000, push_interval=100, push_force=150.0))
+
+Subclasses of :class:`HumanoidTaskEnv` define the observation, the reward and the task's own terminations; see
 :mod:`course_lib.envs.humanoid.walk_speed` and :mod:`course_lib.envs.humanoid.race`.
 """
 
 from __future__ import annotations
 
+import inspect
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -14,39 +26,105 @@ import numpy as np
 from course_lib.envs.humanoid.sim import HumanoidSim, TorsoState
 from course_lib.envs.humanoid.walking import WalkingParams
 
+_SIM_ARGUMENTS = sorted(set(inspect.signature(HumanoidSim).parameters) - {"walking"})
+
+
+@dataclass(frozen=True)
+class HumanoidTaskConfig:
+    """The settings that both humanoid tasks share, given to either environment as ``config=``.
+
+    | field | default | meaning | default from |
+    |---|---|---|---|
+    | ``horizon`` | 2000 | episode length in steps; reaching it truncates the episode | the thesis' T |
+    | ``fall_height`` | 0.35 | fallen when the torso's centre of mass is below this (m) | the thesis, scaled |
+    | ``push_interval`` | None | steps between random pushes; None: never | the course |
+    | ``push_force`` | 0.0 | horizontal force of a push (N), in a random direction | the course |
+    | ``push_duration`` | 0.1 | how long a push lasts (s) | the course |
+    | ``walking`` | ``WalkingParams()`` | the walking engine's parameters | see :class:`WalkingParams` |
+    | ``sim_kwargs`` | {} | further arguments of :class:`HumanoidSim` (substeps, friction, ...) | |
+
+    The thesis is Muzio, *Deep Reinforcement Learning Applied to Humanoid Robots* (bachelor's thesis, ITA,
+    2017).
+    Its episodes last T = 2000 steps (sections 5.5.1 and 5.5.2, Table A.1), and its Nao has fallen when its
+    centre of mass is below z = 0.2 m.
+    The course's robot is about twice a Nao's size, with its torso's centre of mass at 0.59 m when standing,
+    so the course's fall height is 0.35 m.
+    Pushes are the course's own test of balance (an external force can make the robot fall); they are off by
+    default.
+    A field of the wrong type or out of range raises ``TypeError`` or ``ValueError`` when the config is made.
+    Change single fields of a config with ``dataclasses.replace(config, horizon=500)``.
+    """
+
+    horizon: int = 2000
+    fall_height: float = 0.35
+    push_interval: int | None = None
+    push_force: float = 0.0
+    push_duration: float = 0.1
+    walking: WalkingParams = field(default_factory=WalkingParams)
+    sim_kwargs: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if not _is_int(self.horizon) or self.horizon < 1:
+            raise ValueError(f"HumanoidTaskConfig.horizon must be an int >= 1 (steps), got {self.horizon!r}")
+        if not _is_number(self.fall_height) or not self.fall_height > 0:
+            raise ValueError(f"HumanoidTaskConfig.fall_height must be a number > 0 (metres), got "
+                             f"{self.fall_height!r}")
+        if self.push_interval is not None and (not _is_int(self.push_interval) or self.push_interval < 1):
+            raise ValueError(f"HumanoidTaskConfig.push_interval must be None or an int >= 1 (steps), got "
+                             f"{self.push_interval!r}")
+        if not _is_number(self.push_force) or self.push_force < 0:
+            raise ValueError(f"HumanoidTaskConfig.push_force must be a number >= 0 (newtons), got "
+                             f"{self.push_force!r}")
+        if not _is_number(self.push_duration) or not self.push_duration > 0:
+            raise ValueError(f"HumanoidTaskConfig.push_duration must be a number > 0 (seconds), got "
+                             f"{self.push_duration!r}")
+        if not isinstance(self.walking, WalkingParams):
+            raise TypeError(f"HumanoidTaskConfig.walking must be a WalkingParams, got "
+                            f"{type(self.walking).__name__}")
+        if not isinstance(self.sim_kwargs, Mapping):
+            raise TypeError(f"HumanoidTaskConfig.sim_kwargs must be a mapping of HumanoidSim arguments, got "
+                            f"{type(self.sim_kwargs).__name__}")
+        unknown = sorted(set(self.sim_kwargs) - set(_SIM_ARGUMENTS))
+        if unknown:
+            raise ValueError(f"HumanoidTaskConfig.sim_kwargs has unknown HumanoidSim arguments {unknown}; "
+                             f"expected some of {_SIM_ARGUMENTS} (the walking engine's go in walking=)")
+        # A copy, so that later edits of the caller's dict cannot reach an environment made from this config.
+        object.__setattr__(self, "sim_kwargs", dict(self.sim_kwargs))
+
+
+def _is_int(value: Any) -> bool:
+    return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
+
+
+def _is_number(value: Any) -> bool:
+    if isinstance(value, (bool, np.bool_)):
+        return False
+    return isinstance(value, (int, float, np.integer, np.floating)) and math.isfinite(value)
+
 
 class HumanoidTaskEnv(gym.Env):
     """Base class: one :class:`HumanoidSim` per environment, stepped once per ``env.step``.
 
     Args:
+        config: the shared settings (default ``HumanoidTaskConfig()``); see :class:`HumanoidTaskConfig`.
         render_mode: None or ``"rgb_array"`` (a chase-camera image from :meth:`render`).
-        horizon: episode length in steps (default 2000, the thesis' T); reaching it truncates the episode.
-        fall_height: the robot has fallen when its torso's centre of mass is below this height, in metres
-            (default 0.35: the thesis' z_CoM < 0.2 m for a Nao, scaled to this robot's 0.59 m standing torso).
-        push_interval, push_force, push_duration: every ``push_interval`` steps (None: never) push the torso
-            horizontally with ``push_force`` newtons in a random direction for ``push_duration`` seconds.
-        walking: the walking engine's parameters (default :class:`WalkingParams`()).
-        sim_kwargs: further keyword arguments of :class:`HumanoidSim` (substeps, friction, gains, ...).
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 1 / 0.016}
     action_low: np.ndarray
     action_high: np.ndarray
 
-    def __init__(self, render_mode: str | None = None, horizon: int = 2000, fall_height: float = 0.35,
-                 push_interval: int | None = None, push_force: float = 0.0, push_duration: float = 0.1,
-                 walking: WalkingParams | None = None, sim_kwargs: dict[str, Any] | None = None) -> None:
+    def __init__(self, *, config: HumanoidTaskConfig | None = None, render_mode: str | None = None) -> None:
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        if horizon < 1 or fall_height <= 0:
-            raise ValueError(f"need horizon >= 1 and fall_height > 0, got {horizon}, {fall_height}")
-        if push_interval is not None and push_interval < 1:
-            raise ValueError(f"push_interval must be None or >= 1, got {push_interval}")
+        if config is None:
+            config = HumanoidTaskConfig()
+        elif not isinstance(config, HumanoidTaskConfig):
+            raise TypeError(f"config must be a HumanoidTaskConfig, e.g. HumanoidTaskConfig(horizon=500), got "
+                            f"{type(config).__name__}")
         self.render_mode = render_mode
-        self.horizon = horizon
-        self.fall_height = fall_height
-        self.push_interval, self.push_force, self.push_duration = push_interval, push_force, push_duration
-        self.sim = HumanoidSim(walking, **(sim_kwargs or {}))
+        self.config = config
+        self.sim = HumanoidSim(config.walking, **config.sim_kwargs)
         self.dt = self.sim.dt
         self.steps = 0
 
@@ -86,17 +164,18 @@ class HumanoidTaskEnv(gym.Env):
         if self.sim.state is None:
             raise RuntimeError("call reset() before step()")
         command = self._command(self.check_action(action))
-        if self.push_interval is not None and self.steps > 0 and self.steps % self.push_interval == 0:
+        config = self.config
+        if config.push_interval is not None and self.steps > 0 and self.steps % config.push_interval == 0:
             angle = self.np_random.uniform(-np.pi, np.pi)
-            force = (self.push_force * np.cos(angle), self.push_force * np.sin(angle), 0.0)
-            self.push(force, self.push_duration)
+            force = (config.push_force * np.cos(angle), config.push_force * np.sin(angle), 0.0)
+            self.push(force, config.push_duration)
         state = self.sim.step(command)
         self.steps += 1
-        fell = bool(state.position[2] < self.fall_height)
+        fell = bool(state.position[2] < config.fall_height)
         reward, task_done, info = self._reward(state, command, fell)
         info.update(self._info(state))
         info["fell"] = fell
-        truncated = self.steps >= self.horizon and not (fell or task_done)
+        truncated = self.steps >= config.horizon and not (fell or task_done)
         return self._observe(state), float(reward), bool(fell or task_done), bool(truncated), info
 
     def push(self, force: tuple[float, float, float], duration: float) -> None:

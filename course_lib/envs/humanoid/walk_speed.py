@@ -11,61 +11,95 @@ import numpy as np
 from gymnasium import spaces
 
 from course_lib.envs.humanoid.sim import TorsoState
-from course_lib.envs.humanoid.task import HumanoidTaskEnv
-from course_lib.envs.humanoid.walking import WalkingParams
+from course_lib.envs.humanoid.task import HumanoidTaskConfig, HumanoidTaskEnv
 
 
 class HumanoidWalkSpeedEnv(HumanoidTaskEnv):
     """Walk forward at a reference speed by choosing the walking engine's forward command.
 
+    ## Description
+
+    The constant-speed walker, the warm-up task of the humanoid racing thesis (section 5.5.1): the robot must
+    walk forward at the reference speed ``v_ref`` for a whole episode without falling.
     The course's Nao-like humanoid (:mod:`course_lib.envs.humanoid.robot`) walks in pybullet under the ZMP
     walking engine of :mod:`course_lib.envs.humanoid.walking`; the agent only chooses the forward speed
-    command. One step lasts 0.016 s (the SimSpark step of the thesis). The engine bounds the acceleration, so
-    a new command takes a few walking steps to show in the speed.
+    command.
+    One step lasts 0.016 s, the SimSpark step of the thesis.
+    The engine bounds the acceleration, so a new command takes a few walking steps to show in the speed.
 
-    ## Observation
+    ## Action Space
 
-    | index | name | unit |
-    |---|---|---|
-    | 0 | v_x: forward (world x) speed of the torso, finite difference of the pose, low-pass filtered | m/s |
+    ``Box(low, high, (1,), float32)``:
 
-    ## Action
+    | Num | Action | Min | Max |
+    |---|---|---|---|
+    | 0 | u_x: commanded forward speed (m/s) | -0.3 | 0.8 |
 
-    | index | name | range |
-    |---|---|---|
-    | 0 | u_x: commanded forward speed | the engine's u_x limits, default [-0.3, 0.8] m/s |
+    The bounds are the walking engine's u_x limits (the default of :class:`WalkingParams` is shown).
+    An action of the wrong shape, not finite or outside the bounds raises ``ValueError``.
 
-    An action of the wrong shape, not finite or outside the range raises ``ValueError``.
+    ## Observation Space
 
-    ## Reward
+    ``Box(-inf, inf, (1,), float32)``:
 
-    r = 1[|v_ref - v_x| < epsilon] - fall_penalty 1[fell]. The thesis gives no v_ref or epsilon; the course's
-    defaults, 0.5 m/s and 0.05 m/s, ask for a speed in the middle of the walk's range with a tolerance about
-    twice the filtered speed's step-to-step wobble (std 0.03 m/s at constant command).
+    | Num | Observation | Min | Max |
+    |---|---|---|---|
+    | 0 | v_x: forward (world x) speed of the torso (m/s) | -Inf | Inf |
 
-    ## Episode end
+    The speed is a finite difference of the ground-truth pose, smoothed by a low-pass filter as the thesis
+    smooths it (section 5.5); the filter's time constant is 0.2 s by default (see
+    :mod:`course_lib.envs.humanoid.sim`).
 
-    Terminates when the robot falls (torso centre of mass below ``fall_height``); truncated after ``horizon``
-    steps. ``info`` holds the torso position, yaw, filtered velocity (v_x, v_y, v_theta), tilt and ``fell``.
+    ## Rewards
+
+    The thesis' reward (section 5.5.1): r = 1[|v_ref - v_x| < epsilon] - fall_penalty 1[fell].
+    ``info["close_to_ref"]`` says whether the first term was earned.
+
+    ## Starting State
+
+    The robot stands at the origin facing +x, in the same settled standing posture every episode (speed 0),
+    and its walking engine has started.
+    The seed of ``reset`` draws the engine's per-walk bias and its footstep placement noise, and the
+    directions of the pushes if ``config`` asks for them.
+
+    ## Episode End
+
+    The episode ends if any one of the following occurs:
+
+    1. Termination: the robot falls: its torso's centre of mass is below ``config.fall_height``.
+    2. Truncation: the episode has lasted ``config.horizon`` steps (2000, the thesis' T).
+
+    ``info`` holds ``close_to_ref``, ``fell`` and the torso's position, yaw, filtered velocity
+    (v_x, v_y, v_theta) and tilt.
 
     ## Arguments
 
-    | argument | default | meaning |
-    |---|---|---|
-    | v_ref | 0.5 | reference speed (m/s) |
-    | epsilon | 0.05 | tolerance of the speed reward (m/s) |
-    | fall_penalty | 100.0 | subtracted on the step the robot falls (the thesis' 100) |
-    | horizon, fall_height, push_*, walking, sim_kwargs, render_mode | | see :class:`HumanoidTaskEnv` |
+    | Argument | Default | Meaning | Default from |
+    |---|---|---|---|
+    | ``v_ref`` | 0.5 | reference speed (m/s) | the course |
+    | ``epsilon`` | 0.05 | tolerance of the speed reward (m/s) | the course |
+    | ``fall_penalty`` | 100.0 | subtracted on the step the robot falls | the thesis |
+    | ``config`` | ``HumanoidTaskConfig()`` | horizon, fall height, pushes, walking engine, simulation | |
+    | ``render_mode`` | None | None or ``"rgb_array"`` (a chase-camera image) | |
+
+    The thesis is Muzio, *Deep Reinforcement Learning Applied to Humanoid Robots* (bachelor's thesis, ITA,
+    2017); its reward has the fall penalty 100 but gives no v_ref or epsilon.
+    The course's defaults, 0.5 m/s and 0.05 m/s, ask for a speed in the middle of the walk's range with a
+    tolerance about twice the filtered speed's step-to-step wobble (std 0.03 m/s at constant command).
+    The shared settings go in ``config``, for example
+    ``HumanoidWalkSpeedEnv(v_ref=0.3, config=HumanoidTaskConfig(horizon=500))``.
+
+    ## Version History
+
+    - v0: first version: the thesis' constant-speed walker on the course's pybullet humanoid and ZMP walking
+      engine, with the course's v_ref and epsilon.
     """
 
-    def __init__(self, v_ref: float = 0.5, epsilon: float = 0.05, fall_penalty: float = 100.0,
-                 render_mode: str | None = None, horizon: int = 2000, fall_height: float = 0.35,
-                 push_interval: int | None = None, push_force: float = 0.0, push_duration: float = 0.1,
-                 walking: WalkingParams | None = None, sim_kwargs: dict[str, Any] | None = None) -> None:
-        super().__init__(render_mode, horizon, fall_height, push_interval, push_force, push_duration, walking,
-                         sim_kwargs)
-        if epsilon <= 0:
-            raise ValueError(f"epsilon must be positive, got {epsilon}")
+    def __init__(self, *, v_ref: float = 0.5, epsilon: float = 0.05, fall_penalty: float = 100.0,
+                 config: HumanoidTaskConfig | None = None, render_mode: str | None = None) -> None:
+        if not epsilon > 0:
+            raise ValueError(f"epsilon must be positive (m/s), got {epsilon}")
+        super().__init__(config=config, render_mode=render_mode)
         self.v_ref, self.epsilon, self.fall_penalty = v_ref, epsilon, fall_penalty
         lo, hi = self.sim.engine.params.limits[0]
         self.action_low, self.action_high = np.array([lo]), np.array([hi])

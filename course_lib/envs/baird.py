@@ -156,32 +156,51 @@ class BairdCounterexample:
 class BairdEnv(gym.Env):
     """Baird's seven-state counterexample as a gymnasium environment.
 
-    ## Observation
+    ## Description
 
-    | Space | Meaning |
-    |---|---|
-    | ``Discrete(7)`` | the state: 0..5 are the six upper states, 6 is the lower state |
+    Baird's counterexample is the seven-state Markov process of Sutton & Barto (2nd ed., 2018), section 11.2
+    and Figure 11.1, which the lecture slides "Introduction to Deep Reinforcement Learning" reproduce.
+    Every reward is 0, so every state's true value is 0, yet off-policy semi-gradient TD with the problem's
+    linear features diverges on it: the deadly triad in its smallest form.
+    This environment lets a learner step through the process by hand; the course's algorithms read the problem
+    itself, ``env.problem`` (a :class:`BairdCounterexample`).
+    Transitions are drawn with the problem's own :meth:`BairdCounterexample.sample_next_state`, so the two can
+    never disagree.
 
-    ## Action
+    ## Action Space
+
+    ``Discrete(2)``:
 
     | Num | Action | Effect |
     |---|---|---|
     | 0 | dashed | move to one of the upper states 0..5, each with probability 1/6 |
     | 1 | solid | move to the lower state 6 |
 
-    ## Reward
+    The effect is the same from every state.
+    An action outside {0, 1} raises ``ValueError``.
+
+    ## Observation Space
+
+    ``Discrete(7)``, the state:
+
+    | Num | Observation |
+    |---|---|
+    | 0..5 | the six upper states (the book's states 1..6) |
+    | 6 | the lower state (the book's seventh state) |
+
+    ## Rewards
 
     Always 0.
 
-    ## Episode end
+    ## Starting State
+
+    Uniform over the seven states (the behaviour policy's stationary distribution).
+
+    ## Episode End
 
     The task is continuing: it never terminates.
     The registered ``course/Baird-v0`` truncates after 1000 steps, the length of the runs in Sutton & Barto's
     Figure 11.2.
-
-    ## Starting state
-
-    Uniform over the seven states (the behaviour policy's stationary distribution).
 
     ## Arguments
 
@@ -192,6 +211,13 @@ class BairdEnv(gym.Env):
 
     The behaviour policy (dashed 6/7, solid 1/7) and the target policy (always solid) are
     ``env.problem.behaviour_policy`` and ``env.problem.target_policy``; the features ``env.problem.features``.
+    The default problem's discount, 0.99, is that of Sutton & Barto's Figure 11.2 (see
+    :class:`BairdCounterexample`).
+
+    ## Version History
+
+    - v0: first version: Baird's counterexample with the book's dashed and solid actions, zero rewards and a
+      uniform start, truncated after 1000 steps when made with ``gymnasium.make``.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}

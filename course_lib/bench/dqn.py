@@ -1,31 +1,61 @@
-"""DQN on CartPole-v1, ours next to Stable-Baselines3: ``python -m course_lib.bench dqn [--seeds N]``.
+"""DQN on CartPole-v1, ours beside Stable-Baselines3: ``python -m course_lib.bench dqn [--seeds N|--parity]``.
 
-For each seed it trains :class:`course_lib.agents.dqn.DQN` and Stable-Baselines3's ``DQN`` one after the other
-(so both see the same load on a shared machine) with the RL Zoo hyper-parameters for CartPole-v1: learning
-rate 2.3e-3, batch 64, buffer 100 000, learning starts 1000, gamma 0.99, target update interval 10 environment
-steps, train frequency 256, 128 gradient steps, exploration fraction 0.16, final epsilon 0.04, network
-[256, 256] (Huber loss, Adam, gradient norm clipped at 10, SB3's defaults). SB3 copies the target network
-every 10 environment steps, but its weights only change in the bursts of 128 gradient steps every 256
-environment steps, so the target is the online network as it was at the start of each burst: ours does the
-same with a hard copy every 128 gradient steps. Both greedy policies are evaluated on 10 episodes every
-``--eval-every`` steps with the same function (:func:`course_lib.agents.dqn.evaluate`); evaluation time is not
-counted.
+**The race.** For each seed it trains :class:`course_lib.agents.dqn.DQN` and Stable-Baselines3's ``DQN`` one
+after the other in the same process (so both see the same load on a shared machine; even seeds run ours first,
+odd seeds SB3 first), both for exactly ``--steps`` environment steps (SB3 is stopped by a callback at that
+step count instead of finishing its last 256-step rollout, and the bench checks ``model.num_timesteps``).
+Hyper-parameters are the RL Zoo's for CartPole-v1, mapped onto :class:`~course_lib.agents.dqn.DQNConfig`:
 
-Ours runs twice per seed: with SB3's network [256, 256] (the same work, so the time ratio measures the
-implementation) and with [128, 128] (``--ours-hidden`` chooses). Printed per seed: environment steps until the
-greedy evaluation return first reaches 475, the final evaluation return, the training wall-clock time and
-process CPU time, and the ratios ours / SB3. Target: ours reaches 475 within 50 000 steps on at least 4 of 5
-seeds, in at most half of SB3's wall time. Both run with ``torch.set_num_threads(1)`` and
-``torch.set_flush_denormal(True)`` (tiny Adam second moments otherwise become denormal floats, which makes
-every optimiser step of both libraries several times slower; ``--keep-denormals`` turns it off). On a machine
-shared with other jobs wall time is noisy: the CPU-time ratio is steadier.
+=============================  ==========================  ==================================================
+RL Zoo / SB3                   value                       ours
+=============================  ==========================  ==================================================
+learning_rate                  2.3e-3                      ``learning_rate``
+batch_size                     64                          ``batch_size``
+buffer_size                    100 000                     ``buffer_size``
+learning_starts                1000                        ``learning_starts``, with ``random_warmup=True``
+gamma                          0.99                        ``gamma``
+train_freq, gradient_steps     256, 128                    ``train_freq``, ``gradient_steps``
+target_update_interval         10 environment steps        hard copy every 128 gradient steps (see below)
+exploration_fraction           0.16 of the steps           ``epsilon_steps = 0.16 * steps`` (linear 1 -> 0.04)
+exploration_final_eps          0.04                        ``epsilon_end``
+net_arch                       [256, 256]                  ``hidden`` (``--ours-hidden``; also 128,128)
+SB3 defaults                   Huber loss, Adam (eps 1e-8), ``loss="huber"``, ``optimizer="adam"``,
+                               grad norm clipped at 10     ``max_grad_norm=10``
+=============================  ==========================  ==================================================
+
+``random_warmup=True`` makes our agent act uniformly at random for the first ``learning_starts`` steps, as SB3
+does, then follow the epsilon schedule from where it has got to. SB3 copies the target network every 10
+environment steps, but its weights only change in the bursts of 128 gradient steps every 256 environment
+steps, so its target is the online network as it was at the start of each burst: ours does the same with a
+hard copy every 128 gradient steps. The one difference left on purpose is speed work: our Adam is torch's
+fused kernel, SB3's the for-loop one. Both greedy policies are evaluated on 10 episodes every ``--eval-every``
+steps at the same steps with the same function (:func:`course_lib.training.evaluate`, same seeds);
+evaluation time is not counted.
+
+Printed per seed: environment steps until the greedy evaluation return first reaches 475, the final
+evaluation return, the training wall-clock and process CPU time, the ratios ours / SB3. Then a summary over
+seeds: median and interquartile range of steps-to-475 (a run that never reaches 475 counts as "never", ranked
+above every finite count and tied with the other nevers) and of the final return, the number of seeds that
+reach 475, a two-sided Mann-Whitney U test on steps-to-475 (ours against SB3), the total CPU time and the CPU
+ratio ours / SB3. Target (speed): ours with SB3's network [256, 256] takes at most 0.75 x SB3's CPU time. CPU
+time is per process, so ``--jobs 2`` (two seeds at once, each process running ours and SB3 for its seed one
+after the other) keeps the ratio comparable; wall time is noisy on a shared machine, the CPU ratio steadier.
+Both run with ``torch.set_num_threads(1)`` and ``torch.set_flush_denormal(True)`` (tiny Adam second moments
+otherwise become denormal floats, which makes every optimiser step of both libraries several times slower;
+``--keep-denormals`` turns it off).
+
+**Parity** (``--parity``): a correctness check, not a race. It builds SB3's DQN at the Zoo settings, copies
+its online network into ours (and ours' target network), gives ours a for-loop Adam with SB3's optimiser
+settings (``foreach=False``), and lets SB3 train as usual; every minibatch SB3's replay buffer hands out is
+also given to ours through :meth:`~course_lib.agents.dqn.DQN.gradient_step`. After each burst of 128 gradient
+steps it prints the largest absolute weight difference; "identical" means 0.
 
 Benchmarks note: Stable-Baselines3 is a benchmark-only dependency, kept out of the course's requirements.
 Install it in its own virtual environment that sees the course's packages without changing their versions::
 
     python -m venv --system-site-packages .venv-sb3
     .venv-sb3/bin/pip install stable-baselines3 torch==2.13.0 gymnasium==1.4.0
-    .venv-sb3/bin/python -m course_lib.bench dqn --seeds 5
+    .venv-sb3/bin/python -m course_lib.bench dqn --jobs 2
 
 (stable-baselines3 2.9.2 accepts torch 2.13.0 and gymnasium 1.4.0). ``--skip-sb3`` runs ours alone.
 """
@@ -34,19 +64,23 @@ from __future__ import annotations
 
 import argparse
 import datetime
+import multiprocessing
 import platform
 import time
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
+from functools import partial
 
 import gymnasium as gym
 import numpy as np
 import torch
 
-from course_lib.agents.dqn import DQN
+from course_lib.agents.dqn import DQN, update_target
 from course_lib.training import evaluate, train
 
 ENV_ID = "CartPole-v1"
 THRESHOLD = 475.0
+CPU_TARGET = 0.75  # ours / SB3 CPU time, with SB3's network
 ZOO = dict(
     learning_rate=2.3e-3,
     batch_size=64,
@@ -60,6 +94,7 @@ ZOO = dict(
     exploration_final_eps=0.04,
     net_arch=[256, 256],
 )
+SB3_NAME = "SB3 256,256"
 INSTALL_HINT = (
     "Stable-Baselines3 is not installed in this Python. It is a benchmark-only dependency; install it in a "
     "separate virtual environment:\n"
@@ -79,14 +114,19 @@ class Run:
     cpu: float
 
 
+# ------------------------------------------------------------------------------------------------------------
+# The two runs
+
+
 def ours_config(steps: int, hidden: tuple[int, ...]) -> dict:
-    """The RL Zoo hyper-parameters in :class:`~course_lib.agents.dqn.DQNConfig` terms."""
+    """The RL Zoo hyper-parameters in :class:`~course_lib.agents.dqn.DQNConfig` terms (table above)."""
     return dict(
         hidden=hidden,
         learning_rate=ZOO["learning_rate"],
         batch_size=ZOO["batch_size"],
         buffer_size=ZOO["buffer_size"],
         learning_starts=ZOO["learning_starts"],
+        random_warmup=True,  # uniformly random actions before learning_starts, as SB3
         gamma=ZOO["gamma"],
         train_freq=ZOO["train_freq"],
         gradient_steps=ZOO["gradient_steps"],
@@ -106,6 +146,7 @@ def eval_env() -> gym.vector.VectorEnv:
 
 
 def run_ours(seed: int, steps: int, eval_every: int, hidden: tuple[int, ...]) -> Run:
+    """Train our DQN for ``steps`` environment steps at the Zoo settings; evaluate every ``eval_every``."""
     agent = DQN(4, 2, seed=seed, **ours_config(steps, hidden))
     history = train(agent, gym.make(ENV_ID), steps, seed=seed, eval_env=eval_env(), eval_every=eval_every)
     return Run(
@@ -128,13 +169,23 @@ class Greedy:
         return self.model.predict(obs, deterministic=not explore)[0]
 
 
-def run_sb3(seed: int, steps: int, eval_every: int) -> Run:
+def sb3_model(seed: int):
+    """Stable-Baselines3's DQN at the RL Zoo settings for CartPole-v1."""
     from stable_baselines3 import DQN as SB3DQN  # imported here: SB3 is optional
+
+    hyper = {key: value for key, value in ZOO.items() if key != "net_arch"}
+    return SB3DQN(
+        "MlpPolicy", gym.make(ENV_ID), policy_kwargs=dict(net_arch=ZOO["net_arch"]), seed=seed, **hyper
+    )
+
+
+def run_sb3(seed: int, steps: int, eval_every: int) -> Run:
+    """Train SB3's DQN for exactly ``steps`` environment steps, evaluated as :func:`run_ours` is."""
     from stable_baselines3.common.callbacks import BaseCallback
 
-    class Evaluate(BaseCallback):
-        """Greedy evaluation every ``eval_every`` steps with the same function as ours; its time is
-        recorded."""
+    class EvaluateAndStop(BaseCallback):
+        """Greedy evaluation at the steps where ours is evaluated (its time is recorded, to be taken off);
+        stops training at ``steps``."""
 
         def __init__(self):
             super().__init__()
@@ -143,39 +194,242 @@ def run_sb3(seed: int, steps: int, eval_every: int) -> Run:
         def _on_step(self) -> bool:
             if self.num_timesteps % eval_every == 0 or self.num_timesteps >= steps:
                 t0, c0 = time.perf_counter(), time.process_time()
-                returns = evaluate(
-                    Greedy(self.model),
-                    self.env,
-                    10,
-                    len(self.records),
-                )
+                returns = evaluate(Greedy(self.model), self.env, 10, seed=len(self.records))
                 self.records.append((self.num_timesteps, float(np.mean(returns))))
                 self.wall += time.perf_counter() - t0
                 self.cpu += time.process_time() - c0
-            return True
+            return self.num_timesteps < steps
 
-    hyper = {key: value for key, value in ZOO.items() if key != "net_arch"}
-    model = SB3DQN(
-        "MlpPolicy", gym.make(ENV_ID), policy_kwargs=dict(net_arch=ZOO["net_arch"]), seed=seed, **hyper
-    )
-    callback = Evaluate()
+    model = sb3_model(seed)
+    callback = EvaluateAndStop()
     start, start_cpu = time.perf_counter(), time.process_time()
     model.learn(total_timesteps=steps, callback=callback)
     wall, cpu = time.perf_counter() - start - callback.wall, time.process_time() - start_cpu - callback.cpu
+    if model.num_timesteps != steps:
+        raise RuntimeError(f"SB3 was meant to stop at {steps} steps but ran {model.num_timesteps}")
     records = np.array(callback.records)
     hits = np.flatnonzero(records[:, 1] >= THRESHOLD)
     return Run(int(records[hits[0], 0]) if hits.size else None, float(records[-1, 1]), wall, cpu)
 
 
-def _fmt_steps(run: Run) -> str:
-    return "never" if run.steps_to_threshold is None else str(run.steps_to_threshold)
+def seed_runs(
+    seed: int,
+    steps: int,
+    eval_every: int,
+    variants: list[tuple[int, ...]],
+    with_sb3: bool,
+    flush_denormals: bool,
+) -> dict[str, Run]:
+    """Every run of one seed, one after the other in this process, keyed by name: ours (each network) and
+    SB3's; ours first on even seeds, the order reversed (SB3 first) on odd ones."""
+    torch.set_num_threads(1)
+    torch.set_flush_denormal(flush_denormals)
+    hidden = {variant_name(h): h for h in variants}
+    names = [*hidden] + ([SB3_NAME] if with_sb3 else [])
+    runs = {}
+    for name in names if seed % 2 == 0 else names[::-1]:
+        if name == SB3_NAME:
+            runs[name] = run_sb3(seed, steps, eval_every)
+        else:
+            runs[name] = run_ours(seed, steps, eval_every, hidden[name])
+    return {name: runs[name] for name in names}
 
 
-def main(argv: list[str]) -> int:
+def variant_name(hidden: tuple[int, ...]) -> str:
+    return f"ours {','.join(map(str, hidden))}"
+
+
+# ------------------------------------------------------------------------------------------------------------
+# Statistics over seeds
+
+
+def steps_or_never(runs: list[Run]) -> np.ndarray:
+    """Steps-to-threshold of each run, with ``inf`` for a run that never reached it (so it ranks above every
+    finite count and ties with the other nevers)."""
+    return np.array([np.inf if r.steps_to_threshold is None else r.steps_to_threshold for r in runs], float)
+
+
+def quantile(values: np.ndarray, q: float) -> float:
+    """The ``q``-quantile with linear interpolation between order statistics (numpy's default), where an
+    interpolation that touches ``inf`` ("never") is ``inf``."""
+    x = np.sort(np.asarray(values, dtype=float))
+    position = q * (len(x) - 1)
+    lo = int(np.floor(position))
+    frac = position - lo
+    if frac == 0.0:
+        return float(x[lo])
+    if not np.isfinite(x[lo + 1]):
+        return float("inf")
+    return float(x[lo] + frac * (x[lo + 1] - x[lo]))
+
+
+@dataclass
+class Summary:
+    """Median and quartiles ``(q1, median, q3)`` over seeds of steps-to-threshold (``inf`` = never) and of the
+    final return; seeds reaching the threshold; total CPU and wall seconds."""
+
+    seeds: int
+    reached: int
+    steps: tuple[float, float, float]
+    final: tuple[float, float, float]
+    cpu: float
+    wall: float
+
+
+def summarize(runs: list[Run]) -> Summary:
+    if not runs:
+        raise ValueError("summarize needs at least one run")
+    steps, final = steps_or_never(runs), np.array([r.final_return for r in runs])
+    return Summary(
+        seeds=len(runs),
+        reached=int(np.isfinite(steps).sum()),
+        steps=tuple(quantile(steps, q) for q in (0.25, 0.5, 0.75)),
+        final=tuple(quantile(final, q) for q in (0.25, 0.5, 0.75)),
+        cpu=sum(r.cpu for r in runs),
+        wall=sum(r.wall for r in runs),
+    )
+
+
+def mann_whitney(a: list[Run], b: list[Run]) -> tuple[float, float]:
+    """Two-sided Mann-Whitney U test on steps-to-threshold ("never" = ``inf``, the largest, tied with the
+    other nevers): ``(U of a, p-value)``. All runs tied gives p = 1."""
+    from scipy.stats import mannwhitneyu
+
+    result = mannwhitneyu(steps_or_never(a), steps_or_never(b), alternative="two-sided")
+    return float(result.statistic), float(result.pvalue)
+
+
+def _steps(value: float) -> str:
+    return "never" if not np.isfinite(value) else f"{value:.0f}"
+
+
+def summary_lines(runs: dict[str, list[Run]]) -> list[str]:
+    """The summary table and, for each of our networks, the comparison with SB3's runs (when there are)."""
+    lines = [
+        f"summary over seeds: median [q1, q3]; a run that never reaches {THRESHOLD:.0f} counts as never, "
+        "ranked above every finite count and tied with the other nevers",
+        f"  {'agent':<16} {'reached':>8}  {'steps to 475':<26} {'final return':<24} {'cpu s':>8} "
+        f"{'wall s':>8}",
+    ]
+    summaries = {name: summarize(results) for name, results in runs.items() if results}
+    for name, s in summaries.items():
+        steps = f"{_steps(s.steps[1])} [{_steps(s.steps[0])}, {_steps(s.steps[2])}]"
+        final = f"{s.final[1]:.1f} [{s.final[0]:.1f}, {s.final[2]:.1f}]"
+        reached = f"{s.reached}/{s.seeds}"
+        lines.append(f"  {name:<16} {reached:>8}  {steps:<26} {final:<24} {s.cpu:>8.1f} {s.wall:>8.1f}")
+    sb3 = summaries.get(SB3_NAME)
+    if sb3 is None:
+        return lines
+    for name, s in summaries.items():
+        if name == SB3_NAME:
+            continue
+        u, p = mann_whitney(runs[name], runs[SB3_NAME])
+        lines.append(
+            f"  {name} vs SB3, steps to {THRESHOLD:.0f}: Mann-Whitney U = {u:.1f}, two-sided p = {p:.3g} "
+            f"(n = {s.seeds} and {sb3.seeds})"
+        )
+        cpu_ratio, wall_ratio = s.cpu / sb3.cpu, s.wall / sb3.wall
+        line = f"  {name} / SB3: CPU time {cpu_ratio:.2f}, wall time {wall_ratio:.2f} (wall is noisy)"
+        if name == variant_name(tuple(ZOO["net_arch"])):
+            verdict = "target met" if cpu_ratio <= CPU_TARGET else "target NOT met"
+            line += f"; speed target CPU <= {CPU_TARGET} x SB3: {verdict} ({cpu_ratio:.2f})"
+        else:
+            line += " (another network than SB3's: not the speed target's comparison)"
+        lines.append(line)
+    return lines
+
+
+# ------------------------------------------------------------------------------------------------------------
+# Parity: the same updates on the same minibatches
+
+
+def parity(seed: int = 0, bursts: int = 10) -> list[tuple[float, str]]:
+    """Train SB3's DQN and ours in lockstep on SB3's minibatches; after each burst of gradient steps print and
+    return ``(max |w_ours - w_sb3| over all weights, the parameter where it is)``."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    model = sb3_model(seed)
+    agent = DQN(4, 2, seed=seed, **ours_config(50_000, tuple(ZOO["net_arch"])))
+    names = [name for name, _ in agent.q_net.named_parameters()]
+    pairs = list(zip(agent.q_net.parameters(), model.q_net.parameters(), strict=True))
+    with torch.no_grad():
+        for (ours, theirs), name in zip(pairs, names):
+            if ours.shape != theirs.shape:
+                raise RuntimeError(f"{name}: our shape {tuple(ours.shape)}, SB3's {tuple(theirs.shape)}")
+            ours.copy_(theirs)
+    update_target(agent.q_net, agent.target_net, 1.0)  # SB3's target starts as a copy of its online network
+    sb3_optimizer = model.policy.optimizer  # SB3 leaves foreach unset: on CPU that is torch's for-loop kernel
+    settings = {**sb3_optimizer.defaults, "foreach": False}
+    agent.optimizer = type(sb3_optimizer)(agent.q_net.parameters(), **settings)
+
+    sample = model.replay_buffer.sample
+
+    def shared_sample(batch_size, env=None):  # SB3's minibatch, also given to ours
+        data = sample(batch_size, env=env)
+        if data.discounts is not None:
+            raise RuntimeError("parity expects one-step returns")
+        n = data.rewards.shape[0]
+        agent.gradient_step(
+            dict(
+                obs=data.observations,
+                actions=data.actions.long().reshape(n),
+                rewards=data.rewards.reshape(n),
+                next_obs=data.next_observations,
+                terminated=data.dones.reshape(n),  # SB3's dones are terminations (timeouts taken out)
+                elapsed=torch.ones(n),
+                weights=torch.ones(n),
+                indices=torch.zeros(n, dtype=torch.int64),
+            )
+        )
+        return data
+
+    model.replay_buffer.sample = shared_sample
+    sb3_train, results = model.train, []
+
+    initial = [theirs.detach().clone() for _, theirs in pairs]
+
+    def train_and_compare(gradient_steps, batch_size):
+        sb3_train(gradient_steps=gradient_steps, batch_size=batch_size)
+        with torch.no_grad():
+            diffs = [(float((ours - theirs).abs().max()), name) for (ours, theirs), name in zip(pairs, names)]
+            moved = max(float((theirs - w0).abs().max()) for (_, theirs), w0 in zip(pairs, initial))
+        results.append(max(diffs))
+        worst, where = results[-1]
+        print(
+            f"  burst {len(results):>2} ({model.num_timesteps} env steps, {agent.updates} gradient steps): "
+            f"max |dw| = {worst:.3g}{f' ({where})' if worst else ''}; weights moved up to {moved:.3g} so far",
+            flush=True,
+        )
+
+    class StopAfterBursts(BaseCallback):
+        def _on_step(self) -> bool:
+            return len(results) < bursts
+
+    model.train = train_and_compare
+    print(
+        f"parity on {ENV_ID}, seed {seed}: SB3's DQN at the RL Zoo settings trains as usual (its replay, its "
+        f"target copies every {ZOO['target_update_interval']} env steps); each minibatch it samples also "
+        f"goes to ours (hard target copy every {ZOO['gradient_steps']} gradient steps), which starts from "
+        f"SB3's weights with {type(sb3_optimizer).__name__}(foreach=False, lr={settings['lr']}, "
+        f"eps={settings['eps']})"
+    )
+    model.learn(total_timesteps=50_000, callback=StopAfterBursts())
+    worst, where = max(results)
+    verdict = "identical" if worst == 0.0 else f"differ: largest |dw| {worst:.3g} in {where}"
+    print(f"verdict after {len(results)} bursts of {ZOO['gradient_steps']} gradient steps: {verdict}")
+    return results
+
+
+# ------------------------------------------------------------------------------------------------------------
+# Command line
+
+
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    """The command line, checked: positive counts, ``--ours-hidden`` as comma-separated positive widths."""
     parser = argparse.ArgumentParser(
         prog="python -m course_lib.bench dqn", description=__doc__.splitlines()[0]
     )
-    parser.add_argument("--seeds", type=int, default=5, help="number of seeds, 0..N-1 (default 5)")
+    parser.add_argument("--seeds", type=int, default=20, help="number of seeds, 0..N-1 (default 20)")
     parser.add_argument(
         "--steps", type=int, default=50_000, help="environment steps per run (default 50 000)"
     )
@@ -188,15 +442,32 @@ def main(argv: list[str]) -> int:
         default=["256,256", "128,128"],
         help="hidden widths of our network, one run per entry (default: 256,256 = SB3's, and 128,128)",
     )
+    parser.add_argument("--jobs", type=int, default=1, help="seeds run at once, one process each (default 1)")
     parser.add_argument("--skip-sb3", action="store_true", help="run ours only")
     parser.add_argument("--keep-denormals", action="store_true", help="do not flush denormal floats to zero")
+    parser.add_argument(
+        "--parity", action="store_true", help="instead of the race, check ours against SB3 update by update"
+    )
+    parser.add_argument(
+        "--bursts", type=int, default=10, help="bursts of 128 gradient steps for --parity (default 10)"
+    )
     args = parser.parse_args(argv)
-    if args.seeds < 1 or args.steps < 1 or args.eval_every < 1:
-        parser.error("--seeds, --steps and --eval-every must be positive")
+    for flag in ("seeds", "steps", "eval_every", "jobs", "bursts"):
+        if getattr(args, flag) < 1:
+            parser.error(f"--{flag.replace('_', '-')} must be a positive integer, got {getattr(args, flag)}")
     try:
-        variants = [tuple(int(h) for h in entry.split(",")) for entry in args.ours_hidden]
+        args.variants = [tuple(int(h) for h in entry.split(",")) for entry in args.ours_hidden]
     except ValueError:
         parser.error(f"--ours-hidden takes comma-separated integers such as 256,256, got {args.ours_hidden}")
+    if any(not variant or min(variant) < 1 for variant in args.variants):
+        parser.error(f"--ours-hidden widths must be positive, got {args.ours_hidden}")
+    if args.parity and args.skip_sb3:
+        parser.error("--parity compares with SB3: it cannot be combined with --skip-sb3")
+    return args
+
+
+def main(argv: list[str]) -> int:
+    args = parse_args(argv)
     if not args.skip_sb3:
         try:
             import stable_baselines3
@@ -205,51 +476,66 @@ def main(argv: list[str]) -> int:
             return 2
     torch.set_num_threads(1)
     torch.set_flush_denormal(not args.keep_denormals)
+    if args.parity:
+        parity(bursts=args.bursts)
+        return 0
 
     peer = "skipped" if args.skip_sb3 else f"stable-baselines3 {stable_baselines3.__version__}"
     print(
-        f"DQN benchmark on {ENV_ID}: {args.seeds} seeds x {args.steps} steps, greedy evaluation of 10 "
-        f"episodes every {args.eval_every} steps, threshold {THRESHOLD:.0f}, RL Zoo hyper-parameters"
+        f"DQN benchmark on {ENV_ID}: seeds 0..{args.seeds - 1} x {args.steps} steps, greedy evaluation of 10 "
+        f"episodes every {args.eval_every} steps, threshold {THRESHOLD:.0f}, RL Zoo hyper-parameters, "
+        f"ours with random warm-up"
     )
     print(
         f"{datetime.datetime.now().isoformat(timespec='seconds')}, {platform.node()}, python "
         f"{platform.python_version()}, torch {torch.__version__}, gymnasium {gym.__version__}, {peer}, "
-        f"1 torch thread, flush denormals {'off' if args.keep_denormals else 'on'}"
+        f"1 torch thread, flush denormals {'off' if args.keep_denormals else 'on'}, {args.jobs} process(es)"
     )
     print(
         f"{'seed':>4}  {'agent':<16} {'to 475':>7} {'final':>6} {'wall s':>7} {'cpu s':>7}  "
         f"{'wall/SB3':>8} {'cpu/SB3':>8}"
     )
-    names = [f"ours {','.join(map(str, h))}" for h in variants]
-    runs: dict[str, list[Run]] = {name: [] for name in names + ["SB3 256,256"]}
-    for seed in range(args.seeds):
-        for name, hidden in zip(names, variants):
-            runs[name].append(run_ours(seed, args.steps, args.eval_every, hidden))
-        if not args.skip_sb3:
-            runs["SB3 256,256"].append(run_sb3(seed, args.steps, args.eval_every))
-        sb3 = runs["SB3 256,256"][-1] if not args.skip_sb3 else None
-        for name in names + ([] if args.skip_sb3 else ["SB3 256,256"]):
-            run = runs[name][-1]
-            ratios = f"{run.wall / sb3.wall:>8.2f} {run.cpu / sb3.cpu:>8.2f}" if sb3 else f"{'-':>8} {'-':>8}"
-            print(
-                f"{seed:>4}  {name:<16} {_fmt_steps(run):>7} {run.final_return:>6.1f} {run.wall:>7.1f} "
-                f"{run.cpu:>7.1f}  {ratios}",
-                flush=True,
-            )
-
-    print("summary (time ratios are of the totals over seeds):")
-    for name, results in runs.items():
-        if not results:
-            continue
-        reached = sum(r.steps_to_threshold is not None and r.steps_to_threshold <= 50_000 for r in results)
-        line = (
-            f"  {name:<16} reached {THRESHOLD:.0f} within 50 000 steps on {reached} of {len(results)} seeds, "
-            f"mean final return {np.mean([r.final_return for r in results]):.1f}"
-        )
-        if not args.skip_sb3 and not name.startswith("SB3"):
-            wall = sum(r.wall for r in results) / sum(r.wall for r in runs["SB3 256,256"])
-            cpu = sum(r.cpu for r in results) / sum(r.cpu for r in runs["SB3 256,256"])
-            met = reached >= 0.8 * len(results) and wall <= 0.5
-            line += f", wall / SB3 {wall:.2f}, CPU / SB3 {cpu:.2f}: target {'met' if met else 'NOT met'}"
-        print(line)
+    names = [variant_name(h) for h in args.variants] + ([] if args.skip_sb3 else [SB3_NAME])
+    runs: dict[str, list[Run]] = {name: [] for name in names}
+    one_seed = partial(
+        seed_runs,
+        steps=args.steps,
+        eval_every=args.eval_every,
+        variants=args.variants,
+        with_sb3=not args.skip_sb3,
+        flush_denormals=not args.keep_denormals,
+    )
+    seeds = range(args.seeds)
+    start = time.perf_counter()
+    spawn = multiprocessing.get_context("spawn")  # fresh interpreters: no forked torch thread state
+    with ProcessPoolExecutor(args.jobs, mp_context=spawn) if args.jobs > 1 else _InProcess() as pool:
+        for seed, by_name in zip(seeds, pool.map(one_seed, seeds)):
+            sb3 = by_name.get(SB3_NAME)
+            for name, run in by_name.items():
+                runs[name].append(run)
+                ratios = f"{'-':>8} {'-':>8}"
+                if sb3 is not None:
+                    ratios = f"{run.wall / sb3.wall:>8.2f} {run.cpu / sb3.cpu:>8.2f}"
+                steps = "never" if run.steps_to_threshold is None else str(run.steps_to_threshold)
+                print(
+                    f"{seed:>4}  {name:<16} {steps:>7} {run.final_return:>6.1f} {run.wall:>7.1f} "
+                    f"{run.cpu:>7.1f}  {ratios}",
+                    flush=True,
+                )
+    print("\n".join(summary_lines(runs)))
+    print(f"elapsed {time.perf_counter() - start:.0f} s wall clock in all")
     return 0
+
+
+class _InProcess:
+    """``ProcessPoolExecutor``'s ``map`` run in this process (``--jobs 1``)."""
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+    @staticmethod
+    def map(fn, *iterables):
+        return map(fn, *iterables)

@@ -1,6 +1,9 @@
-"""The course's figures: learning curves with confidence bands, and grid-world paths."""
+"""The course's figures: learning curves with confidence bands, grid-world values and paths, and slider panels
+that still read right when the notebook is opened without a kernel."""
 
 from __future__ import annotations
+
+from typing import Callable
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -9,14 +12,52 @@ from course_lib.metrics import mean_ci
 
 
 def curves_with_bands(ax: plt.Axes, curves: dict[str, np.ndarray], x: np.ndarray | None = None,
-                      confidence: float = 0.95) -> plt.Axes:
-    """Plot, for each label, the mean over runs (rows of the array) with a shaded confidence band."""
+                      confidence: float = 0.95, bounds: tuple[float | None, float | None] = (None, None),
+                      styles: dict[str, dict] | None = None) -> plt.Axes:
+    """Plot, for each label, the mean over runs (rows of the array) with a shaded confidence band.
+
+    The band is the Student-t interval of :func:`course_lib.metrics.mean_ci`, clipped to ``bounds``, the range the
+    measured quantity can take (e.g. ``(0, 500)`` for a CartPole return, ``(1, None)`` for steps per episode):
+    with few runs the t interval of a bounded quantity can poke out of its range, and a band below zero steps
+    would only mislead.
+
+    Args:
+        ax: the axes to draw on.
+        curves: label -> array (runs, points).
+        x: the x value of each point (default 0, 1, ...).
+        confidence: the interval's coverage (default 0.95).
+        bounds: (lowest, highest) possible value; None for no bound (default: none).
+        styles: label -> extra keyword arguments for that curve's ``ax.plot`` (markers, line style), e.g. to keep
+            a curve visible that lies exactly on top of another.
+    """
+    low, high = (-np.inf if bounds[0] is None else bounds[0]), (np.inf if bounds[1] is None else bounds[1])
     for name, runs in curves.items():
         mean, half = mean_ci(runs, confidence)
         xs = np.arange(len(mean)) if x is None else x
-        (line,) = ax.plot(xs, mean, label=name)
-        ax.fill_between(xs, mean - half, mean + half, color=line.get_color(), alpha=0.25, linewidth=0)
+        (line,) = ax.plot(xs, mean, label=name, **(styles or {}).get(name, {}))
+        ax.fill_between(xs, np.clip(mean - half, low, high), np.clip(mean + half, low, high),
+                        color=line.get_color(), alpha=0.25, linewidth=0)
     ax.legend()
+    return ax
+
+
+def grid_values(ax: plt.Axes, values: np.ndarray, shape: tuple[int, int], hidden: list[int] | None = None,
+                fmt: str = "{:.0f}", cmap: str = "viridis") -> plt.Axes:
+    """Draw one value per cell of a rows x cols grid (states numbered row-major) as a coloured map, each cell
+    labelled with its value; cells in ``hidden`` (e.g. a cliff the agent never stands on) are left blank."""
+    rows, cols = shape
+    grid = np.asarray(values, dtype=float).reshape(rows, cols).copy()
+    mask = np.zeros(rows * cols, dtype=bool)
+    mask[list(hidden or [])] = True
+    mask = mask.reshape(rows, cols)
+    image = ax.imshow(np.ma.masked_array(grid, mask), cmap=cmap)
+    for r in range(rows):
+        for c in range(cols):
+            if not mask[r, c]:
+                ax.text(c, r, fmt.format(grid[r, c]), ha="center", va="center", fontsize=8,
+                        color="white" if image.norm(grid[r, c]) < 0.5 else "black")
+    ax.set_xticks([])
+    ax.set_yticks([])
     return ax
 
 
@@ -103,3 +144,25 @@ def sum_tree(ax: plt.Axes, tree: np.ndarray, prefix: float | None = None) -> plt
     ax.set_ylim(-0.6, depth + 0.6)
     ax.axis("off")
     return ax
+
+
+def slider_panel(function: Callable, **controls):
+    """Show ``ipywidgets.interactive(function, **controls)``: sliders that redraw ``function``'s figure live.
+
+    The same as ``ipywidgets.interact``, except that the text a notebook stores next to the live widget (what a
+    viewer without a kernel shows: GitHub, a course website) is a sentence saying what the panel is, not the
+    widget's ``interactive(children=...)`` repr. Put a static figure drawn by the same function at a few fixed
+    settings under it, so the lesson reads completely without a kernel. Returns the panel.
+    """
+    import ipywidgets as widgets
+    from IPython.display import display
+
+    names = ", ".join(controls)
+
+    class SliderPanel(widgets.interactive):
+        def __repr__(self) -> str:
+            return f"[Slider panel ({names}): it moves in a running notebook; fixed settings are drawn below.]"
+
+    panel = SliderPanel(function, **controls)
+    display(panel)
+    return panel

@@ -4,9 +4,8 @@ Every experiment in the course has two sizes. The full size is what a lesson's t
 lets the test-suite (and an impatient learner) run every cell in seconds. Set the environment variable
 ``COURSE_QUICK=1`` to select quick sizes.
 
-A progress bar is for a person watching a live notebook. A notebook executed headless (``jupyter nbconvert
---execute``, the tests, the grader) is read later, where a bar would show only its first frame, so there
-:func:`progress` shows none and the cell prints its own one-line summary instead (see :func:`live`).
+:func:`progress` is the course's progress bar: it moves in a live notebook and, once done, leaves a one-line summary
+that still reads right in a notebook saved after a headless run (where a widget bar would show only its first frame).
 
 Importing this module also gives a headless machine a private ``XDG_RUNTIME_DIR`` when none is set, so that
 pygame-drawn environments (``render_mode="rgb_array"``) do not print SDL's complaint about it into a notebook.
@@ -55,37 +54,54 @@ def label(title: str) -> str:
     return f"{title} (quick run)" if is_quick() else title
 
 
-PROGRESS_ENV_VAR = "COURSE_PROGRESS"
-_SERVER_SESSION_VAR = "JPY_SESSION_NAME"  # set by jupyter_server for every kernel it starts for a notebook
+class _NotebookLine:
+    """A file for tqdm that shows the bar as one notebook output, rewritten in place as the bar moves.
 
-
-def live() -> bool:
-    """True when a person is probably watching this kernel: progress bars are then worth drawing.
-
-    ``COURSE_PROGRESS=1`` or ``0`` decides outright. Otherwise it is True when a Jupyter server started the kernel
-    for a notebook (JupyterLab, Notebook 7: they set ``JPY_SESSION_NAME``), and False in a headless run
-    (``jupyter nbconvert --execute``, nbval, the batch grader) and in plain Python.
+    The output is a plain ``display_data`` with a display id: a live notebook redraws it, and a headless run
+    (nbconvert, nbclient) applies every update to the stored output too, so the saved notebook keeps the bar's
+    last state (100 %, with the elapsed time) rather than its first frame.
     """
-    value = os.environ.get(PROGRESS_ENV_VAR, "").strip().lower()
-    if value in _TRUE:
-        return True
-    if value in _FALSE - {""}:
+
+    encoding = "utf-8"
+
+    def __init__(self) -> None:
+        from IPython.display import display
+
+        self.line = ""
+        self.handle = display({"text/plain": ""}, raw=True, display_id=True)
+
+    def write(self, text: str) -> int:
+        last = text.split("\r")[-1].strip("\n")
+        if last.strip():
+            self.line = last.rstrip()
+        return len(text)
+
+    def flush(self) -> None:
+        self.handle.update({"text/plain": self.line}, raw=True)
+
+
+def _in_notebook_kernel() -> bool:
+    try:
+        from IPython import get_ipython
+    except ImportError:
         return False
-    if value:
-        raise ValueError(f"{PROGRESS_ENV_VAR} must be 1 or 0 (or true/false), got {value!r}")
-    return bool(os.environ.get(_SERVER_SESSION_VAR))
+    shell = get_ipython()
+    return shell is not None and hasattr(shell, "kernel")
 
 
 def progress(iterable: Iterable[T] | None = None, **options):
-    """A ``tqdm.auto`` progress bar over ``iterable`` that is drawn only when :func:`live` and removed when done.
+    """A tqdm progress bar over ``iterable`` that also reads right in a saved notebook.
 
-    ``options`` go to tqdm (``desc=``, ``total=``, ...). In a headless run the bar is disabled and leaves no
-    output, so the cell should print a one-line summary of what ran (as every lesson cell that uses it does).
+    In a notebook kernel the bar is one text output that is rewritten in place; when the loop ends it stays as a
+    one-line summary (``desc: 100%|##########| 50/50 [00:12<00:00, 4.0it/s]``), also in a notebook executed
+    headless (``jupyter nbconvert --execute``), where a widget bar would be stored as its first, empty frame.
+    Elsewhere it is an ordinary tqdm bar on stderr. ``options`` go to ``tqdm`` (``desc=``, ``total=``, ...).
     """
-    from tqdm.auto import tqdm
+    from tqdm import tqdm
 
-    options.setdefault("leave", False)
-    options.setdefault("disable", not live())
+    if _in_notebook_kernel() and "file" not in options:
+        options["file"] = _NotebookLine()
+        options.setdefault("mininterval", 0.5)
     return tqdm(iterable, **options)
 
 

@@ -52,6 +52,17 @@ class Batch:
     def __len__(self) -> int:
         return int(self.indices.shape[0])
 
+    def as_tensors(self) -> dict:
+        """The batch as torch tensors sharing memory with the arrays, keyed ``obs``, ``actions``, ``rewards``,
+        ``next_obs``, ``terminated``, ``truncated``, ``elapsed``, ``indices``, ``weights`` (what the agents'
+        learning steps read)."""
+        import torch  # here, so that the replay memories themselves need only numpy
+
+        return {name: torch.from_numpy(getattr(self, name)) for name in _BATCH_FIELDS}
+
+
+_BATCH_FIELDS = ("obs", "actions", "rewards", "next_obs", "terminated", "truncated", "elapsed", "indices", "weights")
+
 
 class ReplayBuffer:
     """Uniform experience replay on a numpy ring buffer (Mnih et al. 2015).

@@ -41,7 +41,9 @@ def discounted_return(
     return float(np.sum(gamma**exponents * rewards))
 
 
-def discounted_cumsum(values: Sequence[float] | np.ndarray, discounts: float | Sequence[float] | np.ndarray) -> np.ndarray:
+def discounted_cumsum(
+    values: Sequence[float] | np.ndarray, discounts: float | Sequence[float] | np.ndarray
+) -> np.ndarray:
     """Every discounted tail sum of ``values``, computed backwards:
 
     .. math:: y_{T-1} = x_{T-1}, \\qquad y_t = x_t + d_t \\, y_{t+1},

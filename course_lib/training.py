@@ -123,6 +123,15 @@ class History:
         return int(self.eval_steps[hits[0]]) if hits.size else None
 
 
+def obs_batch(obs: np.ndarray, obs_dim: int) -> np.ndarray:
+    """``obs`` (one observation ``(obs_dim,)`` or a batch ``(B, obs_dim)``) as a float32 batch ``(B, obs_dim)``,
+    the shape every agent's ``act`` works on; a clear error for any other shape."""
+    obs = np.asarray(obs, dtype=np.float32)
+    if obs.shape[-1:] != (obs_dim,) or obs.ndim > 2:
+        raise ValueError(f"expected observations of shape ({obs_dim},) or (B, {obs_dim}), got {obs.shape}")
+    return obs.reshape(-1, obs_dim)
+
+
 def as_vector_env(env: gym.Env | VectorEnv) -> VectorEnv:
     """``env`` itself if it is a vector environment, else a one-copy :class:`SyncVectorEnv` around it that resets
     in the step an episode ends (the final observation is then in ``info["final_obs"]``)."""
@@ -165,7 +174,9 @@ def train(
     if eval_env is not None and eval_every <= 0:
         raise ValueError(f"eval_every must be positive when an eval_env is given, got {eval_every}")
     if not getattr(agent, "batched", False):
-        raise TypeError(f"train needs an agent whose act takes a batch (batched = True); got {type(agent).__name__}")
+        raise TypeError(
+            f"train needs an agent whose act takes a batch (batched = True); got {type(agent).__name__}"
+        )
     vec = as_vector_env(env)
     next_step_reset = _resets_next_step(vec)
     n = vec.num_envs
@@ -235,7 +246,9 @@ def train(
     )
 
 
-def evaluate(policy: Policy, env: gym.Env | VectorEnv, episodes: int = 10, seed: int | None = None) -> np.ndarray:
+def evaluate(
+    policy: Policy, env: gym.Env | VectorEnv, episodes: int = 10, seed: int | None = None
+) -> np.ndarray:
     """Undiscounted returns of ``episodes`` episodes of ``policy.act(obs)`` (greedy: ``explore=False``).
 
     A vector environment with ``m`` copies runs ``ceil(episodes / m)`` episodes in each copy, in parallel; the
@@ -278,7 +291,9 @@ def _resets_next_step(vec: VectorEnv) -> bool:
     return vec.metadata.get("autoreset_mode", AutoresetMode.NEXT_STEP) == AutoresetMode.NEXT_STEP
 
 
-def _final_observations(next_obs: np.ndarray, done: np.ndarray, info: dict, next_step_reset: bool) -> np.ndarray:
+def _final_observations(
+    next_obs: np.ndarray, done: np.ndarray, info: dict, next_step_reset: bool
+) -> np.ndarray:
     """The observations each step led to: with same-step autoreset a finished copy's ``next_obs`` is already the
     next episode's first one, and the final one is in ``info["final_obs"]``."""
     if next_step_reset or not done.any():
@@ -312,4 +327,14 @@ def _progress_bar(total: int, enabled: bool):
     return tqdm(total=total, disable=not enabled, unit="step", leave=False)
 
 
-__all__ = ["ELAPSED_KEY", "Agent", "History", "Policy", "Transition", "as_vector_env", "evaluate", "train"]
+__all__ = [
+    "ELAPSED_KEY",
+    "Agent",
+    "History",
+    "Policy",
+    "Transition",
+    "as_vector_env",
+    "evaluate",
+    "obs_batch",
+    "train",
+]

@@ -86,20 +86,33 @@ def test_log_probability_and_entropy_match_torch_distributions():
     torch.testing.assert_close(gaussian_entropy(log_std), normal.entropy()[0].sum())
 
 
-@pytest.mark.parametrize("advantage, ratio, flows", [
-    (1.0, 1.5, False),   # A > 0 and rho beyond 1 + eps: clipped, no gradient
-    (1.0, 0.5, True),    # A > 0, rho below 1 - eps: min picks the unclipped term, the gradient pushes rho up
-    (-1.0, 0.5, False),  # A < 0 and rho below 1 - eps: clipped
-    (-1.0, 1.5, True),   # A < 0, rho above 1 + eps: unclipped, pushes rho down
-    (1.0, 1.1, True),    # inside the range: always a gradient
-])
-def test_clipped_loss_gradient_vanishes_only_outside_the_range_on_the_advantages_side(advantage, ratio, flows):
+@pytest.mark.parametrize(
+    "advantage, ratio, flows",
+    [
+        (1.0, 1.5, False),  # A > 0 and rho beyond 1 + eps: clipped, no gradient
+        (
+            1.0,
+            0.5,
+            True,
+        ),  # A > 0, rho below 1 - eps: min picks the unclipped term, the gradient pushes rho up
+        (-1.0, 0.5, False),  # A < 0 and rho below 1 - eps: clipped
+        (-1.0, 1.5, True),  # A < 0, rho above 1 + eps: unclipped, pushes rho down
+        (1.0, 1.1, True),  # inside the range: always a gradient
+    ],
+)
+def test_clipped_loss_gradient_vanishes_only_outside_the_range_on_the_advantages_side(
+    advantage, ratio, flows
+):
     log_prob = torch.tensor([np.log(ratio)], requires_grad=True)
-    loss, outside = clipped_surrogate_loss(log_prob, torch.zeros(1), torch.tensor([advantage]), clip_range=0.2)
+    loss, outside = clipped_surrogate_loss(
+        log_prob, torch.zeros(1), torch.tensor([advantage]), clip_range=0.2
+    )
     loss.backward()
     assert (log_prob.grad.abs().item() > 0) == flows
     assert outside.item() == (abs(ratio - 1) > 0.2)
-    unclipped, _ = clipped_surrogate_loss(torch.tensor([np.log(ratio)]), torch.zeros(1), torch.tensor([advantage]), None)
+    unclipped, _ = clipped_surrogate_loss(
+        torch.tensor([np.log(ratio)]), torch.zeros(1), torch.tensor([advantage]), None
+    )
     assert unclipped.item() == pytest.approx(-ratio * advantage)
     assert approx_kl(torch.zeros(3), torch.zeros(3)).item() == 0.0
 
@@ -131,8 +144,17 @@ def test_clear_errors():
     with pytest.raises(ValueError, match="SAME_STEP"):
         train(agent, SyncVectorEnv([Drift], autoreset_mode=AutoresetMode.NEXT_STEP), 10)
     with pytest.raises(RuntimeError, match="act"):
-        agent.observe(Transition(np.zeros((1, 1)), np.zeros((1, 1)), np.zeros(1), np.zeros((1, 1)),
-                                 np.zeros(1, bool), np.zeros(1, bool), np.ones(1)))
+        agent.observe(
+            Transition(
+                np.zeros((1, 1)),
+                np.zeros((1, 1)),
+                np.zeros(1),
+                np.zeros((1, 1)),
+                np.zeros(1, bool),
+                np.zeros(1, bool),
+                np.ones(1),
+            )
+        )
     with pytest.raises(ValueError, match="shape"):
         agent.act(np.zeros(3))
     with pytest.raises(TypeError, match="unknown"):
@@ -152,8 +174,17 @@ def test_observation_normalizer_tracks_mean_and_variance():
 
 
 def test_ppo_learns_a_one_step_target_task_and_its_policy_runs_from_a_checkpoint(tmp_path):
-    agent = PPO(1, [-2.0], [2.0], n_steps=256, batch_size=64, n_epochs=10, learning_rate=3e-3, seed=0,
-                normalize_obs=True)
+    agent = PPO(
+        1,
+        [-2.0],
+        [2.0],
+        n_steps=256,
+        batch_size=64,
+        n_epochs=10,
+        learning_rate=3e-3,
+        seed=0,
+        normalize_obs=True,
+    )
     before = evaluate(agent, Target(), episodes=50, seed=1).mean()
     history = train(agent, Target(), 6000, seed=0)
     after = evaluate(agent, Target(), episodes=50, seed=1).mean()

@@ -59,8 +59,9 @@ def test_changed_parameters_or_a_damaged_file_rerun_that_run(tmp_path):
     grid.run_grid(square, {"a": {"x": 2}, "b": {"x": 3}}, tmp_path, progress=False)
     (tmp_path / "b.json").write_text("{not json")
     rerun = []
-    results = grid.run_grid(lambda x: rerun.append(x) or square(x), {"a": {"x": 5}, "b": {"x": 3}}, tmp_path,
-                            progress=False)
+    results = grid.run_grid(
+        lambda x: rerun.append(x) or square(x), {"a": {"x": 5}, "b": {"x": 3}}, tmp_path, progress=False
+    )
     assert rerun == [5, 3] and results == {"a": {"square": 25}, "b": {"square": 9}}
 
 

@@ -53,7 +53,8 @@ from torch import nn
 from course_lib.nets import QNetwork
 from course_lib.replay import Batch, NStepAggregator, PrioritizedReplayBuffer, ReplayBuffer
 from course_lib.schedules import exponential_schedule, linear_schedule
-from course_lib.training import Transition
+from course_lib.checkpoints import load_checkpoint, save_checkpoint
+from course_lib.training import Transition, obs_batch
 
 CHECKPOINT_FORMAT = "course_lib.dqn/1"
 
@@ -334,7 +335,7 @@ class DQN:
 
     def q_values(self, obs: np.ndarray) -> np.ndarray:
         """``Q(s, .)`` of the online network for observations ``(B, obs_dim)``: shape ``(B, n_actions)``."""
-        obs = self._as_obs_batch(obs)
+        obs = obs_batch(obs, self.obs_dim)
         with torch.inference_mode():
             return self.q_net(torch.from_numpy(obs)).numpy()
 
@@ -352,7 +353,7 @@ class DQN:
     def epsilon_greedy(self, obs: np.ndarray, epsilon: float) -> np.ndarray | int:
         """With probability ``epsilon`` a uniformly random action, otherwise ``argmax_a Q(s, a)``."""
         single = np.ndim(obs) == 1
-        batch = self._as_obs_batch(obs)
+        batch = obs_batch(obs, self.obs_dim)
         if epsilon <= 0.0:  # greedy: no random draw, so evaluating never disturbs the exploration stream
             greedy = self.q_values(batch).argmax(axis=1)
             return int(greedy[0]) if single else greedy
@@ -362,21 +363,13 @@ class DQN:
             actions = np.where(explore, actions, self.q_values(batch).argmax(axis=1))
         return int(actions[0]) if single else actions
 
-    def _as_obs_batch(self, obs: np.ndarray) -> np.ndarray:
-        obs = np.asarray(obs, dtype=np.float32)
-        if obs.shape[-1:] != (self.obs_dim,) or obs.ndim > 2:
-            raise ValueError(
-                f"expected observations of shape ({self.obs_dim},) or (B, {self.obs_dim}), got {obs.shape}"
-            )
-        return obs.reshape(-1, self.obs_dim)
-
     # -- learning --------------------------------------------------------------------------------------------
 
     def observe(self, transition: Transition) -> None:
         """Store one step of ``B`` environments (a :class:`~course_lib.training.Transition`; a single
         transition may omit the leading axis) in the replay memory, through the n-step aggregator when
         ``n_step > 1``, and count the learning phases that fall due (run them with :meth:`update`)."""
-        obs, next_obs = self._as_obs_batch(transition.obs), self._as_obs_batch(transition.next_obs)
+        obs, next_obs = obs_batch(transition.obs, self.obs_dim), obs_batch(transition.next_obs, self.obs_dim)
         k, valid = obs.shape[0], transition.valid
         action, reward, terminated, truncated = (
             np.asarray(x).reshape(k)
@@ -401,7 +394,9 @@ class DQN:
         self.env_steps += k if valid is None else int(np.count_nonzero(valid))
         cfg = self.config
         if self.env_steps >= cfg.learning_starts and len(self.buffer) > 0:
-            self._due += self.env_steps // cfg.train_freq - max(before, cfg.learning_starts - 1) // cfg.train_freq
+            self._due += (
+                self.env_steps // cfg.train_freq - max(before, cfg.learning_starts - 1) // cfg.train_freq
+            )
 
     def update(self) -> dict[str, float] | None:
         """Run the learning phases that are due (``gradient_steps`` gradient steps each); returns
@@ -422,18 +417,18 @@ class DQN:
         """A uniform or prioritised sample of the memory, or the fresh transitions when there is no replay."""
         cfg = self.config
         if not cfg.replay:
-            return _to_torch(self.buffer.latest(min(self._fresh, len(self.buffer))))
+            return self.buffer.latest(min(self._fresh, len(self.buffer))).as_tensors()
         if cfg.prioritized:
             beta = linear_schedule(self.env_steps, cfg.per_beta_start, 1.0, cfg.per_beta_steps)
-            return _to_torch(self.buffer.sample(cfg.batch_size, beta))
-        return _to_torch(self.buffer.sample(cfg.batch_size))
+            return self.buffer.sample(cfg.batch_size, beta).as_tensors()
+        return self.buffer.sample(cfg.batch_size).as_tensors()
 
     def targets(self, batch: Batch | dict[str, torch.Tensor]) -> torch.Tensor:
         """The TD targets ``y`` of a batch (a :class:`~course_lib.replay.Batch` or its tensors), bootstrapped
         from the target network (from the online network when there is none). Call it under
         ``torch.no_grad()``."""
         if isinstance(batch, Batch):
-            batch = _to_torch(batch)
+            batch = batch.as_tensors()
         # gamma^k, with k = 1 for one step, n for an n-step transition, the duration of an SMDP's macro-action
         discount = self.config.gamma ** batch["elapsed"]
         bootstrap_net = self.target_net if self.target_net is not None else self.q_net
@@ -449,11 +444,13 @@ class DQN:
         due; returns the loss."""
         cfg = self.config
         if isinstance(batch, Batch):
-            batch = _to_torch(batch)
+            batch = batch.as_tensors()
         with torch.no_grad():
             y = self.targets(batch)
         weights = batch["weights"] if cfg.prioritized else None  # importance-sampling correction
-        loss, td_error = td_loss(self.q_net(batch["obs"]), batch["actions"], y, weights, huber=cfg.loss == "huber")
+        loss, td_error = td_loss(
+            self.q_net(batch["obs"]), batch["actions"], y, weights, huber=cfg.loss == "huber"
+        )
         self.optimizer.zero_grad()
         loss.backward()
         if cfg.max_grad_norm is not None:
@@ -491,24 +488,22 @@ class DQN:
 
     def save(self, path: str | Path) -> None:
         """Write the networks, the optimiser state, the configuration and the counters to ``path``."""
-        torch.save(
-            {
-                "format": CHECKPOINT_FORMAT,
-                "obs_dim": self.obs_dim,
-                "n_actions": self.n_actions,
-                "config": asdict(self.config),
-                "q_net": self.q_net.state_dict(),
-                "target_net": None if self.target_net is None else self.target_net.state_dict(),
-                "optimizer": self.optimizer.state_dict(),
-                "env_steps": self.env_steps,
-                "updates": self.updates,
-            },
+        save_checkpoint(
             path,
+            CHECKPOINT_FORMAT,
+            obs_dim=self.obs_dim,
+            n_actions=self.n_actions,
+            config=asdict(self.config),
+            q_net=self.q_net.state_dict(),
+            target_net=None if self.target_net is None else self.target_net.state_dict(),
+            optimizer=self.optimizer.state_dict(),
+            env_steps=self.env_steps,
+            updates=self.updates,
         )
 
     def load(self, path: str | Path) -> None:
         """Load a checkpoint written by :meth:`save` into this agent; the network shapes must match."""
-        state = _read_checkpoint(path)
+        state = load_checkpoint(path, CHECKPOINT_FORMAT)
         saved = DQNConfig(**state["config"])
         mine = (self.obs_dim, self.n_actions, self.config.hidden, self.config.dueling)
         theirs = (state["obs_dim"], state["n_actions"], saved.hidden, saved.dueling)
@@ -527,33 +522,10 @@ class DQN:
     @classmethod
     def from_checkpoint(cls, path: str | Path, seed: int = 0) -> "DQN":
         """A new agent with the configuration and weights stored in ``path``."""
-        state = _read_checkpoint(path)
+        state = load_checkpoint(path, CHECKPOINT_FORMAT)
         agent = cls(state["obs_dim"], state["n_actions"], DQNConfig(**state["config"]), seed=seed)
         agent.load(path)
         return agent
-
-
-def _read_checkpoint(path: str | Path) -> dict:
-    state = torch.load(path, weights_only=True)
-    if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
-        found = state.get("format") if isinstance(state, dict) else type(state).__name__
-        raise ValueError(
-            f"{path} is not a DQN checkpoint (expected format {CHECKPOINT_FORMAT!r}, found {found!r})"
-        )
-    return state
-
-
-def _to_torch(batch: Batch) -> dict[str, torch.Tensor]:
-    return {
-        "obs": torch.from_numpy(batch.obs),
-        "actions": torch.from_numpy(batch.actions),
-        "rewards": torch.from_numpy(batch.rewards),
-        "next_obs": torch.from_numpy(batch.next_obs),
-        "terminated": torch.from_numpy(batch.terminated),
-        "elapsed": torch.from_numpy(batch.elapsed),
-        "weights": torch.from_numpy(batch.weights),
-        "indices": torch.from_numpy(batch.indices),
-    }
 
 
 __all__ = ["DQN", "DQNConfig", "double_td_target", "td_loss", "td_target", "update_target"]

@@ -45,7 +45,8 @@ from torch import nn
 
 from course_lib.nets import mlp
 from course_lib.returns import discounted_cumsum
-from course_lib.training import Transition
+from course_lib.checkpoints import load_checkpoint, save_checkpoint
+from course_lib.training import Transition, obs_batch
 
 CHECKPOINT_FORMAT = "course_lib.ppo/1"
 LOG_2PI = math.log(2.0 * math.pi)
@@ -178,7 +179,9 @@ class ObservationNormalizer(nn.Module):
         n, batch_mean, batch_var = batch.shape[0], batch.mean(dim=0), batch.var(dim=0, unbiased=False)
         delta, total = batch_mean - self.mean, self.count + n
         self.mean += delta * n / total
-        self.var.copy_((self.var * self.count + batch_var * n + delta.pow(2) * self.count * n / total) / total)
+        self.var.copy_(
+            (self.var * self.count + batch_var * n + delta.pow(2) * self.count * n / total) / total
+        )
         self.count.copy_(total)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
@@ -206,7 +209,10 @@ class GaussianPolicy(nn.Module):
         normalize_obs: bool = False,
     ):
         super().__init__()
-        low, high = np.asarray(action_low, np.float32).reshape(-1), np.asarray(action_high, np.float32).reshape(-1)
+        low, high = (
+            np.asarray(action_low, np.float32).reshape(-1),
+            np.asarray(action_high, np.float32).reshape(-1),
+        )
         if low.shape != high.shape or not np.all(low < high):
             raise ValueError(f"need action_low < action_high elementwise, got {low} and {high}")
         self.obs_dim = int(obs_dim)
@@ -225,32 +231,35 @@ class GaussianPolicy(nn.Module):
         """``(mu(s), log sigma)`` for a batch of (normalised) observations."""
         return self.mean_net(features), self.log_std
 
-    def as_obs_batch(self, obs: np.ndarray) -> np.ndarray:
-        """``obs`` as a float32 batch ``(B, obs_dim)``; a clear error for any other shape."""
-        obs = np.asarray(obs, dtype=np.float32)
-        if obs.shape[-1:] != (self.obs_dim,) or obs.ndim > 2:
-            raise ValueError(f"expected observations of shape ({self.obs_dim},) or (B, {self.obs_dim}), got {obs.shape}")
-        return obs.reshape(-1, self.obs_dim)
-
     def clip(self, actions: torch.Tensor) -> torch.Tensor:
         return torch.max(torch.min(actions, self.action_high), self.action_low)
 
-    def act(self, obs: np.ndarray, explore: bool = False, generator: torch.Generator | None = None) -> np.ndarray:
+    def act(
+        self, obs: np.ndarray, explore: bool = False, generator: torch.Generator | None = None
+    ) -> np.ndarray:
         """The mean action (``explore=False``) or a sample, clipped to the bounds; one observation or a batch."""
         single = np.ndim(obs) == 1
         with torch.no_grad():
-            mean, log_std = self.distribution(self.features(torch.from_numpy(self.as_obs_batch(obs))))
-            actions = mean + torch.exp(log_std) * torch.randn(mean.shape, generator=generator) if explore else mean
+            mean, log_std = self.distribution(self.features(torch.from_numpy(obs_batch(obs, self.obs_dim))))
+            actions = (
+                mean + torch.exp(log_std) * torch.randn(mean.shape, generator=generator) if explore else mean
+            )
             out = self.clip(actions).numpy()
         return out[0] if single else out
 
     @classmethod
     def from_checkpoint(cls, path: str | Path) -> "GaussianPolicy":
         """The policy stored in a :meth:`PPO.save` checkpoint, without the value function or the optimiser."""
-        state = _read_checkpoint(path)
+        state = load_checkpoint(path, CHECKPOINT_FORMAT)
         cfg = PPOConfig(**state["config"])
-        policy = cls(state["obs_dim"], state["action_low"], state["action_high"], cfg.hidden, cfg.log_std_init,
-                     cfg.normalize_obs)
+        policy = cls(
+            state["obs_dim"],
+            state["action_low"],
+            state["action_high"],
+            cfg.hidden,
+            cfg.log_std_init,
+            cfg.normalize_obs,
+        )
         policy.load_state_dict(state["policy"])
         return policy
 
@@ -283,7 +292,10 @@ class RolloutBuffer:
         t = self.size
         self.obs[t], self.actions[t], self.log_probs[t], self.values[t] = obs, actions, log_probs, values
         self.rewards[t], self.terminated[t], self.truncated[t], self.bootstrap[t] = (
-            rewards, terminated, truncated, bootstrap
+            rewards,
+            terminated,
+            truncated,
+            bootstrap,
         )
         self.size += 1
 
@@ -366,8 +378,15 @@ class PPO:
 
     batched = True
 
-    def __init__(self, obs_dim: int, action_low, action_high, config: PPOConfig | None = None, seed: int = 0,
-                 **overrides):
+    def __init__(
+        self,
+        obs_dim: int,
+        action_low,
+        action_high,
+        config: PPOConfig | None = None,
+        seed: int = 0,
+        **overrides,
+    ):
         unknown = set(overrides) - {f.name for f in fields(PPOConfig)}
         if unknown:
             raise TypeError(f"unknown PPOConfig fields: {sorted(unknown)}")
@@ -377,13 +396,15 @@ class PPO:
         self.generator = torch.Generator().manual_seed(seed)
         with torch.random.fork_rng(devices=[]):  # seeded initialisation that leaves torch's global RNG alone
             torch.manual_seed(seed)
-            self.policy = GaussianPolicy(obs_dim, action_low, action_high, cfg.hidden, cfg.log_std_init,
-                                         cfg.normalize_obs)
+            self.policy = GaussianPolicy(
+                obs_dim, action_low, action_high, cfg.hidden, cfg.log_std_init, cfg.normalize_obs
+            )
             self.value_net = mlp([obs_dim, *cfg.hidden, 1], activation=nn.Tanh)
             _orthogonal_init(self.value_net, output_gain=1.0)
         self.action_dim = len(self.policy.action_low)
-        self.optimizer = torch.optim.Adam([*self.policy.parameters(), *self.value_net.parameters()],
-                                          lr=cfg.learning_rate, eps=1e-5)
+        self.optimizer = torch.optim.Adam(
+            [*self.policy.parameters(), *self.value_net.parameters()], lr=cfg.learning_rate, eps=1e-5
+        )
         self.buffer: RolloutBuffer | None = None
         self.env_steps, self.updates = 0, 0
         self._sampled: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
@@ -396,7 +417,7 @@ class PPO:
         unclipped value, log-probability and ``V(s)`` are remembered for :meth:`observe`."""
         if not explore:
             return self.policy.act(obs)
-        batch = self.policy.as_obs_batch(obs)
+        batch = obs_batch(obs, self.obs_dim)
         if self.policy.normalizer is not None:
             self.policy.normalizer.update(batch)
         with torch.no_grad():
@@ -412,7 +433,7 @@ class PPO:
     def values(self, obs: np.ndarray) -> np.ndarray:
         """``V(s)`` for a batch of raw observations (normalised as the policy does)."""
         with torch.no_grad():
-            features = self.policy.features(torch.from_numpy(self.policy.as_obs_batch(obs)))
+            features = self.policy.features(torch.from_numpy(obs_batch(obs, self.obs_dim)))
             return self.value_net(features).squeeze(-1).numpy().astype(np.float64)
 
     # -- learning --------------------------------------------------------------------------------------------
@@ -434,13 +455,21 @@ class PPO:
             self.buffer = RolloutBuffer(self.config.n_steps, k, self.obs_dim, self.action_dim)
         truncated = np.asarray(transition.truncated, bool).reshape(k)
         terminated = np.asarray(transition.terminated, bool).reshape(k)
-        next_obs = self.policy.as_obs_batch(transition.next_obs)
+        next_obs = obs_batch(transition.next_obs, self.obs_dim)
         bootstrap = np.zeros(k)
         cut = truncated & ~terminated
         if cut.any():
             bootstrap[cut] = self.values(next_obs[cut])
-        self.buffer.add(features, sample, log_prob, values, np.asarray(transition.reward, np.float64).reshape(k),
-                        terminated, truncated, bootstrap)
+        self.buffer.add(
+            features,
+            sample,
+            log_prob,
+            values,
+            np.asarray(transition.reward, np.float64).reshape(k),
+            terminated,
+            truncated,
+            bootstrap,
+        )
         self._last_next_obs = next_obs
         self.env_steps += k
 
@@ -468,8 +497,12 @@ class PPO:
         for _ in range(cfg.n_epochs):
             epochs += 1
             order = self.rng.permutation(n)
-            log = [self._minibatch_step({key: value[order[start : start + cfg.batch_size]] for key, value in data.items()})
-                   for start in range(0, n, cfg.batch_size)]
+            log = [
+                self._minibatch_step(
+                    {key: value[order[start : start + cfg.batch_size]] for key, value in data.items()}
+                )
+                for start in range(0, n, cfg.batch_size)
+            ]
             stats = {key: float(np.mean([entry[key] for entry in log])) for key in log[0]}
             if cfg.target_kl is not None and stats["approx_kl"] > 1.5 * cfg.target_kl:
                 break
@@ -486,46 +519,58 @@ class PPO:
         advantages = batch["advantages"]
         if cfg.normalize_advantages and len(advantages) > 1:
             advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
-        policy_loss, clip_fraction = clipped_surrogate_loss(log_prob, batch["old_log_probs"], advantages, cfg.clip_range)
+        policy_loss, clip_fraction = clipped_surrogate_loss(
+            log_prob, batch["old_log_probs"], advantages, cfg.clip_range
+        )
         critic_loss = value_loss(self.value_net(batch["features"]).squeeze(-1), batch["returns"])
         entropy = gaussian_entropy(log_std)
         loss = policy_loss + cfg.value_coef * critic_loss - cfg.entropy_coef * entropy
         self.optimizer.zero_grad()
         loss.backward()
         if cfg.max_grad_norm is not None:
-            nn.utils.clip_grad_norm_([*self.policy.parameters(), *self.value_net.parameters()], cfg.max_grad_norm)
+            nn.utils.clip_grad_norm_(
+                [*self.policy.parameters(), *self.value_net.parameters()], cfg.max_grad_norm
+            )
         self.optimizer.step()
         with torch.no_grad():
             kl = approx_kl(log_prob, batch["old_log_probs"])
-        return {"policy_loss": policy_loss.item(), "value_loss": critic_loss.item(), "entropy": entropy.item(),
-                "clip_fraction": clip_fraction.item(), "approx_kl": kl.item()}
+        return {
+            "policy_loss": policy_loss.item(),
+            "value_loss": critic_loss.item(),
+            "entropy": entropy.item(),
+            "clip_fraction": clip_fraction.item(),
+            "approx_kl": kl.item(),
+        }
 
     # -- checkpoints -----------------------------------------------------------------------------------------
 
     def save(self, path: str | Path) -> None:
         """Write the policy, the value function, the optimiser state, the configuration and the counters."""
-        torch.save(
-            {
-                "format": CHECKPOINT_FORMAT,
-                "obs_dim": self.obs_dim,
-                "action_low": self.policy.action_low.tolist(),
-                "action_high": self.policy.action_high.tolist(),
-                "config": asdict(self.config),
-                "policy": self.policy.state_dict(),
-                "value_net": self.value_net.state_dict(),
-                "optimizer": self.optimizer.state_dict(),
-                "env_steps": self.env_steps,
-                "updates": self.updates,
-            },
+        save_checkpoint(
             path,
+            CHECKPOINT_FORMAT,
+            obs_dim=self.obs_dim,
+            action_low=self.policy.action_low.tolist(),
+            action_high=self.policy.action_high.tolist(),
+            config=asdict(self.config),
+            policy=self.policy.state_dict(),
+            value_net=self.value_net.state_dict(),
+            optimizer=self.optimizer.state_dict(),
+            env_steps=self.env_steps,
+            updates=self.updates,
         )
 
     @classmethod
     def from_checkpoint(cls, path: str | Path, seed: int = 0) -> "PPO":
         """A new agent with the configuration, weights and optimiser state stored in ``path``."""
-        state = _read_checkpoint(path)
-        agent = cls(state["obs_dim"], state["action_low"], state["action_high"], PPOConfig(**state["config"]),
-                    seed=seed)
+        state = load_checkpoint(path, CHECKPOINT_FORMAT)
+        agent = cls(
+            state["obs_dim"],
+            state["action_low"],
+            state["action_high"],
+            PPOConfig(**state["config"]),
+            seed=seed,
+        )
         agent.policy.load_state_dict(state["policy"])
         agent.value_net.load_state_dict(state["value_net"])
         agent.optimizer.load_state_dict(state["optimizer"])
@@ -540,14 +585,6 @@ def _orthogonal_init(net: nn.Sequential, output_gain: float) -> None:
     for i, layer in enumerate(linears):
         nn.init.orthogonal_(layer.weight, gain=output_gain if i == len(linears) - 1 else math.sqrt(2.0))
         nn.init.zeros_(layer.bias)
-
-
-def _read_checkpoint(path: str | Path) -> dict:
-    state = torch.load(path, weights_only=True)
-    if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
-        found = state.get("format") if isinstance(state, dict) else type(state).__name__
-        raise ValueError(f"{path} is not a PPO checkpoint (expected format {CHECKPOINT_FORMAT!r}, found {found!r})")
-    return state
 
 
 __all__ = [

@@ -60,15 +60,23 @@ def run_grid(
         raise ValueError(f"cpus must be at least 1, got {cpus}")
     names = {key: cache_name(key) for key in runs}
     if len(set(names.values())) != len(names):
-        raise ValueError("two run keys give the same cache file name; make the keys differ in letters or digits")
-    files = {key: None if cache_dir is None else Path(cache_dir) / f"{name}.json" for key, name in names.items()}
+        raise ValueError(
+            "two run keys give the same cache file name; make the keys differ in letters or digits"
+        )
+    files = {
+        key: None if cache_dir is None else Path(cache_dir) / f"{name}.json" for key, name in names.items()
+    }
     if cache_dir is not None:
         Path(cache_dir).mkdir(parents=True, exist_ok=True)
     params = {key: _json_round_trip(value) for key, value in runs.items()}
     results = {key: cached for key in runs if (cached := _read_cache(files[key], params[key])) is not None}
     todo = [key for key in runs if key not in results]
     bar = _progress_bar(len(runs), len(results), progress)
-    finished = _execute_local(task, todo, params) if backend == "local" else _execute_ray(task, todo, params, cpus, address)
+    finished = (
+        _execute_local(task, todo, params)
+        if backend == "local"
+        else _execute_ray(task, todo, params, cpus, address)
+    )
     for key, result, timing in finished:
         if files[key] is not None:
             _write_cache(files[key], key, params[key], result, timing)
@@ -91,7 +99,10 @@ def timings(runs: dict[str, dict], cache_dir: str | Path) -> dict[str, dict]:
 
 def timing_summary(cache_dir: str | Path) -> str:
     """One line on every cached run in ``cache_dir``: how many, their summed wall and CPU time, their hosts."""
-    records = [json.loads(path.read_text(encoding="utf-8"))["timing"] for path in sorted(Path(cache_dir).glob("*.json"))]
+    records = [
+        json.loads(path.read_text(encoding="utf-8"))["timing"]
+        for path in sorted(Path(cache_dir).glob("*.json"))
+    ]
     if not records:
         return "no cached runs"
     wall = sum(r["wall"] for r in records)

@@ -56,8 +56,15 @@ def run_one(seed: int, steps: int, config: dict) -> dict:
     torch.set_num_threads(1)
     env = gym.make(ENV_ID)
     agent = PPO(1, env.action_space.low, env.action_space.high, seed=seed, **config)
-    history = train(agent, env, steps, seed=seed, eval_env=gym.make(ENV_ID), eval_every=EVAL_EVERY,
-                    eval_episodes=EVAL_EPISODES)
+    history = train(
+        agent,
+        env,
+        steps,
+        seed=seed,
+        eval_env=gym.make(ENV_ID),
+        eval_every=EVAL_EVERY,
+        eval_episodes=EVAL_EPISODES,
+    )
     buffer = io.BytesIO()
     torch.save(agent.policy.state_dict(), buffer)
     return {
@@ -73,7 +80,9 @@ def run_one(seed: int, steps: int, config: dict) -> dict:
 
 
 def runs(seeds: int = SEEDS, steps: int = STEPS, **overrides) -> dict[str, dict]:
-    return {f"seed={seed}": dict(seed=seed, steps=steps, config={**CONFIG, **overrides}) for seed in range(seeds)}
+    return {
+        f"seed={seed}": dict(seed=seed, steps=steps, config={**CONFIG, **overrides}) for seed in range(seeds)
+    }
 
 
 def make(out_dir: Path, **options) -> dict:
@@ -83,16 +92,27 @@ def make(out_dir: Path, **options) -> dict:
     cache_dir = options.pop("cache_dir", None) or out_dir / "runs"
     grid_runs = runs()
     finished = grid.run_grid(run_one, grid_runs, cache_dir, **options)
-    results = {"env_id": ENV_ID, "steps": STEPS, "seeds": list(range(SEEDS)), "eval_every": EVAL_EVERY,
-               "eval_episodes": EVAL_EPISODES, "config": CONFIG, "runs": {}}
+    results = {
+        "env_id": ENV_ID,
+        "steps": STEPS,
+        "seeds": list(range(SEEDS)),
+        "eval_every": EVAL_EVERY,
+        "eval_episodes": EVAL_EPISODES,
+        "config": CONFIG,
+        "runs": {},
+    }
     for key, run in finished.items():
         run = dict(run)
         state = base64.b64decode(run.pop("policy_state"))
         (out_dir / f"policy_{key.replace('=', '')}.pt").write_bytes(state)
         results["runs"][key] = run
     (out_dir / "walkspeed.json").write_text(json.dumps(results, indent=1), encoding="utf-8")
-    return {"seeds": f"0..{SEEDS - 1}", "steps per run": STEPS, "environment": ENV_ID,
-            "runs": grid.timing_summary(cache_dir)}
+    return {
+        "seeds": f"0..{SEEDS - 1}",
+        "steps per run": STEPS,
+        "environment": ENV_ID,
+        "runs": grid.timing_summary(cache_dir),
+    }
 
 
 def results_file() -> Path:
@@ -117,4 +137,15 @@ def greedy_returns(policy, episodes: int, seed: int) -> np.ndarray:
     return evaluate(policy, gym.make(ENV_ID), episodes, seed=seed)
 
 
-__all__ = ["CONFIG", "SEEDS", "STEPS", "load", "load_policy", "make", "results_file", "run_one", "runs", "speed_trace"]
+__all__ = [
+    "CONFIG",
+    "SEEDS",
+    "STEPS",
+    "load",
+    "load_policy",
+    "make",
+    "results_file",
+    "run_one",
+    "runs",
+    "speed_trace",
+]

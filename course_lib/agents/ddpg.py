@@ -1,0 +1,421 @@
+"""Deep Deterministic Policy Gradient (Lillicrap et al. 2016, "Continuous control with deep reinforcement
+learning"), as in Algorithm 5 and Table A.2 of the humanoid control thesis (master's thesis "Deep reinforcement
+learning for humanoid robot control", 003 in the course's references).
+
+The whole algorithm, read top to bottom:
+
+1. act with the deterministic actor plus exploration noise, ``a_t = mu(s_t | theta^mu) + N_t``, clipped to the
+   bounds (:meth:`DDPG.act`; Ornstein-Uhlenbeck, Gaussian or no noise from :mod:`course_lib.noise`);
+2. store the transition in the replay memory (uniform, or proportional prioritised on a sum tree);
+3. once ``critic_learning_starts`` steps are stored, every step: draw a minibatch and move the critic towards
+
+   .. math:: y_i = r_i + \\gamma^{k_i} (1 - \\text{terminated}_i) \\, Q'(s'_i, \\mu'(s'_i)), \\qquad
+             L_Q = \\frac{1}{N} \\sum_i w_i (y_i - Q(s_i, a_i))^2 + \\lambda_{L2} \\overline{W_Q^2}
+
+   (:func:`critic_target`, :func:`critic_loss`); a terminal state is grounded (value 0), a time-limit truncation
+   still bootstraps;
+4. once ``actor_learning_starts`` steps are stored, move the actor up the critic on the same minibatch,
+   :math:`\\nabla_{\\theta^\\mu} J \\approx \\frac1N \\sum_i w_i \\nabla_a Q(s_i, a)|_{a = \\mu(s_i)}
+   \\nabla_{\\theta^\\mu} \\mu(s_i)` (:func:`actor_loss`: the loss ``-mean_i w_i Q(s_i, mu(s_i))`` has this gradient);
+5. soft-update both target networks, ``theta' <- tau theta + (1 - tau) theta'``
+   (:func:`course_lib.agents.dqn.update_target` with ``tau``).
+
+``w_i`` are the prioritised-replay importance weights (all 1 with uniform replay); the actor uses the same batch
+and weights as the critic, as in the thesis.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+import torch
+from torch import nn
+
+from course_lib.agents.dqn import update_target
+from course_lib.nets import mlp
+from course_lib.noise import GaussianNoise, OrnsteinUhlenbeckNoise
+from course_lib.replay import PrioritizedReplayBuffer, ReplayBuffer
+from course_lib.schedules import linear_schedule
+from course_lib.checkpoints import load_checkpoint, save_checkpoint
+from course_lib.training import Transition, obs_batch
+
+CHECKPOINT_FORMAT = "course_lib.ddpg/1"
+
+
+# ------------------------------------------------------------------------------------------------------------
+# The equations, as functions
+
+
+def critic_target(
+    rewards: torch.Tensor, next_q: torch.Tensor, terminated: torch.Tensor, gamma: float | torch.Tensor
+) -> torch.Tensor:
+    """The critic's regression target :math:`y = r + \\gamma (1 - \\text{terminated}) Q'(s', \\mu'(s'))`.
+
+    Args:
+        rewards: shape ``(B,)``.
+        next_q: ``Q'(s', mu'(s'))`` from the target critic and target actor, shape ``(B,)``.
+        terminated: 1 where ``s'`` is terminal (a truncation is not), shape ``(B,)``.
+        gamma: the discount, or per-transition discounts ``gamma ** elapsed`` of shape ``(B,)``.
+    """
+    return rewards + gamma * (1.0 - terminated.to(rewards.dtype)) * next_q
+
+
+def critic_loss(q: torch.Tensor, targets: torch.Tensor, weights: torch.Tensor | None = None) -> torch.Tensor:
+    """The (importance-weighted) squared TD error :math:`\\frac1N \\sum_i w_i (y_i - Q(s_i, a_i))^2`."""
+    squared = (targets - q).pow(2)
+    return squared.mean() if weights is None else (weights * squared).mean()
+
+
+def actor_loss(q_of_actor: torch.Tensor, weights: torch.Tensor | None = None) -> torch.Tensor:
+    """``-mean_i w_i Q(s_i, mu(s_i))``: descending it moves the actor along the deterministic policy gradient
+    :math:`\\nabla_a Q(s, a)|_{a = \\mu(s)} \\nabla_\\theta \\mu(s)` (Silver et al. 2014)."""
+    return -(q_of_actor.mean() if weights is None else (weights * q_of_actor).mean())
+
+
+def l2_penalty(net: nn.Module) -> torch.Tensor:
+    """The mean squared weight of ``net``'s weight matrices (biases excluded), :math:`\\frac1n \\sum_j w_j^2`.
+
+    Times ``critic_l2`` it is the critic's regularisation of the thesis' Table A.2, whose value 1e-2 "is divided
+    between [the] critic's parameters": the course reads that as one coefficient spread over the ``n`` weights,
+    rather than Lillicrap et al.'s weight decay of 1e-2 on each weight, which at the thesis' reward scale (a few
+    hundredths per step) would outweigh the TD error.
+    """
+    weights = [layer.weight for layer in net.modules() if isinstance(layer, nn.Linear)]
+    return sum(w.pow(2).sum() for w in weights) / sum(w.numel() for w in weights)
+
+
+# ------------------------------------------------------------------------------------------------------------
+# The networks
+
+
+class Actor(nn.Module):
+    """``mu(s)``: an MLP with ReLU hidden units and a tanh output scaled to the action bounds,
+    ``a = low + (tanh(x) + 1) (high - low) / 2``."""
+
+    def __init__(
+        self,
+        obs_dim: int,
+        action_low: Sequence[float],
+        action_high: Sequence[float],
+        hidden: Sequence[int] = (50, 50),
+    ):
+        super().__init__()
+        low, high = (
+            np.asarray(action_low, np.float32).reshape(-1),
+            np.asarray(action_high, np.float32).reshape(-1),
+        )
+        if (
+            low.shape != high.shape
+            or not np.all(low < high)
+            or not np.all(np.isfinite(low) & np.isfinite(high))
+        ):
+            raise ValueError(f"need finite action bounds with low < high, got {low} and {high}")
+        self.obs_dim = int(obs_dim)
+        self.register_buffer("low", torch.from_numpy(low))
+        self.register_buffer("high", torch.from_numpy(high))
+        self.net = mlp([obs_dim, *hidden, len(low)], output_activation=nn.Tanh)
+        _small_last_layer(self.net)
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return self.low + (self.net(obs) + 1.0) * (self.high - self.low) / 2.0
+
+
+class Critic(nn.Module):
+    """``Q(s, a)``: an MLP with ReLU hidden units on the concatenated observation and action, output ``(B,)``."""
+
+    def __init__(self, obs_dim: int, action_dim: int, hidden: Sequence[int] = (100, 100)):
+        super().__init__()
+        self.net = mlp([obs_dim + action_dim, *hidden, 1])
+        _small_last_layer(self.net)
+
+    def forward(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        return self.net(torch.cat([obs, actions], dim=-1)).squeeze(-1)
+
+
+# ------------------------------------------------------------------------------------------------------------
+# The agent
+
+
+@dataclass
+class DDPGConfig:
+    """Hyper-parameters of :class:`DDPG`; defaults from the thesis' Table A.2 (actor 50-50 and critic 100-100
+    from its Figure 5.7).
+
+    Args:
+        actor_hidden, critic_hidden: hidden widths (``(50, 50)``, ``(100, 100)``); ``()`` is a linear network.
+        actor_lr, critic_lr: step sizes beta = 1e-4 and alpha = 1e-3.
+        optimizer: ``"adam"`` (default) or ``"sgd"`` (plain stochastic gradient descent, for the thesis' comparison).
+        gamma: discount (0.99); tau: soft-update rate of both target networks (1e-3).
+        critic_l2: weight of the critic's L2 penalty (1e-2; the thesis' "critic regularization").
+        batch_size: 64; buffer_size: 1e6.
+        critic_learning_starts, actor_learning_starts: steps before each network starts learning (1e4 and 3e4).
+        prioritized: proportional prioritised replay (default False) with ``per_alpha`` 0.6, ``per_beta_start`` 0.4
+            annealed to 1 over ``per_beta_steps`` (1e6) steps and ``per_eps`` 1e-6.
+        noise: ``"ou"`` (default), ``"gaussian"`` or ``"none"``; ``noise_sigma`` 0.2, ``noise_theta`` 0.15 (OU),
+            ``noise_dt`` 0.01 (OU; the environment's step in seconds), in units of the action.
+    """
+
+    actor_hidden: tuple[int, ...] = (50, 50)
+    critic_hidden: tuple[int, ...] = (100, 100)
+    actor_lr: float = 1e-4
+    critic_lr: float = 1e-3
+    optimizer: str = "adam"
+    gamma: float = 0.99
+    tau: float = 1e-3
+    critic_l2: float = 1e-2
+    batch_size: int = 64
+    buffer_size: int = 1_000_000
+    critic_learning_starts: int = 10_000
+    actor_learning_starts: int = 30_000
+    prioritized: bool = False
+    per_alpha: float = 0.6
+    per_beta_start: float = 0.4
+    per_beta_steps: int = 1_000_000
+    per_eps: float = 1e-6
+    noise: str = "ou"
+    noise_sigma: float = 0.2
+    noise_theta: float = 0.15
+    noise_dt: float = 0.01
+
+    def __post_init__(self) -> None:
+        self.actor_hidden = tuple(int(h) for h in self.actor_hidden)
+        self.critic_hidden = tuple(int(h) for h in self.critic_hidden)
+        for name, allowed in (("optimizer", ("adam", "sgd")), ("noise", ("ou", "gaussian", "none"))):
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"{name} must be one of {allowed}, got {getattr(self, name)!r}")
+        for name in ("actor_lr", "critic_lr", "batch_size", "buffer_size", "per_beta_steps"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
+        if not 0.0 <= self.gamma <= 1.0 or not 0.0 < self.tau <= 1.0 or self.critic_l2 < 0:
+            raise ValueError(
+                f"need gamma in [0, 1], tau in (0, 1] and critic_l2 >= 0; got {self.gamma}, "
+                f"{self.tau}, {self.critic_l2}"
+            )
+
+
+class DDPG:
+    """DDPG with the options of :class:`DDPGConfig`, for flat observations and a continuous (Box) action.
+
+    An :class:`~course_lib.training.Agent`: train it with :func:`course_lib.training.train` (one gradient step of
+    each network per environment step once its learning has started), or drive it by hand.
+
+    Args:
+        obs_dim: length of the observation vector.
+        action_low, action_high: the action bounds (the environment's ``action_space.low`` and ``.high``).
+        config: a :class:`DDPGConfig`; keyword ``overrides`` replace single fields of it.
+        seed: seeds the initialisation, the noise and the replay sampling (no global random state is used).
+    """
+
+    batched = True
+
+    def __init__(
+        self,
+        obs_dim: int,
+        action_low,
+        action_high,
+        config: DDPGConfig | None = None,
+        seed: int = 0,
+        **overrides,
+    ):
+        unknown = set(overrides) - {f.name for f in fields(DDPGConfig)}
+        if unknown:
+            raise TypeError(f"unknown DDPGConfig fields: {sorted(unknown)}")
+        self.config = cfg = DDPGConfig(**{**(asdict(config) if config else {}), **overrides})
+        self.obs_dim, self.seed = int(obs_dim), int(seed)
+        self.rng = np.random.default_rng(seed)
+        with torch.random.fork_rng(devices=[]):  # seeded initialisation that leaves torch's global RNG alone
+            torch.manual_seed(seed)
+            self.actor = Actor(obs_dim, action_low, action_high, cfg.actor_hidden)
+            self.critic = Critic(obs_dim, len(self.actor.low), cfg.critic_hidden)
+        self.action_dim = len(self.actor.low)
+        self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
+        self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
+        make = torch.optim.Adam if cfg.optimizer == "adam" else torch.optim.SGD
+        self.actor_optimizer = make(self.actor.parameters(), lr=cfg.actor_lr)
+        self.critic_optimizer = make(self.critic.parameters(), lr=cfg.critic_lr)
+        buffer_kwargs = dict(
+            obs_shape=(self.obs_dim,), action_shape=(self.action_dim,), action_dtype=np.float32, seed=self.rng
+        )
+        if cfg.prioritized:
+            self.buffer: ReplayBuffer = PrioritizedReplayBuffer(
+                cfg.buffer_size, alpha=cfg.per_alpha, eps=cfg.per_eps, **buffer_kwargs
+            )
+        else:
+            self.buffer = ReplayBuffer(cfg.buffer_size, **buffer_kwargs)
+        self.noise: OrnsteinUhlenbeckNoise | GaussianNoise | None = None
+        self.env_steps, self.critic_updates, self.actor_updates = 0, 0, 0
+        self._due = 0
+
+    # -- acting ----------------------------------------------------------------------------------------------
+
+    def act(self, obs: np.ndarray, explore: bool = False) -> np.ndarray:
+        """``mu(s)``, plus the exploration noise when ``explore=True``, clipped to the bounds; one observation or
+        a batch ``(B, obs_dim)`` (one noise process per row)."""
+        single = np.ndim(obs) == 1
+        batch = obs_batch(obs, self.obs_dim)
+        with torch.no_grad():
+            actions = self.actor(torch.from_numpy(batch)).numpy()
+        if explore and self.config.noise != "none":
+            actions = np.clip(
+                actions + self._noise(batch.shape[0]).sample(),
+                self.actor.low.numpy(),
+                self.actor.high.numpy(),
+            ).astype(np.float32)
+        return actions[0] if single else actions
+
+    def q_values(self, obs: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """The critic's ``Q(s, a)`` for a batch (the diagnostic of a critic that diverges)."""
+        with torch.no_grad():
+            return self.critic(
+                torch.from_numpy(obs_batch(obs, self.obs_dim)),
+                torch.as_tensor(np.asarray(actions, np.float32)).reshape(-1, self.action_dim),
+            ).numpy()
+
+    def _noise(self, rows: int) -> OrnsteinUhlenbeckNoise | GaussianNoise:
+        cfg = self.config
+        if self.noise is None or self.noise.shape[0] != rows:
+            if cfg.noise == "ou":
+                self.noise = OrnsteinUhlenbeckNoise(
+                    self.action_dim, rows, cfg.noise_theta, cfg.noise_sigma, dt=cfg.noise_dt, seed=self.rng
+                )
+            else:
+                self.noise = GaussianNoise(self.action_dim, rows, cfg.noise_sigma, seed=self.rng)
+        return self.noise
+
+    # -- learning --------------------------------------------------------------------------------------------
+
+    def observe(self, transition: Transition) -> None:
+        """Store one step of ``B`` environments in the replay memory and restart the noise of the rows whose
+        episode ended."""
+        obs, next_obs = obs_batch(transition.obs, self.obs_dim), obs_batch(transition.next_obs, self.obs_dim)
+        k = obs.shape[0]
+        rows = np.ones(k, bool) if transition.valid is None else np.asarray(transition.valid, bool)
+        action = np.asarray(transition.action, np.float32).reshape(k, self.action_dim)
+        reward, terminated, truncated = (
+            np.asarray(x).reshape(k) for x in (transition.reward, transition.terminated, transition.truncated)
+        )
+        elapsed = np.broadcast_to(np.asarray(transition.elapsed, np.float32), (k,))
+        if rows.any():
+            self.buffer.add(
+                obs[rows],
+                action[rows],
+                reward[rows],
+                next_obs[rows],
+                terminated[rows],
+                truncated[rows],
+                elapsed[rows],
+            )
+        if self.noise is not None and self.noise.shape[0] == k:
+            self.noise.reset(rows & (terminated | truncated))
+        before = self.env_steps
+        self.env_steps += int(rows.sum())
+        self._due += max(0, self.env_steps - max(before, self.config.critic_learning_starts - 1))
+
+    def update(self) -> dict[str, float] | None:
+        """One critic step (and, once the actor's learning has started, one actor step) per environment step
+        since the last call; returns their mean losses, or None before the critic starts learning."""
+        due, self._due = self._due, 0
+        if due <= 0:
+            return None
+        stats = [self.learn() for _ in range(due)]
+        return {key: float(np.mean([s[key] for s in stats if key in s])) for key in stats[-1]}
+
+    def learn(self) -> dict[str, float]:
+        """One minibatch: a critic step, an actor step once ``actor_learning_starts`` is reached, soft updates."""
+        cfg = self.config
+        if cfg.prioritized:
+            beta = linear_schedule(self.env_steps, cfg.per_beta_start, 1.0, cfg.per_beta_steps)
+            batch = self.buffer.sample(cfg.batch_size, beta)
+        else:
+            batch = self.buffer.sample(cfg.batch_size)
+        data = batch.as_tensors()
+        weights = data["weights"] if cfg.prioritized else None
+        stats = self.critic_step(data, weights)
+        if self.env_steps >= cfg.actor_learning_starts:
+            stats["actor_loss"] = self.actor_step(data, weights)
+        update_target(self.critic, self.critic_target, cfg.tau)
+        update_target(self.actor, self.actor_target, cfg.tau)
+        return stats
+
+    def critic_step(self, data: dict[str, torch.Tensor], weights: torch.Tensor | None) -> dict[str, float]:
+        """One gradient step of the critic towards :func:`critic_target`; updates the priorities under PER."""
+        cfg = self.config
+        with torch.no_grad():
+            next_q = self.critic_target(data["next_obs"], self.actor_target(data["next_obs"]))
+            y = critic_target(data["rewards"], next_q, data["terminated"], cfg.gamma ** data["elapsed"])
+        q = self.critic(data["obs"], data["actions"])
+        loss = critic_loss(q, y, weights) + cfg.critic_l2 * l2_penalty(self.critic)
+        self.critic_optimizer.zero_grad()
+        loss.backward()
+        self.critic_optimizer.step()
+        self.critic_updates += 1
+        if cfg.prioritized:
+            self.buffer.update_priorities(data["indices"].numpy(), (y - q).detach().numpy())
+        return {"critic_loss": loss.item(), "q_mean": q.mean().item()}
+
+    def actor_step(self, data: dict[str, torch.Tensor], weights: torch.Tensor | None) -> float:
+        """One gradient step of the actor along the critic's action gradient (:func:`actor_loss`)."""
+        loss = actor_loss(self.critic(data["obs"], self.actor(data["obs"])), weights)
+        self.actor_optimizer.zero_grad()
+        loss.backward()  # also fills the critic's gradients, which its next step zeroes before use
+        self.actor_optimizer.step()
+        self.actor_updates += 1
+        return loss.item()
+
+    # -- checkpoints -----------------------------------------------------------------------------------------
+
+    def save(self, path: str | Path) -> None:
+        """Write the four networks, both optimisers, the configuration and the counters to ``path``."""
+        save_checkpoint(
+            path,
+            CHECKPOINT_FORMAT,
+            obs_dim=self.obs_dim,
+            action_low=self.actor.low.tolist(),
+            action_high=self.actor.high.tolist(),
+            config=asdict(self.config),
+            counters=[self.env_steps, self.critic_updates, self.actor_updates],
+            **{name: getattr(self, name).state_dict() for name in _STATE},
+        )
+
+    @classmethod
+    def from_checkpoint(cls, path: str | Path, seed: int = 0) -> "DDPG":
+        """A new agent with everything :meth:`save` wrote (the replay memory is not saved)."""
+        state = load_checkpoint(path, CHECKPOINT_FORMAT)
+        agent = cls(
+            state["obs_dim"],
+            state["action_low"],
+            state["action_high"],
+            DDPGConfig(**state["config"]),
+            seed=seed,
+        )
+        for name in _STATE:
+            getattr(agent, name).load_state_dict(state[name])
+        agent.env_steps, agent.critic_updates, agent.actor_updates = (int(c) for c in state["counters"])
+        return agent
+
+
+_STATE = ("actor", "critic", "actor_target", "critic_target", "actor_optimizer", "critic_optimizer")
+
+
+def _small_last_layer(net: nn.Sequential) -> None:
+    """The last layer's weights and biases drawn from U(-3e-3, 3e-3), so the first outputs are near zero (Lillicrap
+    et al. 2016)."""
+    last = [layer for layer in net if isinstance(layer, nn.Linear)][-1]
+    nn.init.uniform_(last.weight, -3e-3, 3e-3)
+    nn.init.uniform_(last.bias, -3e-3, 3e-3)
+
+
+__all__ = [
+    "Actor",
+    "Critic",
+    "DDPG",
+    "DDPGConfig",
+    "actor_loss",
+    "critic_loss",
+    "critic_target",
+    "l2_penalty",
+]

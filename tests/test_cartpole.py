@@ -1,0 +1,69 @@
+"""The pybullet cart-pole: gymnasium's checker, determinism, the reward (upright at rest earns more than hanging),
+the early end with its -0.1, truncation after 2000 steps, the swing-up start, rendering and bad input."""
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import course_lib  # noqa: F401  (registers the environments)
+from course_lib.envs.cartpole import CartPoleEnv
+
+
+def test_check_env_and_determinism():
+    env = CartPoleEnv(task="balance")
+    check_env(env, skip_render_check=True)
+    first = [env.reset(seed=3)[0]] + [env.step(np.array([0.3], np.float32))[0] for _ in range(20)]
+    second = [env.reset(seed=3)[0]] + [env.step(np.array([0.3], np.float32))[0] for _ in range(20)]
+    np.testing.assert_array_equal(first, second)
+
+
+def test_upright_at_rest_earns_more_than_hanging():
+    env = CartPoleEnv(task="balance")
+    env.reset(seed=0)
+    env.client.resetJointState(env.body, 0, 0.0, 0.0)
+    env.client.resetJointState(env.body, 1, 0.0, 0.0)  # exactly upright, at rest: it stays for a step
+    _, upright, *_ = env.step(np.zeros(1, np.float32))
+    hanging_env = CartPoleEnv(task="swing_up")
+    hanging_env.reset(seed=0)
+    hanging_env.client.resetJointState(hanging_env.body, 0, 0.0, 0.0)
+    hanging_env.client.resetJointState(hanging_env.body, 1, math.pi, 0.0)
+    _, hanging, *_ = hanging_env.step(np.zeros(1, np.float32))
+    assert upright == pytest.approx(0.01 * math.pi, abs=1e-4) and hanging == pytest.approx(0.0, abs=1e-4)
+    _, pushing, *_ = hanging_env.step(np.ones(1, np.float32))
+    assert pushing < hanging  # the action costs 0.1 |a| dt
+
+
+def test_balance_ends_early_with_the_penalty_and_swing_up_truncates():
+    env = gym.make("course/CartPoleBalance-v0")
+    obs, _ = env.reset(seed=0)
+    assert abs(obs[2]) < 0.06
+    for steps in range(1, 500):
+        obs, reward, terminated, truncated, _ = env.step(np.zeros(1, np.float32))
+        if terminated:
+            break
+    assert terminated and not truncated and abs(obs[2]) > 0.21 and steps < 200
+    assert reward == pytest.approx(0.01 * (math.pi - abs(obs[2]) - 0.1 * abs(obs[0])) - 0.1, abs=1e-6)
+    swing = gym.make("course/CartPoleSwingUp-v0", horizon=50)
+    obs, _ = swing.reset(seed=0)
+    assert abs(abs(obs[2]) - math.pi) < 0.06  # hanging; theta wrapped to [-pi, pi]
+    for steps in range(1, 51):
+        obs, reward, terminated, truncated, _ = swing.step(np.zeros(1, np.float32))
+    assert truncated and not terminated and reward > 0
+
+
+def test_render_and_bad_input():
+    env = CartPoleEnv(render_mode="rgb_array")
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (200, 400, 3) and frame.dtype == np.uint8 and (frame != 245).any()
+    with pytest.raises(ValueError, match="in \\[-1, 1\\]"):
+        env.step(np.array([1.5], np.float32))
+    with pytest.raises(ValueError, match="shape"):
+        env.step(np.zeros(2, np.float32))
+    with pytest.raises(ValueError, match="task"):
+        CartPoleEnv(task="walk")
+    with pytest.raises(ValueError, match="dt"):
+        CartPoleEnv(dt=0.0)

@@ -12,13 +12,14 @@ import torch
 
 
 def save_checkpoint(path: str | Path, format: str, **state) -> None:
-    """Write ``state`` (tensors, state dicts, numbers, strings, lists, dicts) with its ``format`` tag to ``path``."""
+    """Write ``state`` (tensors, state dicts, numbers, strings, lists, dicts) with its ``format`` tag to
+    ``path``."""
     torch.save({"format": format, **state}, path)
 
 
 def load_checkpoint(path: str | Path, format: str) -> dict:
-    """The dict :func:`save_checkpoint` wrote, loaded safely (``weights_only=True``); a clear error if ``path``
-    holds something else."""
+    """The dict :func:`save_checkpoint` wrote, loaded safely (``weights_only=True``); a clear error if
+    ``path`` holds something else."""
     state = torch.load(path, weights_only=True)
     if not isinstance(state, dict) or state.get("format") != format:
         found = state.get("format") if isinstance(state, dict) else type(state).__name__

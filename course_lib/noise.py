@@ -1,6 +1,7 @@
 """Exploration noise for continuous actions, shaped for ``n_envs`` environments side by side.
 
-- :class:`OrnsteinUhlenbeckNoise`: the time-correlated noise of DDPG (Lillicrap et al. 2016, "Continuous control
+- :class:`OrnsteinUhlenbeckNoise`: the time-correlated noise of DDPG (Lillicrap et al. 2016, "Continuous
+control
   with deep reinforcement learning"; the humanoid control thesis, section 5.3.1, eq. 5.2):
   :math:`dx_t = \\theta (\\mu - x_t) dt + \\sigma dW_t`.
 - :class:`GaussianNoise`: independent :math:`N(0, \\sigma^2)` at every step.
@@ -25,12 +26,14 @@ class OrnsteinUhlenbeckNoise:
     ``method="exact"`` (default) samples the process's exact transition, whatever ``dt``:
 
     .. math:: x_{t + dt} = \\mu + (x_t - \\mu) e^{-\\theta dt}
-              + \\sigma \\sqrt{\\frac{1 - e^{-2 \\theta dt}}{2 \\theta}} \\, \\varepsilon, \\qquad \\varepsilon \\sim N(0, 1);
+              + \\sigma \\sqrt{\\frac{1 - e^{-2 \\theta dt}}{2 \\theta}} \\, \\varepsilon, \\qquad
+              \\varepsilon \\sim N(0, 1);
 
     ``method="euler"`` takes the Euler-Maruyama step most DDPG code uses,
-    :math:`x_{t + dt} = x_t + \\theta (\\mu - x_t) dt + \\sigma \\sqrt{dt} \\, \\varepsilon`, which agrees for small
-    ``theta dt``. Either way the stationary distribution is (close to) :math:`N(\\mu, \\sigma^2 / (2 \\theta))`, and
-    successive values are correlated over about ``1 / theta`` time units.
+    :math:`x_{t + dt} = x_t + \\theta (\\mu - x_t) dt + \\sigma \\sqrt{dt} \\, \\varepsilon`, which agrees for
+    small ``theta dt``. Either way the stationary distribution is (close to)
+    :math:`N(\\mu, \\sigma^2 / (2 \\theta))`, and successive values are correlated over about ``1 / theta``
+    time units.
 
     Args:
         action_dim: number of action dimensions.

@@ -3,8 +3,8 @@
 - :func:`discounted_return`: the return of one episode (lesson 00), also for a semi-Markov process whose steps
   last ``elapsed`` time steps each (keepaway's macro-actions; n-step returns in :mod:`course_lib.replay`).
 - :func:`discounted_cumsum`: the return from every time step at once, ``y_t = x_t + d_t y_{t+1}``; with
-  ``x = r`` and ``d = gamma`` it gives every ``G_t``, with ``x = delta`` and ``d = gamma lambda (1 - done)`` it
-  gives generalised advantage estimates (PPO).
+  ``x = r`` and ``d = gamma`` it gives every ``G_t``, with ``x = delta`` and ``d = gamma lambda (1 - done)``
+  it gives generalised advantage estimates (PPO).
 """
 
 from __future__ import annotations

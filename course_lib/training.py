@@ -3,18 +3,20 @@
 A *policy* maps observations to actions; an *agent* is a policy that also learns. Both are structural
 protocols (:class:`Policy`, :class:`Agent`): a class satisfies them by having the methods, without inheriting.
 
-=======================  ==============================  ========================================================
-method                   called by :func:`train`          what it does
-=======================  ==============================  ========================================================
-``act(obs, explore)``    every step, ``explore=True``     the actions for a batch of observations ``(B, ...)``:
-                                                          exploratory while training, greedy when evaluated
-``observe(transition)``  after every environment step     records the :class:`Transition` (store it in a replay
-                                                          memory, or in a rollout)
-``update()``             after every ``observe``          learns if learning is due (a minibatch step every few
-                                                          steps for DQN and DDPG; a whole rollout's epochs for
-                                                          PPO, which waits until its rollout is full) and
-                                                          returns what it measured (``{"loss": ...}``) or None
-=======================  ==============================  ========================================================
+=======================  ============================  ===================================================
+method                   called by :func:`train`       what it does
+=======================  ============================  ===================================================
+``act(obs, explore)``    every step, ``explore=True``  the actions for a batch of observations
+                                                       ``(B, ...)``: exploratory while training, greedy
+                                                       when evaluated
+``observe(transition)``  after every environment step  records the :class:`Transition` (in a replay
+                                                       memory, or in a rollout)
+``update()``             after every ``observe``       learns if learning is due (a minibatch step every
+                                                       few steps for DQN and DDPG; a whole rollout's
+                                                       epochs for PPO, which waits until its rollout is
+                                                       full) and returns what it measured
+                                                       (``{"loss": ...}``) or None
+=======================  ============================  ===================================================
 
 Semi-Markov tasks: an environment whose steps last several time steps (keepaway's macro-actions) puts the
 duration of each transition in ``info["elapsed"]`` (:data:`ELAPSED_KEY`); the loop passes it on as
@@ -40,8 +42,8 @@ class Policy(Protocol):
     """Anything that chooses actions: a trained agent, a hand-coded baseline, a random policy.
 
     ``act(obs, explore=False)`` returns the action for one observation of the environment; ``explore=True``
-    asks for the policy's exploratory behaviour (fixed policies ignore it). A policy whose ``act`` also takes a
-    batch (a leading axis, one action per row) says so with a class attribute ``batched = True``. A policy
+    asks for the policy's exploratory behaviour (fixed policies ignore it). A policy whose ``act`` also takes
+    a batch (a leading axis, one action per row) says so with a class attribute ``batched = True``. A policy
     with internal randomness may have ``reset(seed=None)``, which :func:`evaluate` calls before its first
     episode.
     """
@@ -96,8 +98,8 @@ class History:
     """What :func:`train` returns: numpy arrays, one entry per finished episode, update or evaluation.
 
     ``metrics`` maps each name an agent's ``update()`` reported (``"loss"``, ...) to its values, taken at the
-    environment steps ``update_steps``. ``wall_time`` and ``cpu_time`` are the training's wall-clock and process
-    CPU time in seconds, evaluations excluded (their wall-clock time is ``eval_time``).
+    environment steps ``update_steps``. ``wall_time`` and ``cpu_time`` are the training's wall-clock and
+    process CPU time in seconds, evaluations excluded (their wall-clock time is ``eval_time``).
     """
 
     episode_returns: np.ndarray
@@ -124,8 +126,8 @@ class History:
 
 
 def obs_batch(obs: np.ndarray, obs_dim: int) -> np.ndarray:
-    """``obs`` (one observation ``(obs_dim,)`` or a batch ``(B, obs_dim)``) as a float32 batch ``(B, obs_dim)``,
-    the shape every agent's ``act`` works on; a clear error for any other shape."""
+    """``obs`` (one observation ``(obs_dim,)`` or a batch ``(B, obs_dim)``) as a float32 batch
+    ``(B, obs_dim)``, the shape every agent's ``act`` works on; a clear error for any other shape."""
     obs = np.asarray(obs, dtype=np.float32)
     if obs.shape[-1:] != (obs_dim,) or obs.ndim > 2:
         raise ValueError(f"expected observations of shape ({obs_dim},) or (B, {obs_dim}), got {obs.shape}")
@@ -133,8 +135,8 @@ def obs_batch(obs: np.ndarray, obs_dim: int) -> np.ndarray:
 
 
 def as_vector_env(env: gym.Env | VectorEnv) -> VectorEnv:
-    """``env`` itself if it is a vector environment, else a one-copy :class:`SyncVectorEnv` around it that resets
-    in the step an episode ends (the final observation is then in ``info["final_obs"]``)."""
+    """``env`` itself if it is a vector environment, else a one-copy :class:`SyncVectorEnv` around it that
+    resets in the step an episode ends (the final observation is then in ``info["final_obs"]``)."""
     if isinstance(env, VectorEnv):
         return env
     return SyncVectorEnv([lambda: env], autoreset_mode=AutoresetMode.SAME_STEP)
@@ -294,8 +296,8 @@ def _resets_next_step(vec: VectorEnv) -> bool:
 def _final_observations(
     next_obs: np.ndarray, done: np.ndarray, info: dict, next_step_reset: bool
 ) -> np.ndarray:
-    """The observations each step led to: with same-step autoreset a finished copy's ``next_obs`` is already the
-    next episode's first one, and the final one is in ``info["final_obs"]``."""
+    """The observations each step led to: with same-step autoreset a finished copy's ``next_obs`` is already
+    the next episode's first one, and the final one is in ``info["final_obs"]``."""
     if next_step_reset or not done.any():
         return next_obs
     final = next_obs.copy()

@@ -1,6 +1,6 @@
 """Deep Deterministic Policy Gradient (Lillicrap et al. 2016, "Continuous control with deep reinforcement
-learning"), as in Algorithm 5 and Table A.2 of the humanoid control thesis (master's thesis "Deep reinforcement
-learning for humanoid robot control", 003 in the course's references).
+learning"), as in Algorithm 5 and Table A.2 of the humanoid control thesis (master's thesis "Deep
+reinforcement learning for humanoid robot control", 003 in the course's references).
 
 The whole algorithm, read top to bottom:
 
@@ -12,16 +12,17 @@ The whole algorithm, read top to bottom:
    .. math:: y_i = r_i + \\gamma^{k_i} (1 - \\text{terminated}_i) \\, Q'(s'_i, \\mu'(s'_i)), \\qquad
              L_Q = \\frac{1}{N} \\sum_i w_i (y_i - Q(s_i, a_i))^2 + \\lambda_{L2} \\overline{W_Q^2}
 
-   (:func:`critic_target`, :func:`critic_loss`); a terminal state is grounded (value 0), a time-limit truncation
-   still bootstraps;
+   (:func:`critic_target`, :func:`critic_loss`); a terminal state is grounded (value 0), a time-limit
+   truncation still bootstraps;
 4. once ``actor_learning_starts`` steps are stored, move the actor up the critic on the same minibatch,
    :math:`\\nabla_{\\theta^\\mu} J \\approx \\frac1N \\sum_i w_i \\nabla_a Q(s_i, a)|_{a = \\mu(s_i)}
-   \\nabla_{\\theta^\\mu} \\mu(s_i)` (:func:`actor_loss`: the loss ``-mean_i w_i Q(s_i, mu(s_i))`` has this gradient);
+   \\nabla_{\\theta^\\mu} \\mu(s_i)` (:func:`actor_loss`: the loss ``-mean_i w_i Q(s_i, mu(s_i))`` has this
+   gradient);
 5. soft-update both target networks, ``theta' <- tau theta + (1 - tau) theta'``
    (:func:`course_lib.agents.dqn.update_target` with ``tau``).
 
-``w_i`` are the prioritised-replay importance weights (all 1 with uniform replay); the actor uses the same batch
-and weights as the critic, as in the thesis.
+``w_i`` are the prioritised-replay importance weights (all 1 with uniform replay); the actor uses the same
+batch and weights as the critic, as in the thesis.
 """
 
 from __future__ import annotations
@@ -79,10 +80,10 @@ def actor_loss(q_of_actor: torch.Tensor, weights: torch.Tensor | None = None) ->
 def l2_penalty(net: nn.Module) -> torch.Tensor:
     """The mean squared weight of ``net``'s weight matrices (biases excluded), :math:`\\frac1n \\sum_j w_j^2`.
 
-    Times ``critic_l2`` it is the critic's regularisation of the thesis' Table A.2, whose value 1e-2 "is divided
-    between [the] critic's parameters": the course reads that as one coefficient spread over the ``n`` weights,
-    rather than Lillicrap et al.'s weight decay of 1e-2 on each weight, which at the thesis' reward scale (a few
-    hundredths per step) would outweigh the TD error.
+    Times ``critic_l2`` it is the critic's regularisation of the thesis' Table A.2, whose value 1e-2 "is
+    divided between [the] critic's parameters": the course reads that as one coefficient spread over the ``n``
+    weights, rather than Lillicrap et al.'s weight decay of 1e-2 on each weight, which at the thesis' reward
+    scale (a few hundredths per step) would outweigh the TD error.
     """
     weights = [layer.weight for layer in net.modules() if isinstance(layer, nn.Linear)]
     return sum(w.pow(2).sum() for w in weights) / sum(w.numel() for w in weights)
@@ -125,7 +126,8 @@ class Actor(nn.Module):
 
 
 class Critic(nn.Module):
-    """``Q(s, a)``: an MLP with ReLU hidden units on the concatenated observation and action, output ``(B,)``."""
+    """``Q(s, a)``: an MLP with ReLU hidden units on the concatenated observation and action, output
+    ``(B,)``."""
 
     def __init__(self, obs_dim: int, action_dim: int, hidden: Sequence[int] = (100, 100)):
         super().__init__()
@@ -148,15 +150,17 @@ class DDPGConfig:
     Args:
         actor_hidden, critic_hidden: hidden widths (``(50, 50)``, ``(100, 100)``); ``()`` is a linear network.
         actor_lr, critic_lr: step sizes beta = 1e-4 and alpha = 1e-3.
-        optimizer: ``"adam"`` (default) or ``"sgd"`` (plain stochastic gradient descent, for the thesis' comparison).
+        optimizer: ``"adam"`` (default) or ``"sgd"`` (plain stochastic gradient descent, for the thesis'
+            comparison).
         gamma: discount (0.99); tau: soft-update rate of both target networks (1e-3).
         critic_l2: weight of the critic's L2 penalty (1e-2; the thesis' "critic regularization").
         batch_size: 64; buffer_size: 1e6.
-        critic_learning_starts, actor_learning_starts: steps before each network starts learning (1e4 and 3e4).
-        prioritized: proportional prioritised replay (default False) with ``per_alpha`` 0.6, ``per_beta_start`` 0.4
-            annealed to 1 over ``per_beta_steps`` (1e6) steps and ``per_eps`` 1e-6.
-        noise: ``"ou"`` (default), ``"gaussian"`` or ``"none"``; ``noise_sigma`` 0.2, ``noise_theta`` 0.15 (OU),
-            ``noise_dt`` 0.01 (OU; the environment's step in seconds), in units of the action.
+        critic_learning_starts, actor_learning_starts: steps before each network starts learning (1e4 and
+        3e4).
+        prioritized: proportional prioritised replay (default False) with ``per_alpha`` 0.6,
+            ``per_beta_start`` 0.4 annealed to 1 over ``per_beta_steps`` (1e6) steps and ``per_eps`` 1e-6.
+        noise: ``"ou"`` (default), ``"gaussian"`` or ``"none"``; ``noise_sigma`` 0.2, ``noise_theta`` 0.15
+            (OU), ``noise_dt`` 0.01 (OU; the environment's step in seconds), in units of the action.
     """
 
     actor_hidden: tuple[int, ...] = (50, 50)
@@ -200,8 +204,8 @@ class DDPGConfig:
 class DDPG:
     """DDPG with the options of :class:`DDPGConfig`, for flat observations and a continuous (Box) action.
 
-    An :class:`~course_lib.training.Agent`: train it with :func:`course_lib.training.train` (one gradient step of
-    each network per environment step once its learning has started), or drive it by hand.
+    An :class:`~course_lib.training.Agent`: train it with :func:`course_lib.training.train` (one gradient step
+    of each network per environment step once its learning has started), or drive it by hand.
 
     Args:
         obs_dim: length of the observation vector.
@@ -253,8 +257,8 @@ class DDPG:
     # -- acting ----------------------------------------------------------------------------------------------
 
     def act(self, obs: np.ndarray, explore: bool = False) -> np.ndarray:
-        """``mu(s)``, plus the exploration noise when ``explore=True``, clipped to the bounds; one observation or
-        a batch ``(B, obs_dim)`` (one noise process per row)."""
+        """``mu(s)``, plus the exploration noise when ``explore=True``, clipped to the bounds; one observation
+        or a batch ``(B, obs_dim)`` (one noise process per row)."""
         single = np.ndim(obs) == 1
         batch = obs_batch(obs, self.obs_dim)
         with torch.no_grad():
@@ -325,7 +329,8 @@ class DDPG:
         return {key: float(np.mean([s[key] for s in stats if key in s])) for key in stats[-1]}
 
     def learn(self) -> dict[str, float]:
-        """One minibatch: a critic step, an actor step once ``actor_learning_starts`` is reached, soft updates."""
+        """One minibatch: a critic step, an actor step once ``actor_learning_starts`` is reached, soft
+        updates."""
         cfg = self.config
         if cfg.prioritized:
             beta = linear_schedule(self.env_steps, cfg.per_beta_start, 1.0, cfg.per_beta_steps)
@@ -402,8 +407,8 @@ _STATE = ("actor", "critic", "actor_target", "critic_target", "actor_optimizer",
 
 
 def _small_last_layer(net: nn.Sequential) -> None:
-    """The last layer's weights and biases drawn from U(-3e-3, 3e-3), so the first outputs are near zero (Lillicrap
-    et al. 2016)."""
+    """The last layer's weights and biases drawn from U(-3e-3, 3e-3), so the first outputs are near zero
+    (Lillicrap et al. 2016)."""
     last = [layer for layer in net if isinstance(layer, nn.Linear)][-1]
     nn.init.uniform_(last.weight, -3e-3, 3e-3)
     nn.init.uniform_(last.bias, -3e-3, 3e-3)

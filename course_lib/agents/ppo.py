@@ -1,5 +1,5 @@
-"""Proximal Policy Optimization (Schulman, Wolski, Dhariwal, Radford & Klimov 2017, "Proximal Policy Optimization
-Algorithms"), the algorithm of the humanoid racing thesis, for continuous actions.
+"""Proximal Policy Optimization (Schulman, Wolski, Dhariwal, Radford & Klimov 2017, "Proximal Policy
+Optimization Algorithms"), the algorithm of the humanoid racing thesis, for continuous actions.
 
 The whole algorithm, read top to bottom:
 
@@ -14,13 +14,13 @@ The whole algorithm, read top to bottom:
    does not; the value targets are ``R_t = A_t + V(s_t)``;
 3. for ``n_epochs`` epochs over shuffled minibatches, minimise (:meth:`PPO.learn`)
 
-   .. math:: L = -\\text{mean}_t \\min\\big(\\rho_t \\hat A_t, \\text{clip}(\\rho_t, 1 - \\epsilon, 1 + \\epsilon)
-             \\hat A_t\\big) + c_v \\, \\text{mean}_t (V(s_t) - R_t)^2 - c_e \\, H[\\pi_\\theta],
+   .. math:: L = -\\text{mean}_t \\min\\big(\\rho_t \\hat A_t, \\text{clip}(\\rho_t, 1 - \\epsilon, 1 +
+             \\epsilon) \\hat A_t\\big) + c_v \\, \\text{mean}_t (V(s_t) - R_t)^2 - c_e \\, H[\\pi_\\theta],
 
-   with the probability ratio ``rho_t = pi_theta(a_t | s_t) / pi_old(a_t | s_t)`` (:func:`clipped_surrogate_loss`,
-   :func:`value_loss`, :func:`gaussian_entropy`), the advantages normalised per minibatch, the gradient norm
-   clipped, and the epochs stopped early when the approximate KL divergence (:func:`approx_kl`) passes
-   ``1.5 target_kl``.
+   with the probability ratio ``rho_t = pi_theta(a_t | s_t) / pi_old(a_t | s_t)``
+   (:func:`clipped_surrogate_loss`, :func:`value_loss`, :func:`gaussian_entropy`), the advantages normalised
+   per minibatch, the gradient norm clipped, and the epochs stopped early when the approximate KL divergence
+   (:func:`approx_kl`) passes ``1.5 target_kl``.
 
 Actions are *clipped* to the action bounds when sent to the environment, and the unclipped sample is what the
 log-probability is computed for (as in OpenAI Baselines, which the thesis used, and Stable-Baselines3).
@@ -28,8 +28,8 @@ Squashing with tanh would keep every sample inside the bounds but changes the de
 pulls the mean away from the bounds; clipping keeps the Gaussian's log-probability exact and lets the policy
 command the bounds themselves.
 
-The agent follows the course's loop (:mod:`course_lib.training`): ``act`` samples and remembers what it sampled,
-``observe`` stores the step, ``update`` learns once every environment has given ``n_steps`` steps.
+The agent follows the course's loop (:mod:`course_lib.training`): ``act`` samples and remembers what it
+sampled, ``observe`` stores the step, ``update`` learns once every environment has given ``n_steps`` steps.
 """
 
 from __future__ import annotations
@@ -99,11 +99,13 @@ def gae(
     Args:
         rewards: ``r_t`` (the reward of the step from ``s_t``), shape ``(T,)`` or ``(T, B)``.
         values: ``V(s_t)``, same shape.
-        next_values: ``V(s_{t+1})`` of the state each step led to: the next step's value inside an episode, the
-            value of the final observation at a truncation or at the rollout's end (ignored at a termination).
+        next_values: ``V(s_{t+1})`` of the state each step led to: the next step's value inside an episode,
+            the value of the final observation at a truncation or at the rollout's end (ignored at a
+            termination).
         terminated: ``s_{t+1}`` is terminal (value 0).
         truncated: the episode was cut at ``s_{t+1}`` (still bootstraps, but ``A_t`` does not run past it).
-        gamma: discount; lam: the GAE parameter lambda (0: one-step TD errors; 1: Monte Carlo returns minus V).
+        gamma: discount; lam: the GAE parameter lambda (0: one-step TD errors; 1: Monte Carlo returns minus
+            V).
 
     Returns:
         ``(advantages, returns)`` with ``returns = advantages + values``, float64, shape of ``rewards``.
@@ -161,10 +163,11 @@ def approx_kl(log_prob: torch.Tensor, old_log_prob: torch.Tensor) -> torch.Tenso
 
 
 class ObservationNormalizer(nn.Module):
-    """Running mean and variance of the observations; ``forward`` returns ``clip((s - mean) / sqrt(var + eps))``.
+    """Running mean and variance of the observations; ``forward`` returns
+    ``clip((s - mean) / sqrt(var + eps))``.
 
-    Statistics are kept as buffers, so they travel in checkpoints with the policy. :meth:`update` merges a batch
-    (Chan et al.'s parallel variance formula).
+    Statistics are kept as buffers, so they travel in checkpoints with the policy. :meth:`update` merges a
+    batch (Chan et al.'s parallel variance formula).
     """
 
     def __init__(self, obs_dim: int, clip: float = 10.0, eps: float = 1e-8):
@@ -193,8 +196,9 @@ class GaussianPolicy(nn.Module):
     """``pi(a | s) = N(mu(s), diag(exp(2 log_std)))``: an MLP mean (no squashing) and a state-independent log
     standard deviation, with optional observation normalisation in front.
 
-    A course :class:`~course_lib.training.Policy` on its own: ``act(obs)`` gives the mean action clipped to the
-    bounds (``explore=True`` samples), so a trained policy runs without the trainer (:meth:`from_checkpoint`).
+    A course :class:`~course_lib.training.Policy` on its own: ``act(obs)`` gives the mean action clipped to
+    the bounds (``explore=True`` samples), so a trained policy runs without the trainer
+    (:meth:`from_checkpoint`).
     """
 
     batched = True
@@ -237,7 +241,8 @@ class GaussianPolicy(nn.Module):
     def act(
         self, obs: np.ndarray, explore: bool = False, generator: torch.Generator | None = None
     ) -> np.ndarray:
-        """The mean action (``explore=False``) or a sample, clipped to the bounds; one observation or a batch."""
+        """The mean action (``explore=False``) or a sample, clipped to the bounds; one observation or a
+        batch."""
         single = np.ndim(obs) == 1
         with torch.no_grad():
             mean, log_std = self.distribution(self.features(torch.from_numpy(obs_batch(obs, self.obs_dim))))
@@ -265,11 +270,13 @@ class GaussianPolicy(nn.Module):
 
 
 class RolloutBuffer:
-    """``n_steps`` steps of ``n_envs`` environments: what PPO needs to compute its loss (arrays ``(T, B, ...)``).
+    """``n_steps`` steps of ``n_envs`` environments: what PPO needs to compute its loss (arrays
+    ``(T, B, ...)``).
 
-    Per step it holds the (normalised) observations, the unclipped sampled actions, their log-probabilities and
-    the values under the policy that acted, the rewards, the end flags and ``V(s_{t+1})`` where it is known at
-    once (a truncation's final observation); :meth:`advantages` fills in the rest and runs :func:`gae`.
+    Per step it holds the (normalised) observations, the unclipped sampled actions, their log-probabilities
+    and the values under the policy that acted, the rewards, the end flags and ``V(s_{t+1})`` where it is
+    known at once (a truncation's final observation); :meth:`advantages` fills in the rest and runs
+    :func:`gae`.
     """
 
     def __init__(self, n_steps: int, n_envs: int, obs_dim: int, action_dim: int):
@@ -315,11 +322,12 @@ class RolloutBuffer:
 
 @dataclass
 class PPOConfig:
-    """Hyper-parameters of :class:`PPO`; the defaults are the thesis' Table A.3 (from Schulman et al. 2017) and
-    Stable-Baselines3's.
+    """Hyper-parameters of :class:`PPO`; the defaults are the thesis' Table A.3 (from Schulman et al. 2017)
+    and Stable-Baselines3's.
 
     Args:
-        hidden: hidden widths of the policy's and the value function's MLPs (tanh units), default ``(64, 64)``.
+        hidden: hidden widths of the policy's and the value function's MLPs (tanh units), default
+            ``(64, 64)``.
         learning_rate: Adam step size (default 3e-4; the thesis prints "3 x 10^6", a typo for 3 x 10^-4).
         n_steps: steps collected in each environment per update (default 2048).
         batch_size: minibatch size (default 64).
@@ -366,8 +374,8 @@ class PPO:
 
     An :class:`~course_lib.training.Agent` that needs whole rollouts: train it with
     :func:`course_lib.training.train`; it learns every time each environment has given ``n_steps`` steps. It
-    needs environments that reset in the step an episode ends (a single environment, or a vector environment with
-    ``AutoresetMode.SAME_STEP``), so that every row of every step is a transition.
+    needs environments that reset in the step an episode ends (a single environment, or a vector environment
+    with ``AutoresetMode.SAME_STEP``), so that every row of every step is a transition.
 
     Args:
         obs_dim: length of the observation vector.
@@ -439,8 +447,10 @@ class PPO:
     # -- learning --------------------------------------------------------------------------------------------
 
     def observe(self, transition: Transition) -> None:
-        """Store one step of ``B`` environments in the rollout; the actions must come from ``act(obs,
-        explore=True)`` on the same observations."""
+        """Store one step of ``B`` environments in the rollout.
+
+        The actions must come from ``act(obs, explore=True)`` on the same observations.
+        """
         sampled, self._sampled = self._sampled, None
         if transition.valid is not None:
             raise ValueError(

@@ -1,6 +1,6 @@
 """``course/CartPoleSwingUp-v0`` and ``course/CartPoleBalance-v0``: a cart-pole simulated in pybullet, the
-continuous-control tasks of the humanoid control thesis (master's thesis "Deep reinforcement learning for humanoid
-robot control", section 5.5.1), on which it trained DDPG.
+continuous-control tasks of the humanoid control thesis (master's thesis "Deep reinforcement learning for
+humanoid robot control", section 5.5.1), on which it trained DDPG.
 """
 
 from __future__ import annotations
@@ -53,8 +53,8 @@ class CartPoleEnv(gym.Env):
     ``pole_length`` hangs from a frictionless hinge on it.
     The agent pushes the cart with a horizontal force; pybullet integrates the rigid-body dynamics with
     ``substeps`` physics steps per control step of ``dt`` = 0.01 s (the thesis' time step).
-    ``task="swing_up"`` starts with the pole hanging down: the agent must pump energy into it, swing it up and keep
-    it upright; ``task="balance"`` starts near upright.
+    ``task="swing_up"`` starts with the pole hanging down: the agent must pump energy into it, swing it up and
+    keep it upright; ``task="balance"`` starts near upright.
 
     ## Action Space
 
@@ -75,17 +75,17 @@ class CartPoleEnv(gym.Env):
 
     ## Rewards
 
-    The thesis' reward, :math:`r_t = dt (|\\phi| - 0.1 |a_t| - 0.1 |d|)`, and -0.1 added on a step that ends the
-    episode early.
-    The thesis does not define phi beyond "theta normalized between -pi and pi to ease the reward calculation".
-    With theta measured from upright, ``|theta|`` would pay most for a hanging pole, so the course reads phi as the
-    angle from the hanging position, :math:`|\\phi| = \\pi - |\\theta|`: the upright pole earns the most
-    (``dt pi`` per step), the hanging one nothing.
+    The thesis' reward, :math:`r_t = dt (|\\phi| - 0.1 |a_t| - 0.1 |d|)`, and -0.1 added on a step that ends
+    the episode early.
+    The thesis does not define phi beyond "theta normalized between -pi and pi to ease the reward
+    calculation". With theta measured from upright, ``|theta|`` would pay most for a hanging pole, so the
+    course reads phi as the angle from the hanging position, :math:`|\\phi| = \\pi - |\\theta|`: the upright
+    pole earns the most (``dt pi`` per step), the hanging one nothing.
 
     ## Starting State
 
-    Swing-up: the cart at rest at d = 0 and the pole hanging (theta = pi), each of the four variables perturbed by
-    U(-0.05, 0.05).
+    Swing-up: the cart at rest at d = 0 and the pole hanging (theta = pi), each of the four variables
+    perturbed by U(-0.05, 0.05).
     Balance: the same perturbation around upright (theta = 0).
 
     ## Episode End
@@ -204,7 +204,8 @@ class CartPoleEnv(gym.Env):
 
 
 def draw_cartpole(state: np.ndarray, pole_length: float, track_limit: float, size: tuple[int, int] = (200, 400)):
-    """A side view (height x width x 3, uint8): the track and its ends, the cart (blue) and the pole (orange)."""
+    """A side view (height x width x 3, uint8): the track and its ends, the cart (blue) and the pole
+    (orange)."""
     height, width = size
     scale = width / (2 * track_limit + 2 * pole_length + 0.4)
     img = np.full((height, width, 3), 245, dtype=np.uint8)

@@ -1,5 +1,5 @@
-"""``python -m course_lib.results make NAME [--out DIR] [--cache DIR] [--local | --cpus N | --address ADDR]``: run
-a result maker through the grid runner (:mod:`course_lib.results.grid`) and record how it was made."""
+"""``python -m course_lib.results make NAME [--out DIR] [--cache DIR] [--local | --cpus N | --address ADDR]``:
+run a result maker through the grid runner (:mod:`course_lib.results.grid`) and record how it was made."""
 
 from __future__ import annotations
 

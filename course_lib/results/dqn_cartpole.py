@@ -1,10 +1,10 @@
-"""DQN runs on CartPole-v1 that lessons 04 and 05 plot: the task, the grid and the summaries their result makers
-(``dqn_ablation``, ``dqn_rainbow``) share.
+"""DQN runs on CartPole-v1 that lessons 04 and 05 plot: the task, the grid and the summaries their result
+makers (``dqn_ablation``, ``dqn_rainbow``) share.
 
 Each run (:func:`run_one`) trains ``DQN(**config)`` for one seed, evaluates its greedy policy every
-``eval_every`` environment steps (``eval_episodes`` episodes), and at the end compares its value estimates with
-the returns it actually obtains (:func:`value_check`). A grid is every configuration for every seed, run and
-cached by :func:`course_lib.results.grid.run_grid`.
+``eval_every`` environment steps (``eval_episodes`` episodes), and at the end compares its value estimates
+with the returns it actually obtains (:func:`value_check`). A grid is every configuration for every seed, run
+and cached by :func:`course_lib.results.grid.run_grid`.
 """
 
 from __future__ import annotations

@@ -51,7 +51,8 @@ def run_grid(
         cache_dir: folder of the per-run cache files (created if needed), or None for no cache.
         backend: ``"local"`` (default: in this process, one run after the other) or ``"ray"``.
         cpus: Ray workers on the local instance (default: every core); ignored with ``address``.
-        address: an existing Ray cluster to submit to (default: ``RAY_ADDRESS`` if set, else a local instance).
+        address: an existing Ray cluster to submit to (default: ``RAY_ADDRESS`` if set, else a local
+            instance).
         progress: a progress bar counting finished runs.
     """
     if backend not in BACKENDS:
@@ -98,7 +99,8 @@ def timings(runs: dict[str, dict], cache_dir: str | Path) -> dict[str, dict]:
 
 
 def timing_summary(cache_dir: str | Path) -> str:
-    """One line on every cached run in ``cache_dir``: how many, their summed wall and CPU time, their hosts."""
+    """One line on every cached run in ``cache_dir``: how many, their summed wall and CPU time, their
+    hosts."""
     records = [
         json.loads(path.read_text(encoding="utf-8"))["timing"]
         for path in sorted(Path(cache_dir).glob("*.json"))
@@ -113,7 +115,8 @@ def timing_summary(cache_dir: str | Path) -> str:
 
 
 def cache_name(key: str) -> str:
-    """The file name (without ``.json``) of a run key: runs of anything but letters and digits become ``-``."""
+    """The file name (without ``.json``) of a run key: runs of anything but letters and digits become
+    ``-``."""
     if not re.fullmatch(r"[\w +\-.,=/]+", key):
         raise ValueError(f"run key {key!r} may hold only letters, digits, spaces and +-_.,=/")
     return re.sub(r"[^A-Za-z0-9_]+", "-", key).strip("-")

@@ -1,11 +1,12 @@
-"""Lesson 09's full-size experiment: PPO on the humanoid's constant-speed walker, ``course/HumanoidWalkSpeed-v0``,
-the warm-up task of the humanoid racing thesis (Muzio, "Deep Reinforcement Learning Applied to Humanoid Robots",
-2017, section 6.1, Figures 6.1 and 6.2: one PPO run of 10^6 steps).
+"""Lesson 09's full-size experiment: PPO on the humanoid's constant-speed walker,
+``course/HumanoidWalkSpeed-v0``, the warm-up task of the humanoid racing thesis (Muzio, "Deep Reinforcement
+Learning Applied to Humanoid Robots", 2017, section 6.1, Figures 6.1 and 6.2: one PPO run of 10^6 steps).
 
-``python -m course_lib.results make ppo_walkspeed`` trains PPO with the thesis' settings (Table A.3: 2048 steps per
-batch, 10 epochs, minibatch 64, GAE lambda 0.95, Adam 3e-4, gamma 0.99) for :data:`SEEDS` seeds of :data:`STEPS`
-steps each, on Ray, and writes ``walkspeed.json`` (every episode's return and length, a greedy evaluation every
-:data:`EVAL_EVERY` steps, the final policy's speed trace) and each seed's final policy as ``policy_seed<S>.pt``.
+``python -m course_lib.results make ppo_walkspeed`` trains PPO with the thesis' settings (Table A.3: 2048
+steps per batch, 10 epochs, minibatch 64, GAE lambda 0.95, Adam 3e-4, gamma 0.99) for :data:`SEEDS` seeds of
+:data:`STEPS` steps each, on Ray, and writes ``walkspeed.json`` (every episode's return and length, a greedy
+evaluation every :data:`EVAL_EVERY` steps, the final policy's speed trace) and each seed's final policy as
+``policy_seed<S>.pt``.
 """
 
 from __future__ import annotations
@@ -34,8 +35,8 @@ CONFIG: dict = {}  # the thesis' settings are PPOConfig's defaults
 
 
 def speed_trace(policy, seed: int, steps: int) -> dict:
-    """The greedy policy's commanded speed ``u_x`` and measured speed ``v_x`` over the first ``steps`` steps of one
-    episode (from ``reset(seed=seed)``), and the reward collected."""
+    """The greedy policy's commanded speed ``u_x`` and measured speed ``v_x`` over the first ``steps`` steps
+    of one episode (from ``reset(seed=seed)``), and the reward collected."""
     env = gym.make(ENV_ID)
     obs, _ = env.reset(seed=seed)
     commands, speeds, total = [], [], 0.0
@@ -52,7 +53,8 @@ def speed_trace(policy, seed: int, steps: int) -> dict:
 
 
 def run_one(seed: int, steps: int, config: dict) -> dict:
-    """One PPO run (the grid's task): its episode curve, evaluations, speed trace and final policy (base64)."""
+    """One PPO run (the grid's task): its episode curve, evaluations, speed trace and final policy
+    (base64)."""
     torch.set_num_threads(1)
     env = gym.make(ENV_ID)
     agent = PPO(1, env.action_space.low, env.action_space.high, seed=seed, **config)

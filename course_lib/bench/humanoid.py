@@ -22,8 +22,8 @@ import platform
 import time
 
 import numpy as np
-import pybullet
 
+from course_lib.envs.bullet import pybullet
 from course_lib.envs.humanoid.baseline import GoStraightPolicy
 from course_lib.envs.humanoid.race import HumanoidRaceEnv
 from course_lib.envs.humanoid.sim import HumanoidSim

@@ -12,9 +12,8 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-import pybullet
 from gymnasium import spaces
-from pybullet_utils.bullet_client import BulletClient
+from course_lib.envs.bullet import pybullet, quiet_client
 
 TASKS = ("swing_up", "balance")
 
@@ -145,7 +144,7 @@ class CartPoleEnv(gym.Env):
         self.substeps, self.render_mode = int(substeps), render_mode
         self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
         self.observation_space = spaces.Box(-np.inf, np.inf, (4,), np.float32)
-        self.client = BulletClient(connection_mode=pybullet.DIRECT)
+        self.client = quiet_client()
         self.client.setGravity(0, 0, -9.81)
         self.client.setTimeStep(self.dt / self.substeps)
         with tempfile.TemporaryDirectory() as folder:

@@ -25,9 +25,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet
-from pybullet_utils.bullet_client import BulletClient
 
+from course_lib.envs.bullet import pybullet, quiet_client
 from course_lib.envs.humanoid.robot import LEG_JOINTS, SIDES, URDF_PATH
 from course_lib.envs.humanoid.walking import WalkingEngine, WalkingParams
 
@@ -83,7 +82,7 @@ class HumanoidSim:
         self.dt = self.engine.params.dt
         self.substeps = substeps
         self.alpha = self.dt / (velocity_tau + self.dt)
-        self.client = BulletClient(connection_mode=connection_mode)
+        self.client = quiet_client(connection_mode)
         c = self.client
         c.setGravity(0, 0, -9.81)
         c.setPhysicsEngineParameter(fixedTimeStep=self.dt / substeps, numSolverIterations=solver_iterations,

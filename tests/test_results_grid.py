@@ -74,3 +74,16 @@ def test_bad_grids_are_refused_clearly(tmp_path):
         grid.run_grid(square, {"a\nb": {"x": 1}}, tmp_path)
     with pytest.raises(ValueError, match="cpus"):
         grid.run_grid(square, {"a": {"x": 1}}, tmp_path, backend="ray", cpus=0)
+
+
+def test_the_make_command_lists_makers_and_refuses_bad_arguments(capsys):
+    from course_lib.results.__main__ import main, makers
+
+    assert {"dqn_ablation", "dqn_rainbow", "ppo_walkspeed"} <= set(makers())
+    assert "grid" not in makers() and "dqn_cartpole" not in makers()  # helpers, not makers
+    assert main(["make", "no_such_result"]) == 2
+    assert "expected one of" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["make", "dqn_ablation", "--cpus", "0"])
+    with pytest.raises(SystemExit):
+        main(["make", "dqn_ablation", "--local", "--cpus", "2"])

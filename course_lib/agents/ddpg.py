@@ -38,7 +38,7 @@ from torch import nn
 
 from course_lib.agents.dqn import update_target
 from course_lib.nets import mlp
-from course_lib.noise import GaussianNoise, OrnsteinUhlenbeckNoise
+from course_lib.noise import METHODS, GaussianNoise, OrnsteinUhlenbeckNoise
 from course_lib.replay import PrioritizedReplayBuffer, ReplayBuffer
 from course_lib.schedules import linear_schedule
 from course_lib.checkpoints import load_checkpoint, save_checkpoint
@@ -160,7 +160,8 @@ class DDPGConfig:
         prioritized: proportional prioritised replay (default False) with ``per_alpha`` 0.6,
             ``per_beta_start`` 0.4 annealed to 1 over ``per_beta_steps`` (1e6) steps and ``per_eps`` 1e-6.
         noise: ``"ou"`` (default), ``"gaussian"`` or ``"none"``; ``noise_sigma`` 0.2, ``noise_theta`` 0.15
-            (OU), ``noise_dt`` 0.01 (OU; the environment's step in seconds), in units of the action.
+            (OU), ``noise_dt`` 0.01 (OU; the environment's step in seconds), in units of the action;
+            ``noise_method`` ``"exact"`` or ``"euler"`` (OU, see :class:`course_lib.noise.OrnsteinUhlenbeckNoise`).
     """
 
     actor_hidden: tuple[int, ...] = (50, 50)
@@ -184,11 +185,17 @@ class DDPGConfig:
     noise_sigma: float = 0.2
     noise_theta: float = 0.15
     noise_dt: float = 0.01
+    noise_method: str = "exact"
 
     def __post_init__(self) -> None:
         self.actor_hidden = tuple(int(h) for h in self.actor_hidden)
         self.critic_hidden = tuple(int(h) for h in self.critic_hidden)
-        for name, allowed in (("optimizer", ("adam", "sgd")), ("noise", ("ou", "gaussian", "none"))):
+        choices = (
+            ("optimizer", ("adam", "sgd")),
+            ("noise", ("ou", "gaussian", "none")),
+            ("noise_method", METHODS),
+        )
+        for name, allowed in choices:
             if getattr(self, name) not in allowed:
                 raise ValueError(f"{name} must be one of {allowed}, got {getattr(self, name)!r}")
         for name in ("actor_lr", "critic_lr", "batch_size", "buffer_size", "per_beta_steps"):
@@ -284,7 +291,13 @@ class DDPG:
         if self.noise is None or self.noise.shape[0] != rows:
             if cfg.noise == "ou":
                 self.noise = OrnsteinUhlenbeckNoise(
-                    self.action_dim, rows, cfg.noise_theta, cfg.noise_sigma, dt=cfg.noise_dt, seed=self.rng
+                    self.action_dim,
+                    rows,
+                    cfg.noise_theta,
+                    cfg.noise_sigma,
+                    dt=cfg.noise_dt,
+                    method=cfg.noise_method,
+                    seed=self.rng,
                 )
             else:
                 self.noise = GaussianNoise(self.action_dim, rows, cfg.noise_sigma, seed=self.rng)

@@ -1,12 +1,141 @@
-"""Checks of lesson 01 (tabular Q-learning): epsilon-greedy, the Q-learning and SARSA updates, discretisation."""
+"""Checks of lesson 01 (MDPs, DP, Monte Carlo, tabular Q-learning): value iteration, first-visit Monte Carlo,
+epsilon-greedy, the Q-learning and SARSA updates, discretisation."""
 
 from __future__ import annotations
 
+import functools
+
+import gymnasium as gym
 import numpy as np
 
 from course_lib.agents import tabular
-from course_lib.grading.expect import CheckFailed, expect, expect_close, expect_equal
+from course_lib.grading.expect import CheckFailed, expect, expect_close, expect_equal, expect_finite, expect_shape
 from course_lib.grading.registry import exercise
+
+
+def _random_mdp(rng, n_states: int, n_actions: int, n_terminal: int):
+    """A random finite MDP (p, r, terminal) whose terminal states still have transitions and rewards of their own
+    in p and r, so that an answer that forgets to hold them at 0 shows."""
+    p = rng.random((n_states, n_actions, n_states)) ** 3
+    p /= p.sum(axis=2, keepdims=True)
+    r = rng.normal(size=(n_states, n_actions))
+    terminal = np.zeros(n_states, dtype=bool)
+    terminal[rng.choice(n_states, size=n_terminal, replace=False)] = True
+    return p, r, terminal
+
+
+@functools.lru_cache(maxsize=1)
+def _cliff_model():
+    return tabular.model_arrays(gym.make("CliffWalking-v1"))
+
+
+def _sweeps(p, r, gamma, terminal, backup, sweeps: int) -> np.ndarray:
+    v = np.zeros(len(terminal))
+    for _ in range(sweeps):
+        v = np.where(terminal, 0.0, backup(tabular.action_values(v, p, r, gamma, terminal)))
+    return v
+
+
+def reference_value_iteration(p, r, gamma, terminal, theta=1e-9):
+    """The exercise's form of :func:`course_lib.agents.tabular.value_iteration`: it returns v only."""
+    return tabular.value_iteration(p, r, gamma, terminal, theta).v
+
+
+@exercise("01.value_iteration", points=2, reference=reference_value_iteration)
+def value_iteration(fn, rng):
+    """v(s) <- max_a [r(s, a) + gamma sum_s' p(s' | s, a) v(s')], 0 at terminal states, until the change <= theta."""
+    cases = [(*_random_mdp(rng, 6, 3, 2), 0.9) for _ in range(4)]
+    cases += [(*_random_mdp(rng, int(rng.integers(3, 9)), int(rng.integers(2, 5)), 1), float(rng.uniform(0.5, 0.95)))
+              for _ in range(4)]
+    p_cliff, r_cliff, terminal_cliff = _cliff_model()
+    cases.append((p_cliff, r_cliff, terminal_cliff, 1.0))
+    for p, r, terminal, gamma in cases:
+        got = expect_shape(fn(p.copy(), r.copy(), gamma, terminal.copy(), 1e-9), terminal.shape, "v")
+        got = expect_finite(got, "v")
+        want = tabular.value_iteration(p, r, gamma, terminal, 1e-9).v
+        if np.allclose(got, want, atol=1e-5):
+            continue
+        expect(np.allclose(got[terminal], 0.0),
+               "a terminal state must keep the value 0 (there is no future after it): do not back it up.")
+        mistakes = {
+            "took the mean over actions: that evaluates the uniformly random policy. Value iteration backs up the "
+            "best action, max_a.": _sweeps(p, r, gamma, terminal, lambda q: q.mean(axis=1), 2000),
+            "took the worst action (min): value iteration backs up the best one, max_a.":
+                _sweeps(p, r, gamma, terminal, lambda q: q.min(axis=1), 2000),
+            "stopped after one sweep: repeat the sweep until no value changes by more than theta.":
+                _sweeps(p, r, gamma, terminal, lambda q: q.max(axis=1), 1),
+        }
+        if gamma < 1:
+            mistakes["forgot the discount gamma in front of sum_s' p(s' | s, a) v(s')."] = \
+                _sweeps(p, r, 1.0, terminal, lambda q: q.max(axis=1), 200)
+        for hint, value in mistakes.items():
+            if np.allclose(got, value, atol=1e-4):
+                raise CheckFailed(f"v is off: it looks like you {hint}")
+        expect_close(got, want, "v", atol=1e-5,
+                     hint=f"(a {len(terminal)}-state MDP, gamma = {gamma:.2f}) Back up every non-terminal state with "
+                          "max_a [r(s, a) + gamma sum_s' p(s' | s, a) v(s')] and repeat until converged.")
+
+
+def _episodes(rng, n_states: int, count: int):
+    """Random episodes that revisit states, as (states, rewards) lists."""
+    out = []
+    for _ in range(count):
+        length = int(rng.integers(2, 12))
+        out.append((list(map(int, rng.integers(n_states, size=length))), list(map(float, rng.integers(-3, 4, length)))))
+    return out
+
+
+@exercise("01.first_visit_mc", points=2, reference=tabular.first_visit_mc)
+def first_visit_mc(fn, rng):
+    """v(s) = mean over episodes of the return after the first visit to s; 0 where s is never visited."""
+    fixed = ([([0, 1, 0, 2], [1.0, 2.0, 3.0, 4.0])], 0.5, 4)  # state 0 is visited twice, state 3 never
+    cases = [fixed, ([([0, 1, 0, 2], [1.0, 2.0, 3.0, 4.0]), ([1, 1, 2], [-1.0, 0.0, 5.0])], 1.0, 4)]
+    cases += [(_episodes(rng, 5, int(rng.integers(1, 6))), float(rng.uniform(0.5, 1.0)), 6) for _ in range(10)]
+    for episodes, gamma, n_states in cases:
+        given = [(list(states), list(rewards)) for states, rewards in episodes]
+        got = fn(given, gamma, n_states)
+        got = expect_shape(got, (n_states,), "v")
+        expect(np.all(np.isfinite(got)), "v contains NaN or infinity: a state that no episode visits keeps v = 0 "
+                                         "(do not divide by a zero count).")
+        want = tabular.first_visit_mc(episodes, gamma, n_states)
+        if np.allclose(got, want):
+            continue
+        if np.allclose(got, _mc_variant(episodes, gamma, n_states, every_visit=True)):
+            raise CheckFailed("you averaged the returns of every visit to a state: first-visit Monte Carlo uses only "
+                              "the return after the FIRST visit in each episode.")
+        if np.allclose(got, _mc_variant(episodes, gamma, n_states, skip_own_reward=True)):
+            raise CheckFailed("the return from S_t must start with rewards[t] (R_{t+1}, the reward right after "
+                              "leaving S_t), discounted by gamma**0 = 1.")
+        if np.allclose(got, _mc_variant(episodes, gamma, n_states, from_start=True)):
+            raise CheckFailed("each state got the return of the whole episode: the return of a visit counts only "
+                              "the rewards from that time step on.")
+        if np.allclose(got, _mc_variant(episodes, 1.0, n_states)) and gamma < 1:
+            raise CheckFailed("forgot the discount: R_{t+1} + gamma R_{t+2} + gamma^2 R_{t+3} + ...")
+        if np.allclose(got, _mc_variant(episodes, gamma, n_states, per_episode=True)):
+            raise CheckFailed("you divided by the number of episodes: average only over the episodes that visit "
+                              "the state.")
+        expect_close(got, want, "v", hint="For each episode, compute G_t backwards (G_t = R_{t+1} + gamma G_{t+1}); "
+                                          "average G at the first visit of each state over the episodes.")
+
+
+def _mc_variant(episodes, gamma: float, n_states: int, every_visit: bool = False, skip_own_reward: bool = False,
+                from_start: bool = False, per_episode: bool = False) -> np.ndarray:
+    """Monte Carlo estimates with one plausible mistake, to recognise it in a learner's answer."""
+    totals, counts = np.zeros(n_states), np.zeros(n_states)
+    for states, rewards in episodes:
+        start = 1 if skip_own_reward else 0  # the off-by-one: G_t = R_{t+2} + gamma R_{t+3} + ...
+        returns = [sum(gamma ** (k - t - start) * rewards[k] for k in range(t + start, len(rewards)))
+                   for t in range(len(rewards))]
+        seen = set()
+        for t, s in enumerate(states):
+            if s in seen and not every_visit:
+                continue
+            seen.add(s)
+            totals[s] += returns[0] if from_start else returns[t]
+            counts[s] += 1
+    if per_episode:
+        return totals / len(episodes)
+    return np.divide(totals, counts, out=np.zeros(n_states), where=counts > 0)
 
 
 def _as_action(value, n_actions: int) -> int:

@@ -11,7 +11,7 @@ from course_lib.returns import discounted_return as reference_return
 
 @exercise("00.discounted_return", points=1, reference=reference_return)
 def discounted_return(fn, rng):
-    """G_0 = sum_t gamma^t r_t."""
+    """G_0 = sum_t gamma^t r_{t+1}, where rewards[t] is r_{t+1}."""
     cases = [(np.array([1.0, 1.0, 1.0]), 0.5), (np.array([0.0, 0.0, 10.0]), 0.9), (np.array([]), 0.9),
              (np.array([2.0, -1.0]), 1.0)]
     cases += [(rng.normal(size=rng.integers(1, 20)), float(rng.uniform(0.5, 1.0))) for _ in range(10)]
@@ -22,7 +22,7 @@ def discounted_return(fn, rng):
             raise CheckFailed(f"the return should be a single number, got an array of shape {got.shape}.")
         powers = gamma ** np.arange(len(rewards))
         if len(rewards) > 1 and np.isclose(got, rewards.sum()) and not np.isclose(want, rewards.sum()):
-            raise CheckFailed("your return is the plain sum of the rewards: multiply reward t by gamma**t.")
+            raise CheckFailed("your return is the plain sum of the rewards: multiply rewards[t] (that is r_{t+1}) by gamma**t.")
         if len(rewards) > 0 and np.isclose(got, np.sum(rewards * powers * gamma)) and not np.isclose(got, want):
             raise CheckFailed("every reward is discounted once too often: the first reward gets gamma**0 = 1.")
         expect_close(got, want, "the return", hint=f"(rewards={np.round(rewards, 2).tolist()}, gamma={gamma:.2f})")

@@ -366,7 +366,9 @@ class DDPG:
             next_q = self.critic_target(data["next_obs"], self.actor_target(data["next_obs"]))
             y = critic_target(data["rewards"], next_q, data["terminated"], cfg.gamma ** data["elapsed"])
         q = self.critic(data["obs"], data["actions"])
-        loss = critic_loss(q, y, weights) + cfg.critic_l2 * l2_penalty(self.critic)
+        loss = critic_loss(q, y, weights)
+        if cfg.critic_l2 > 0:  # (with critic_l2 = 0 the penalty would only cost time)
+            loss = loss + cfg.critic_l2 * l2_penalty(self.critic)
         self.critic_optimizer.zero_grad()
         loss.backward()
         self.critic_optimizer.step()
@@ -377,9 +379,11 @@ class DDPG:
 
     def actor_step(self, data: dict[str, torch.Tensor], weights: torch.Tensor | None) -> float:
         """One gradient step of the actor along the critic's action gradient (:func:`actor_loss`)."""
+        self.critic.requires_grad_(False)  # the critic passes dQ/da on; its own weights need no gradients here
         loss = actor_loss(self.critic(data["obs"], self.actor(data["obs"])), weights)
+        self.critic.requires_grad_(True)
         self.actor_optimizer.zero_grad()
-        loss.backward()  # also fills the critic's gradients, which its next step zeroes before use
+        loss.backward()
         self.actor_optimizer.step()
         self.actor_updates += 1
         return loss.item()

@@ -111,6 +111,12 @@ def n_step_undiscounted_rewards(rewards, gamma, bootstrap_value, terminated):
     return sum(rewards) + (0.0 if terminated else gamma ** len(rewards) * bootstrap_value)
 
 
+def n_step_first_reward_discounted(rewards, gamma, bootstrap_value, terminated):
+    # the off-by-one of reading rewards[k] as R_{t+k} while writing gamma^(k+1): R_{t+1} discounted once
+    g = sum(gamma ** (k + 1) * r for k, r in enumerate(rewards))
+    return g + (0.0 if terminated else gamma ** len(rewards) * bootstrap_value)
+
+
 MUTANTS = {
     "05.double_td_target": [double_is_plain, double_roles_swapped, double_online_value, double_no_mask],
     "05.dueling_aggregate": [dueling_uncentred, dueling_max, dueling_batch_mean],
@@ -121,7 +127,8 @@ MUTANTS = {
         update_adds_priority_to_ancestors,
     ],
     "05.sum_tree_find": [find_left_on_equal, find_no_subtract, find_returns_node],
-    "05.n_step_return": [n_step_gamma_n_minus_1, n_step_ignores_terminal, n_step_undiscounted_rewards],
+    "05.n_step_return": [n_step_gamma_n_minus_1, n_step_ignores_terminal, n_step_undiscounted_rewards,
+                         n_step_first_reward_discounted],
 }
 
 
@@ -143,6 +150,7 @@ def test_a_correct_linear_scan_passes_the_find_check():
         ("05.sum_tree_find", find_returns_node, "node - L"),
         ("05.n_step_return", n_step_gamma_n_minus_1, "gamma^(n-1)"),
         ("05.n_step_return", n_step_ignores_terminal, "terminal"),
+        ("05.n_step_return", n_step_first_reward_discounted, "rewards[0] (R_{t+1}) counts fully"),
     ],
 )
 def test_hints_diagnose(exercise_id, mutant, phrase):

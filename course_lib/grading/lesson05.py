@@ -198,7 +198,10 @@ def sum_tree_find(fn, rng):
 
 @exercise("05.n_step_return", points=2, reference=replay.n_step_return)
 def n_step_return(fn, rng):
-    """G = sum_k gamma^k r_k + gamma^n (1 - terminated) bootstrap_value, n = len(rewards)."""
+    """G_{t:t+n} = sum_k gamma^k R_{t+k+1} + gamma^n (1 - terminated) bootstrap_value, n = len(rewards).
+
+    ``rewards[k]`` is R_{t+k+1} (the reward of the step from S_{t+k}), as in Sutton & Barto's eq. 7.1.
+    """
     cases = [
         ([1.0, 2.0, 3.0], 0.5, 10.0, False),
         ([1.0, 2.0, 3.0], 0.5, 10.0, True),
@@ -232,10 +235,11 @@ def n_step_return(fn, rng):
             (r.sum() + tail, "forgot to discount the rewards inside the n steps."),
             (
                 gamma * discounts @ r + tail,
-                "discounted the first reward too: r_t counts fully, r_{t+1} by gamma, ...",
+                "discounted the first reward too: rewards[0] (R_{t+1}) counts fully, rewards[1] (R_{t+2}) by "
+                "gamma, ...",
             ),
         ]
         for value, hint in mistakes:
             if np.isclose(got, value, atol=1e-6):
                 raise CheckFailed(f"G is off: it looks like you {hint}")
-        expect_close(float(got), want, "G", hint="sum_k gamma^k r_k plus gamma^n times the bootstrap value.")
+        expect_close(float(got), want, "G", hint="gamma**k times rewards[k], summed, plus gamma**n times the bootstrap value.")

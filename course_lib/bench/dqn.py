@@ -76,7 +76,8 @@ import numpy as np
 import torch
 
 from course_lib.agents.dqn import DQN, update_target
-from course_lib.training import evaluate, train
+from course_lib.bench._common import install_hint, learn_with_evaluations, quantile, steps_or_never
+from course_lib.training import train
 
 ENV_ID = "CartPole-v1"
 THRESHOLD = 475.0
@@ -95,13 +96,7 @@ ZOO = dict(
     net_arch=[256, 256],
 )
 SB3_NAME = "SB3 256,256"
-INSTALL_HINT = (
-    "Stable-Baselines3 is not installed in this Python. It is a benchmark-only dependency; install it in a "
-    "separate virtual environment:\n"
-    "    python -m venv --system-site-packages .venv-sb3\n"
-    "    .venv-sb3/bin/pip install stable-baselines3 torch==2.13.0 gymnasium==1.4.0\n"
-    "and run .venv-sb3/bin/python -m course_lib.bench dqn (or pass --skip-sb3 to run ours alone)."
-)
+INSTALL_HINT = install_hint("dqn")
 
 
 @dataclass
@@ -157,18 +152,6 @@ def run_ours(seed: int, steps: int, eval_every: int, hidden: tuple[int, ...]) ->
     )
 
 
-class Greedy:
-    """A Stable-Baselines3 model's deterministic policy, as a course :class:`~course_lib.training.Policy`."""
-
-    batched = True
-
-    def __init__(self, model):
-        self.model = model
-
-    def act(self, obs: np.ndarray, explore: bool = False) -> np.ndarray:
-        return self.model.predict(obs, deterministic=not explore)[0]
-
-
 def sb3_model(seed: int):
     """Stable-Baselines3's DQN at the RL Zoo settings for CartPole-v1."""
     from stable_baselines3 import DQN as SB3DQN  # imported here: SB3 is optional
@@ -181,33 +164,7 @@ def sb3_model(seed: int):
 
 def run_sb3(seed: int, steps: int, eval_every: int) -> Run:
     """Train SB3's DQN for exactly ``steps`` environment steps, evaluated as :func:`run_ours` is."""
-    from stable_baselines3.common.callbacks import BaseCallback
-
-    class EvaluateAndStop(BaseCallback):
-        """Greedy evaluation at the steps where ours is evaluated (its time is recorded, to be taken off);
-        stops training at ``steps``."""
-
-        def __init__(self):
-            super().__init__()
-            self.env, self.records, self.wall, self.cpu = eval_env(), [], 0.0, 0.0
-
-        def _on_step(self) -> bool:
-            if self.num_timesteps % eval_every == 0 or self.num_timesteps >= steps:
-                t0, c0 = time.perf_counter(), time.process_time()
-                returns = evaluate(Greedy(self.model), self.env, 10, seed=len(self.records))
-                self.records.append((self.num_timesteps, float(np.mean(returns))))
-                self.wall += time.perf_counter() - t0
-                self.cpu += time.process_time() - c0
-            return self.num_timesteps < steps
-
-    model = sb3_model(seed)
-    callback = EvaluateAndStop()
-    start, start_cpu = time.perf_counter(), time.process_time()
-    model.learn(total_timesteps=steps, callback=callback)
-    wall, cpu = time.perf_counter() - start - callback.wall, time.process_time() - start_cpu - callback.cpu
-    if model.num_timesteps != steps:
-        raise RuntimeError(f"SB3 was meant to stop at {steps} steps but ran {model.num_timesteps}")
-    records = np.array(callback.records)
+    records, cpu, wall = learn_with_evaluations(sb3_model(seed), steps, eval_every, eval_env(), 10)
     hits = np.flatnonzero(records[:, 1] >= THRESHOLD)
     return Run(int(records[hits[0], 0]) if hits.size else None, float(records[-1, 1]), wall, cpu)
 
@@ -241,26 +198,6 @@ def variant_name(hidden: tuple[int, ...]) -> str:
 
 # ------------------------------------------------------------------------------------------------------------
 # Statistics over seeds
-
-
-def steps_or_never(runs: list[Run]) -> np.ndarray:
-    """Steps-to-threshold of each run, with ``inf`` for a run that never reached it (so it ranks above every
-    finite count and ties with the other nevers)."""
-    return np.array([np.inf if r.steps_to_threshold is None else r.steps_to_threshold for r in runs], float)
-
-
-def quantile(values: np.ndarray, q: float) -> float:
-    """The ``q``-quantile with linear interpolation between order statistics (numpy's default), where an
-    interpolation that touches ``inf`` ("never") is ``inf``."""
-    x = np.sort(np.asarray(values, dtype=float))
-    position = q * (len(x) - 1)
-    lo = int(np.floor(position))
-    frac = position - lo
-    if frac == 0.0:
-        return float(x[lo])
-    if not np.isfinite(x[lo + 1]):
-        return float("inf")
-    return float(x[lo] + frac * (x[lo + 1] - x[lo]))
 
 
 @dataclass

@@ -80,8 +80,7 @@ from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
 import course_lib  # noqa: F401  (registers course/HumanoidWalkSpeed-v0)
 from course_lib.agents.ppo import PPO
-from course_lib.bench.dqn import INSTALL_HINT as DQN_INSTALL_HINT
-from course_lib.bench.dqn import Greedy  # an SB3 model's deterministic policy as a course Policy
+from course_lib.bench._common import Greedy, install_hint
 from course_lib.metrics import mean_ci
 from course_lib.training import evaluate, train
 
@@ -101,7 +100,7 @@ SHARED = dict(  # PPOConfig fields shared by both tasks
     log_std_init=0.0,
     normalize_obs=False,
 )
-INSTALL_HINT = DQN_INSTALL_HINT.replace("bench dqn", "bench ppo")
+INSTALL_HINT = install_hint("ppo")
 
 
 @dataclass(frozen=True)

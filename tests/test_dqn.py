@@ -340,3 +340,17 @@ def test_learning_smoke_corridor_and_cartpole():
     after = evaluate(agent, gym.make("CartPole-v1"), episodes=5, seed=100).mean()
     assert after > max(3 * before, 100), (before, after)
     assert len(history.losses) > 0 and history.wall_time > 0
+
+
+def test_frozen_target_bursts_give_the_same_weights_as_step_by_step_learning():
+    """The speed-up that computes a burst's targets in one pass takes the same steps (equal weights here; in
+    general up to the last bit of a float32, where a larger matrix product rounds differently)."""
+    agents = [DQN(3, 2, hidden=(16,), target_update_interval=7, batch_size=32, seed=5) for _ in range(2)]
+    agents[1]._targets_stay_frozen = lambda: False  # the plain path, one gradient_step at a time
+    for agent in agents:
+        fill_random(agent, 200)
+        assert agent.learn(20) is not None
+    assert agents[0]._targets_stay_frozen() and agents[0].updates == agents[1].updates == 20
+    for a, b in zip([*agents[0].q_net.parameters(), *agents[0].target_net.parameters()],
+                    [*agents[1].q_net.parameters(), *agents[1].target_net.parameters()]):
+        torch.testing.assert_close(a, b, rtol=0, atol=1e-7)

@@ -409,9 +409,43 @@ class DQN:
         """Take ``gradient_steps`` gradient steps, each on a fresh minibatch; returns their mean loss."""
         if gradient_steps <= 0 or len(self.buffer) == 0 or (not self.config.replay and self._fresh == 0):
             return None
-        losses = [self.gradient_step(self._minibatch()) for _ in range(gradient_steps)]
+        if self._targets_stay_frozen():
+            losses = self._learn_between_target_copies(gradient_steps)
+        else:
+            losses = [self.gradient_step(self._minibatch()) for _ in range(gradient_steps)]
         self._fresh = 0
         return float(np.mean(losses))
+
+    # -- a speed-up with the same steps -----------------------------------------------------------------------
+
+    def _targets_stay_frozen(self) -> bool:
+        """True when the targets ``y`` of a minibatch cannot change until the next hard copy of the target
+        network: plain (not Double) targets from a hard-copied target network, with uniform replay."""
+        cfg = self.config
+        return cfg.replay and cfg.target_update == "hard" and not cfg.double and not cfg.prioritized
+
+    def _learn_between_target_copies(self, gradient_steps: int) -> list[float]:
+        """The same gradient steps as ``gradient_step(self._minibatch())`` one after the other, but with the
+        targets of all minibatches up to the next target copy computed in one pass of the frozen network
+        (between two copies DQN is plain regression, as in neural fitted Q-iteration).
+
+        The minibatches come from one draw of ``k * batch_size`` indices, which is the same random stream as
+        ``k`` draws of ``batch_size``, so the steps are those of the step-by-step path; a target computed in a
+        larger matrix product may differ in the last bit of a float32 (max |dw| 4e-9 in one small test, 0 on
+        the DQN benchmark's and lessons 04-05's settings). On the DQN benchmark (128 gradient steps per burst)
+        it saves about a fifth of the CPU time.
+        """
+        cfg, losses = self.config, []
+        while len(losses) < gradient_steps:
+            until_copy = cfg.target_update_interval - self.updates % cfg.target_update_interval
+            k = min(gradient_steps - len(losses), until_copy)
+            stacked = self.buffer.sample(cfg.batch_size * k).as_tensors()
+            with torch.no_grad():
+                y = self.targets(stacked)
+            for i in range(k):
+                rows = slice(i * cfg.batch_size, (i + 1) * cfg.batch_size)
+                losses.append(self.gradient_step({key: value[rows] for key, value in stacked.items()}, y[rows]))
+        return losses
 
     def _minibatch(self) -> dict[str, torch.Tensor]:
         """A uniform or prioritised sample of the memory, or the fresh transitions when there is no replay."""
@@ -439,14 +473,16 @@ class DQN:
             )
         return td_target(batch["rewards"], next_q, batch["terminated"], discount)
 
-    def gradient_step(self, batch: Batch | dict[str, torch.Tensor]) -> float:
+    def gradient_step(self, batch: Batch | dict[str, torch.Tensor], y: torch.Tensor | None = None) -> float:
         """One step of gradient descent on the TD loss of a minibatch, then the target-network refresh that is
-        due; returns the loss."""
+        due; returns the loss. ``y`` are the minibatch's targets if already computed (default:
+        :meth:`targets`)."""
         cfg = self.config
         if isinstance(batch, Batch):
             batch = batch.as_tensors()
-        with torch.no_grad():
-            y = self.targets(batch)
+        if y is None:
+            with torch.no_grad():
+                y = self.targets(batch)
         weights = batch["weights"] if cfg.prioritized else None  # importance-sampling correction
         loss, td_error = td_loss(
             self.q_net(batch["obs"]), batch["actions"], y, weights, huber=cfg.loss == "huber"

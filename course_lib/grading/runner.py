@@ -120,7 +120,7 @@ def _failed(ex: Exercise, message: str, output: str = "") -> CheckResult:
 
 def _evaluate(ex: Exercise, fn: Callable, seed: int) -> CheckResult:
     """Run the check in this process, turning every learner-side failure into a failed result."""
-    writer = _BoundedWriter(hard_limit=100 * PRINT_LIMIT)
+    writer = _BoundedWriter(hard_limit=10 * PRINT_LIMIT)  # stop a flood early: a busy machine must not time it out
     saved = sys.stdout, sys.stderr
     sys.stdout = sys.stderr = writer
     try:

@@ -390,7 +390,7 @@ def n_step_return(
 ) -> float:
     """The n-step return of ``n = len(rewards)`` rewards (Sutton & Barto 2018, eq. 7.1):
 
-    .. math:: G_t^{(n)} = \\sum_{k=0}^{n-1} \\gamma^k r_{t+k} + \\gamma^n (1 - \\text{terminated}) \\, v,
+    .. math:: G_{t:t+n} = \\sum_{k=0}^{n-1} \\gamma^k r_{t+k+1} + \\gamma^n (1 - \\text{terminated}) \\, v,
 
     where ``v`` (``bootstrap_value``) is the value estimate of the state reached after the n steps and
     ``terminated`` says that state is terminal. With ``elapsed`` (the duration of each step, for a semi-Markov
@@ -409,7 +409,7 @@ class NStepAggregator:
 
     For each environment it keeps the last ``n`` steps. Once it holds ``n``, the oldest becomes
     ``(s_t, a_t, R, s_{t+n}, terminated_{t+n}, truncated_{t+n}, elapsed)`` with
-    ``R = sum_k gamma^k r_{t+k}`` (see :func:`n_step_return`) and ``elapsed`` the number of steps (or total
+    ``R = sum_k gamma^k r_{t+k+1}`` (see :func:`n_step_return`) and ``elapsed`` the number of steps (or total
     duration) spanned; the learner bootstraps with ``gamma ** elapsed``. When an episode ends, every pending
     step of that environment is emitted with the shorter return up to the end. With ``n = 1`` it passes
     transitions through unchanged.

@@ -17,12 +17,14 @@ import numpy as np
 def discounted_return(
     rewards: Sequence[float] | np.ndarray, gamma: float, elapsed: Sequence[float] | np.ndarray | None = None
 ) -> float:
-    """The discounted return of rewards ``r_0, ..., r_{T-1}``:
+    """The discounted return of an episode's rewards ``r_1, ..., r_T`` (``rewards[k]`` is ``r_{k+1}``, the
+    reward
+    of the step from ``s_k``, the course's convention and Sutton & Barto's):
 
-    .. math:: G_0 = \\sum_{k=0}^{T-1} \\gamma^{\\tau_k} r_k, \\qquad \\tau_k = e_0 + \\dots + e_{k-1},
+    .. math:: G_0 = \\sum_{k=0}^{T-1} \\gamma^{\\tau_k} r_{k+1}, \\qquad \\tau_k = e_0 + \\dots + e_{k-1},
 
     where ``e_k`` is the duration of step ``k`` (``elapsed``; all ones by default, so that ``tau_k = k`` and
-    ``G_0 = sum_k gamma^k r_k``).
+    ``G_0 = sum_k gamma^k r_{k+1}``).
 
     Args:
         rewards: a 1-D sequence of rewards.

@@ -17,9 +17,7 @@ import numpy as np
 def discounted_return(
     rewards: Sequence[float] | np.ndarray, gamma: float, elapsed: Sequence[float] | np.ndarray | None = None
 ) -> float:
-    """The discounted return of an episode's rewards ``r_1, ..., r_T`` (``rewards[k]`` is ``r_{k+1}``, the
-    reward
-    of the step from ``s_k``, the course's convention and Sutton & Barto's):
+    """The discounted return of an episode's rewards ``r_1, ..., r_T``:
 
     .. math:: G_0 = \\sum_{k=0}^{T-1} \\gamma^{\\tau_k} r_{k+1}, \\qquad \\tau_k = e_0 + \\dots + e_{k-1},
 
@@ -27,7 +25,8 @@ def discounted_return(
     ``G_0 = sum_k gamma^k r_{k+1}``).
 
     Args:
-        rewards: a 1-D sequence of rewards.
+        rewards: a 1-D sequence of rewards; ``rewards[k]`` is ``r_{k+1}``, the reward of the step from ``s_k``
+            (the course's convention and Sutton & Barto's).
         gamma: the discount factor, in [0, 1].
         elapsed: the duration of each step in time steps, or None for one step each.
     """

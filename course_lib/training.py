@@ -27,8 +27,8 @@ step lasts 1.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
-from typing import Any, Protocol, runtime_checkable
+from dataclasses import asdict, dataclass, fields
+from typing import Any, Protocol, TypeVar, runtime_checkable
 
 import gymnasium as gym
 import numpy as np
@@ -123,6 +123,18 @@ class History:
         """The first evaluation step whose mean greedy return reached ``threshold`` (None if none did)."""
         hits = np.flatnonzero(self.eval_returns >= threshold)
         return int(self.eval_steps[hits[0]]) if hits.size else None
+
+
+Config = TypeVar("Config")
+
+
+def with_overrides(config_class: type[Config], config: Config | None, overrides: dict[str, Any]) -> Config:
+    """An agent's configuration: ``config`` (default: ``config_class()``) with single fields replaced by
+    ``overrides``, so that ``DQN(4, 2, learning_rate=1e-4)`` works; an unknown field name is a TypeError."""
+    unknown = set(overrides) - {f.name for f in fields(config_class)}
+    if unknown:
+        raise TypeError(f"unknown {config_class.__name__} fields: {sorted(unknown)}")
+    return config_class(**{**(asdict(config) if config is not None else {}), **overrides})
 
 
 def obs_batch(obs: np.ndarray, obs_dim: int) -> np.ndarray:

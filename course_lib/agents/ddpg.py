@@ -28,7 +28,7 @@ batch and weights as the critic, as in the thesis.
 from __future__ import annotations
 
 import copy
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Sequence
 
@@ -42,7 +42,7 @@ from course_lib.noise import METHODS, GaussianNoise, OrnsteinUhlenbeckNoise
 from course_lib.replay import PrioritizedReplayBuffer, ReplayBuffer
 from course_lib.schedules import linear_schedule
 from course_lib.checkpoints import load_checkpoint, save_checkpoint
-from course_lib.training import Transition, obs_batch
+from course_lib.training import Transition, obs_batch, with_overrides
 
 CHECKPOINT_FORMAT = "course_lib.ddpg/1"
 
@@ -161,7 +161,8 @@ class DDPGConfig:
             ``per_beta_start`` 0.4 annealed to 1 over ``per_beta_steps`` (1e6) steps and ``per_eps`` 1e-6.
         noise: ``"ou"`` (default), ``"gaussian"`` or ``"none"``; ``noise_sigma`` 0.2, ``noise_theta`` 0.15
             (OU), ``noise_dt`` 0.01 (OU; the environment's step in seconds), in units of the action;
-            ``noise_method`` ``"exact"`` or ``"euler"`` (OU, see :class:`course_lib.noise.OrnsteinUhlenbeckNoise`).
+            ``noise_method`` ``"exact"`` or ``"euler"`` (OU, see
+            :class:`course_lib.noise.OrnsteinUhlenbeckNoise`).
     """
 
     actor_hidden: tuple[int, ...] = (50, 50)
@@ -232,10 +233,7 @@ class DDPG:
         seed: int = 0,
         **overrides,
     ):
-        unknown = set(overrides) - {f.name for f in fields(DDPGConfig)}
-        if unknown:
-            raise TypeError(f"unknown DDPGConfig fields: {sorted(unknown)}")
-        self.config = cfg = DDPGConfig(**{**(asdict(config) if config else {}), **overrides})
+        self.config = cfg = with_overrides(DDPGConfig, config, overrides)
         self.obs_dim, self.seed = int(obs_dim), int(seed)
         self.rng = np.random.default_rng(seed)
         with torch.random.fork_rng(devices=[]):  # seeded initialisation that leaves torch's global RNG alone
@@ -379,7 +377,9 @@ class DDPG:
 
     def actor_step(self, data: dict[str, torch.Tensor], weights: torch.Tensor | None) -> float:
         """One gradient step of the actor along the critic's action gradient (:func:`actor_loss`)."""
-        self.critic.requires_grad_(False)  # the critic passes dQ/da on; its own weights need no gradients here
+        self.critic.requires_grad_(
+            False
+        )  # the critic passes dQ/da on; its own weights need no gradients here
         loss = actor_loss(self.critic(data["obs"], self.actor(data["obs"])), weights)
         self.critic.requires_grad_(True)
         self.actor_optimizer.zero_grad()

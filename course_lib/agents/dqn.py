@@ -42,7 +42,7 @@ Transitions may span several time steps (``elapsed``): the bootstrap is then dis
 from __future__ import annotations
 
 import copy
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -54,7 +54,7 @@ from course_lib.nets import QNetwork
 from course_lib.replay import Batch, NStepAggregator, PrioritizedReplayBuffer, ReplayBuffer
 from course_lib.schedules import exponential_schedule, linear_schedule
 from course_lib.checkpoints import load_checkpoint, save_checkpoint
-from course_lib.training import Transition, obs_batch
+from course_lib.training import Transition, obs_batch, with_overrides
 
 CHECKPOINT_FORMAT = "course_lib.dqn/1"
 
@@ -293,11 +293,7 @@ class DQN:
     def __init__(
         self, obs_dim: int, n_actions: int, config: DQNConfig | None = None, seed: int = 0, **overrides
     ):
-        base = asdict(config) if config is not None else {}
-        unknown = set(overrides) - {f.name for f in fields(DQNConfig)}
-        if unknown:
-            raise TypeError(f"unknown DQNConfig fields: {sorted(unknown)}")
-        self.config = cfg = DQNConfig(**{**base, **overrides})
+        self.config = cfg = with_overrides(DQNConfig, config, overrides)
         self.obs_dim, self.n_actions, self.seed = int(obs_dim), int(n_actions), int(seed)
         self.rng = np.random.default_rng(seed)
         with torch.random.fork_rng(devices=[]):  # seeded initialisation that leaves torch's global RNG alone
@@ -444,7 +440,9 @@ class DQN:
                 y = self.targets(stacked)
             for i in range(k):
                 rows = slice(i * cfg.batch_size, (i + 1) * cfg.batch_size)
-                losses.append(self.gradient_step({key: value[rows] for key, value in stacked.items()}, y[rows]))
+                losses.append(
+                    self.gradient_step({key: value[rows] for key, value in stacked.items()}, y[rows])
+                )
         return losses
 
     def _minibatch(self) -> dict[str, torch.Tensor]:

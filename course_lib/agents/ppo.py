@@ -35,7 +35,7 @@ sampled, ``observe`` stores the step, ``update`` learns once every environment h
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Sequence
 
@@ -46,7 +46,7 @@ from torch import nn
 from course_lib.nets import mlp
 from course_lib.returns import discounted_cumsum
 from course_lib.checkpoints import load_checkpoint, save_checkpoint
-from course_lib.training import Transition, obs_batch
+from course_lib.training import Transition, obs_batch, with_overrides
 
 CHECKPOINT_FORMAT = "course_lib.ppo/1"
 LOG_2PI = math.log(2.0 * math.pi)
@@ -395,10 +395,7 @@ class PPO:
         seed: int = 0,
         **overrides,
     ):
-        unknown = set(overrides) - {f.name for f in fields(PPOConfig)}
-        if unknown:
-            raise TypeError(f"unknown PPOConfig fields: {sorted(unknown)}")
-        self.config = cfg = PPOConfig(**{**(asdict(config) if config else {}), **overrides})
+        self.config = cfg = with_overrides(PPOConfig, config, overrides)
         self.obs_dim, self.seed = int(obs_dim), int(seed)
         self.rng = np.random.default_rng(seed)
         self.generator = torch.Generator().manual_seed(seed)

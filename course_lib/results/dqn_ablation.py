@@ -11,8 +11,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from course_lib.results import RESULTS_DIR, grid
-from course_lib.results.dqn_cartpole import CARTPOLE_BASE, curves, load, run_grid, save, summary
+from course_lib.results import RESULTS_DIR
+from course_lib.results.dqn_cartpole import CARTPOLE_BASE, curves, load, make_result, run_grid, summary
 
 SEEDS = 5
 STEPS = 50_000
@@ -41,18 +41,9 @@ def configs(**overrides) -> dict[str, dict]:
 
 
 def make(out_dir: Path, **options) -> dict:
-    """Run (or resume) the grid, caching each run under ``out_dir/runs/``, and write ``ablation.json``; ``options``
-    go to :func:`course_lib.results.grid.run_grid` (backend, cpus, address, cache_dir)."""
-    cache_dir = options.pop("cache_dir", None) or Path(out_dir) / "runs"
-    results = run_grid(configs(), list(range(SEEDS)), STEPS, cache_dir, **options)
-    save(results, Path(out_dir) / "ablation.json")
-    return {
-        "seeds": f"0..{SEEDS - 1}",
-        "steps per run": STEPS,
-        "environment": results["env_id"],
-        "torch": "1 thread, denormals flushed to zero",
-        "runs": grid.timing_summary(cache_dir),
-    }
+    """Run (or resume) the grid and write ``ablation.json`` (see
+    :func:`~course_lib.results.dqn_cartpole.make_result`)."""
+    return make_result(out_dir, "ablation.json", configs(), SEEDS, STEPS, eval_every=2500, **options)
 
 
 def results_file() -> Path:

@@ -89,9 +89,17 @@ def run_one(config: dict, seed: int, steps: int, env_id: str, eval_every: int, e
     with torch_settings():
         env = gym.make(env_id)
         agent = DQN(env.observation_space.shape[0], env.action_space.n, seed=seed, **config)
-        evaluation = gym.vector.SyncVectorEnv([lambda: gym.make(env_id) for _ in range(min(eval_episodes, 10))])
+        evaluation = gym.vector.SyncVectorEnv(
+            [lambda: gym.make(env_id) for _ in range(min(eval_episodes, 10))]
+        )
         history = train(
-            agent, env, steps, seed=seed, eval_env=evaluation, eval_every=eval_every, eval_episodes=eval_episodes
+            agent,
+            env,
+            steps,
+            seed=seed,
+            eval_env=evaluation,
+            eval_every=eval_every,
+            eval_episodes=eval_episodes,
         )
         return {
             "eval_steps": history.eval_steps.tolist(),
@@ -145,6 +153,24 @@ def run_grid(
     }
 
 
+def make_result(
+    out_dir: Path, filename: str, configs: dict[str, dict], seeds: int, steps: int, eval_every: int, **options
+) -> dict:
+    """What a CartPole DQN maker's ``make`` does: run (or resume) the grid, caching each run under
+    ``out_dir/runs/`` (or ``options["cache_dir"]``), write ``filename``, and return the README's lines.
+    ``options`` go to :func:`course_lib.results.grid.run_grid` (backend, cpus, address)."""
+    cache_dir = options.pop("cache_dir", None) or Path(out_dir) / "runs"
+    results = run_grid(configs, list(range(seeds)), steps, cache_dir, eval_every=eval_every, **options)
+    save(results, Path(out_dir) / filename)
+    return {
+        "seeds": f"0..{seeds - 1}",
+        "steps per run": steps,
+        "environment": results["env_id"],
+        "torch": "1 thread, denormals flushed to zero",
+        "runs": grid.timing_summary(cache_dir),
+    }
+
+
 def curves(results: dict, name: str) -> tuple[np.ndarray, np.ndarray]:
     """Evaluation steps and the ``(seeds, evaluations)`` array of greedy returns of configuration ``name``."""
     runs = results["runs"][name]
@@ -183,4 +209,15 @@ def load(path: Path) -> dict:
     return json.loads(Path(path).read_text(encoding="utf-8"))
 
 
-__all__ = ["CARTPOLE_BASE", "ENV_ID", "curves", "grid_runs", "load", "run_grid", "run_one", "save", "summary"]
+__all__ = [
+    "CARTPOLE_BASE",
+    "ENV_ID",
+    "curves",
+    "grid_runs",
+    "load",
+    "make_result",
+    "run_grid",
+    "run_one",
+    "save",
+    "summary",
+]

@@ -34,6 +34,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode, SyncVectorEnv, VectorEnv
 
+from course_lib.budget import progress
+
 ELAPSED_KEY = "elapsed"
 
 
@@ -336,9 +338,7 @@ def _read_elapsed(info: dict, n: int) -> np.ndarray:
 
 
 def _progress_bar(total: int, enabled: bool):
-    from tqdm.auto import tqdm
-
-    return tqdm(total=total, disable=not enabled, unit="step", leave=False)
+    return progress(total=total, disable=not enabled, unit="step", leave=False)
 
 
 __all__ = [

@@ -188,9 +188,9 @@ def _json_round_trip(value: Any) -> Any:
 
 
 def _progress_bar(total: int, done: int, enabled: bool):
-    from tqdm.auto import tqdm
+    from course_lib.budget import progress
 
-    return tqdm(total=total, initial=done, disable=not enabled, unit="run", desc="runs")
+    return progress(total=total, initial=done, disable=not enabled, unit="run", desc="runs")
 
 
 __all__ = ["BACKENDS", "cache_name", "run_grid", "timed", "timing_summary", "timings"]

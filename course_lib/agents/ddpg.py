@@ -377,9 +377,8 @@ class DDPG:
 
     def actor_step(self, data: dict[str, torch.Tensor], weights: torch.Tensor | None) -> float:
         """One gradient step of the actor along the critic's action gradient (:func:`actor_loss`)."""
-        self.critic.requires_grad_(
-            False
-        )  # the critic passes dQ/da on; its own weights need no gradients here
+        # the critic passes dQ/da on to the actor; its own weights need no gradients here
+        self.critic.requires_grad_(False)
         loss = actor_loss(self.critic(data["obs"], self.actor(data["obs"])), weights)
         self.critic.requires_grad_(True)
         self.actor_optimizer.zero_grad()

@@ -20,6 +20,7 @@ import torch
 from course_lib.agents.dqn import DQN
 from course_lib.metrics import mean_ci
 from course_lib.results import grid
+from course_lib.results.grid import curves
 from course_lib.returns import discounted_cumsum
 from course_lib.training import train
 
@@ -169,12 +170,6 @@ def make_result(
         "torch": "1 thread, denormals flushed to zero",
         "runs": grid.timing_summary(cache_dir),
     }
-
-
-def curves(results: dict, name: str) -> tuple[np.ndarray, np.ndarray]:
-    """Evaluation steps and the ``(seeds, evaluations)`` array of greedy returns of configuration ``name``."""
-    runs = results["runs"][name]
-    return np.array(runs[0]["eval_steps"]), np.array([run["eval_returns"] for run in runs])
 
 
 def summary(results: dict, last: int = 4) -> list[dict]:

@@ -114,6 +114,16 @@ def timing_summary(cache_dir: str | Path) -> str:
     return f"{len(records)} runs, {wall:.0f} s wall summed over runs{cpu_text}; hosts: {', '.join(hosts)}"
 
 
+def curves(results: dict, name: str):
+    """Evaluation steps and the ``(seeds, evaluations)`` array of greedy returns of configuration ``name``,
+    from a results file that keeps ``results["runs"][name]`` as one dict per seed with ``eval_steps`` and
+    ``eval_returns`` (the CartPole DQN and Pendulum PPO results do)."""
+    import numpy as np
+
+    runs = results["runs"][name]
+    return np.array(runs[0]["eval_steps"]), np.array([run["eval_returns"] for run in runs])
+
+
 def cache_name(key: str) -> str:
     """The file name (without ``.json``) of a run key: runs of anything but letters and digits become
     ``-``."""
@@ -193,4 +203,4 @@ def _progress_bar(total: int, done: int, enabled: bool):
     return progress(total=total, initial=done, disable=not enabled, unit="run", desc="runs")
 
 
-__all__ = ["BACKENDS", "cache_name", "run_grid", "timed", "timing_summary", "timings"]
+__all__ = ["BACKENDS", "cache_name", "curves", "run_grid", "timed", "timing_summary", "timings"]

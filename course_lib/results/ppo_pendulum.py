@@ -24,6 +24,7 @@ import torch
 from course_lib.agents.ppo import PPO
 from course_lib.metrics import mean_ci
 from course_lib.results import RESULTS_DIR, grid
+from course_lib.results.grid import curves
 from course_lib.training import train
 
 ENV_ID = "Pendulum-v1"
@@ -121,12 +122,6 @@ def make(out_dir: Path, **options) -> dict:
         "torch": "1 thread",
         "runs": grid.timing_summary(cache_dir),
     }
-
-
-def curves(results: dict, name: str) -> tuple[np.ndarray, np.ndarray]:
-    """Evaluation steps and the ``(seeds, evaluations)`` array of greedy returns of cell ``name``."""
-    runs = results["runs"][name]
-    return np.array(runs[0]["eval_steps"]), np.array([run["eval_returns"] for run in runs])
 
 
 def summary(results: dict, last: int = 4) -> list[dict]:

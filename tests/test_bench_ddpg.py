@@ -11,6 +11,7 @@ import pytest
 from course_lib.agents.ddpg import DDPG, DDPGConfig
 from course_lib.bench import __main__ as dispatch
 from course_lib.bench import ddpg as bench
+from course_lib.bench._common import install_hint
 from course_lib.bench.ddpg import Run
 
 
@@ -42,7 +43,7 @@ def test_defaults_and_the_dispatcher():
     assert bench.parse_args(["--tasks", "swingup", "swingup"]).tasks == ["swingup"]
     names = dispatch.available()
     assert "ddpg" in names and "_common" not in names  # the shared helpers are not a benchmark
-    assert "course_lib.bench ddpg" in bench.INSTALL_HINT
+    assert "course_lib.bench ddpg" in install_hint("ddpg")
 
 
 def test_the_zoo_settings_in_our_terms():

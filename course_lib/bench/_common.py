@@ -23,6 +23,25 @@ def install_hint(bench: str) -> str:
     )
 
 
+def set_up(bench: str, with_sb3: bool, keep_denormals: bool) -> str | None:
+    """What every benchmark does first: one torch thread, denormal floats flushed to zero unless kept, and the
+    peer's description (``"stable-baselines3 X.Y.Z"`` or ``"SB3 not run"``); None, after printing the install
+    hint, when Stable-Baselines3 is wanted but missing."""
+    import torch
+
+    peer = "SB3 not run"
+    if with_sb3:
+        try:
+            import stable_baselines3
+        except ImportError:
+            print(install_hint(bench))
+            return None
+        peer = f"stable-baselines3 {stable_baselines3.__version__}"
+    torch.set_num_threads(1)
+    torch.set_flush_denormal(not keep_denormals)
+    return peer
+
+
 class Greedy:
     """A Stable-Baselines3 model's deterministic policy, as a course :class:`~course_lib.training.Policy`."""
 

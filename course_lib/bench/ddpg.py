@@ -79,7 +79,7 @@ import torch
 
 import course_lib  # noqa: F401  (registers course/CartPoleSwingUp-v0)
 from course_lib.agents.ddpg import DDPG
-from course_lib.bench._common import install_hint, learn_with_evaluations, quantile, steps_or_never
+from course_lib.bench._common import learn_with_evaluations, quantile, set_up, steps_or_never
 from course_lib.training import train
 
 ENV_ID = "Pendulum-v1"
@@ -105,7 +105,6 @@ OU_THETA, OU_DT = 0.15, 1e-2  # SB3's OrnsteinUhlenbeckActionNoise defaults
 ADAM_EPS = 1e-8  # torch's default, which both use
 SWINGUP_EVAL_EPISODES = 3
 UPRIGHT_WINDOW = 200  # the last steps of an episode in which the pole must stay upright
-INSTALL_HINT = install_hint("ddpg")
 
 
 @dataclass
@@ -416,15 +415,9 @@ def hyper_text() -> str:
 def main(argv: list[str]) -> int:
     args = parse_args(argv)
     with_sb3 = "pendulum" in args.tasks and not args.skip_sb3
-    if with_sb3:
-        try:
-            import stable_baselines3
-        except ImportError:
-            print(INSTALL_HINT)
-            return 2
-    torch.set_num_threads(1)
-    torch.set_flush_denormal(not args.keep_denormals)
-    peer = f"stable-baselines3 {stable_baselines3.__version__}" if with_sb3 else "SB3 not run"
+    peer = set_up("ddpg", with_sb3, args.keep_denormals)
+    if peer is None:
+        return 2
     print(
         f"DDPG benchmark: ours vs Stable-Baselines3 with OU noise, seeds 0..{args.seeds - 1}, timings "
         "without evaluation"

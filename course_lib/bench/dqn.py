@@ -76,7 +76,7 @@ import numpy as np
 import torch
 
 from course_lib.agents.dqn import DQN, update_target
-from course_lib.bench._common import install_hint, learn_with_evaluations, quantile, steps_or_never
+from course_lib.bench._common import learn_with_evaluations, quantile, set_up, steps_or_never
 from course_lib.training import train
 
 ENV_ID = "CartPole-v1"
@@ -96,7 +96,6 @@ ZOO = dict(
     net_arch=[256, 256],
 )
 SB3_NAME = "SB3 256,256"
-INSTALL_HINT = install_hint("dqn")
 
 
 @dataclass
@@ -405,19 +404,13 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
 
 def main(argv: list[str]) -> int:
     args = parse_args(argv)
-    if not args.skip_sb3:
-        try:
-            import stable_baselines3
-        except ImportError:
-            print(INSTALL_HINT)
-            return 2
-    torch.set_num_threads(1)
-    torch.set_flush_denormal(not args.keep_denormals)
+    peer = set_up("dqn", not args.skip_sb3, args.keep_denormals)
+    if peer is None:
+        return 2
     if args.parity:
         parity(bursts=args.bursts)
         return 0
 
-    peer = "skipped" if args.skip_sb3 else f"stable-baselines3 {stable_baselines3.__version__}"
     print(
         f"DQN benchmark on {ENV_ID}: seeds 0..{args.seeds - 1} x {args.steps} steps, greedy evaluation of 10 "
         f"episodes every {args.eval_every} steps, threshold {THRESHOLD:.0f}, RL Zoo hyper-parameters, "

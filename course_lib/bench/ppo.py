@@ -80,7 +80,7 @@ from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
 import course_lib  # noqa: F401  (registers course/HumanoidWalkSpeed-v0)
 from course_lib.agents.ppo import PPO
-from course_lib.bench._common import Greedy, install_hint
+from course_lib.bench._common import Greedy, set_up
 from course_lib.metrics import mean_ci
 from course_lib.training import evaluate, train
 
@@ -100,7 +100,6 @@ SHARED = dict(  # PPOConfig fields shared by both tasks
     log_std_init=0.0,
     normalize_obs=False,
 )
-INSTALL_HINT = install_hint("ppo")
 
 
 @dataclass(frozen=True)
@@ -389,15 +388,9 @@ def hyper_text(task: Task) -> str:
 
 def main(argv: list[str]) -> int:
     args = parse_args(argv)
-    if not args.skip_sb3:
-        try:
-            import stable_baselines3
-        except ImportError:
-            print(INSTALL_HINT)
-            return 2
-    torch.set_num_threads(1)
-    torch.set_flush_denormal(not args.keep_denormals)
-    peer = "skipped" if args.skip_sb3 else f"stable-baselines3 {stable_baselines3.__version__}"
+    peer = set_up("ppo", not args.skip_sb3, args.keep_denormals)
+    if peer is None:
+        return 2
     print(
         f"PPO benchmark: ours vs Stable-Baselines3, identical hyper-parameters, seeds 0..{args.seeds - 1}, "
         f"greedy final evaluation, timings without evaluation"

@@ -60,13 +60,97 @@ def test_same_seed_same_episode_and_envs_share_a_process():
     b.close()
 
 
-@pytest.mark.parametrize("bad", [np.array([0.5, 0.0]), np.array([np.nan, 0.0, 0.0]),
-                                 np.array([0.9, 0.0, 0.0]), np.array([0.0, 0.0, -1.0])])
-def test_invalid_actions_are_rejected(bad):
-    env = HumanoidRaceEnv()
+@pytest.mark.parametrize("bad", [np.array([0.5, 0.0]), np.array([np.nan, 0.0, 0.0])])
+@pytest.mark.parametrize("strict", [False, True])
+def test_malformed_actions_are_rejected(bad, strict):
+    env = HumanoidRaceEnv(strict=strict)
     env.reset(seed=0)
     with pytest.raises(ValueError, match="action must"):
         env.step(bad)
+    env.close()
+
+
+@pytest.mark.parametrize("bad", [np.array([0.9, 0.0, 0.0]), np.array([0.0, 0.0, -1.0])])
+def test_strict_rejects_out_of_range_actions(bad):
+    env = HumanoidRaceEnv(strict=True)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"action must lie in .*strict=True"):
+        env.step(bad)
+    env.close()
+
+
+def _commands_sent(env, actions):
+    """The commands the walking engine received for ``actions``, one per step (from the engine's state)."""
+    env.reset(seed=0)
+    sent = []
+    for a in actions:
+        env.step(a)
+        sent.append(env.unwrapped.sim.engine.command.copy())
+    return np.array(sent)
+
+
+def test_out_of_range_actions_are_clipped_to_the_limits():
+    env = HumanoidRaceEnv()
+    wild = [np.array([2.0, -0.5, 3.0]), np.array([-1.0, 0.7, -9.0]), np.array([0.5, 0.1, 0.2])]
+    np.testing.assert_allclose(_commands_sent(env, wild), [[0.8, -0.2, 0.8], [-0.3, 0.2, -0.8], [0.5, 0.1, 0.2]])
+    env.close()
+
+
+def test_normalized_actions_map_the_unit_box_onto_the_limits():
+    env = gym.make("course/HumanoidRace-v0")  # registered with normalized_actions=True
+    race = env.unwrapped
+    assert race.normalized_actions and not HumanoidRaceEnv().normalized_actions
+    np.testing.assert_array_equal(env.action_space.low, -1.0)
+    np.testing.assert_array_equal(env.action_space.high, 1.0)
+    actions = [np.array([-1.0, -1.0, -1.0]), np.array([1.0, 1.0, 1.0]), np.array([0.0, 0.5, -0.25]),
+               np.array([3.0, -2.0, 0.0])]  # the last one is clipped to the box first
+    expected = [[-0.3, -0.2, -0.8], [0.8, 0.2, 0.8], [0.25, 0.1, -0.2], [0.8, -0.2, 0.0]]
+    np.testing.assert_allclose(_commands_sent(env, actions), expected, atol=1e-7)
+    np.testing.assert_allclose(race.action_for([0.8, 0.0, 0.0]), [1.0, 0.0, 0.0], atol=1e-7)
+    for command in ([0.25, 0.1, -0.2], [-0.3, 0.05, 0.7]):
+        np.testing.assert_allclose(race.command_for(race.action_for(command)), command, atol=1e-6)
+    env.close()
+    walk = HumanoidWalkSpeedEnv(normalized_actions=True)
+    np.testing.assert_allclose(walk.command_for(np.array([0.0])), [0.25])
+    walk.close()
+
+
+def test_go_straight_for_env_speaks_the_env_action_convention():
+    env = gym.make("course/HumanoidRace-v0")
+    policy = GoStraightPolicy.for_env(env)
+    np.testing.assert_allclose(env.unwrapped.command_for(policy.act(np.zeros(7))), [0.8, 0.0, 0.0], atol=1e-6)
+    np.testing.assert_array_equal(GoStraightPolicy.for_env(HumanoidRaceEnv()).act(np.zeros(7)),
+                                  GoStraightPolicy().act(np.zeros(7)))
+    env.close()
+
+
+@pytest.mark.parametrize("make", [HumanoidRaceEnv, HumanoidWalkSpeedEnv])
+def test_observations_have_finite_bounds_and_an_optional_scaling(make):
+    plain, scaled = make(), make(scale_observations=True)
+    assert np.all(np.isfinite(plain.observation_space.low)) and np.all(np.isfinite(plain.observation_space.high))
+    np.testing.assert_array_equal(scaled.observation_space.low, -1.0)
+    np.testing.assert_array_equal(scaled.observation_space.high, 1.0)
+    action = np.zeros(plain.action_space.shape, dtype=np.float32)
+    action[0] = 0.8
+    obs, scaled_obs = [plain.reset(seed=1)[0]], [scaled.reset(seed=1)[0]]
+    for _ in range(150):
+        obs.append(plain.step(action)[0])
+        scaled_obs.append(scaled.step(action)[0])
+    obs, scaled_obs = np.array(obs, np.float64), np.array(scaled_obs, np.float64)
+    assert all(plain.observation_space.contains(o.astype(np.float32)) for o in obs)
+    low, high = plain.obs_low, plain.obs_high
+    np.testing.assert_allclose(scaled_obs, 2 * (obs - low) / (high - low) - 1, atol=1e-5)
+    assert np.abs(scaled_obs).max() <= 1.0 and np.ptp(scaled_obs[:, 0]) > 0.01
+    plain.close()
+    scaled.close()
+
+
+def test_observations_are_clipped_to_their_bounds():
+    env = HumanoidRaceEnv(track_length=1.0, half_width=0.5)
+    env.reset(seed=0)
+    state = env.sim.state
+    far = type(state)(np.array([50.0, -9.0, 0.5]), 0.0, 0.0, 0.1, np.array([5.0, 0.1, -20.0]))
+    np.testing.assert_allclose(env.observation(far), [2.0, -1.5, 0.5, 0.1, 2.0, 0.1, -2 * np.pi], rtol=1e-6)
     env.close()
 
 
@@ -77,6 +161,8 @@ def test_constructor_rejects_bad_arguments():
         HumanoidRaceEnv(track_length=0.0)
     with pytest.raises(ValueError, match="epsilon"):
         HumanoidWalkSpeedEnv(epsilon=0.0)
+    with pytest.raises(TypeError, match="strict must be True or False"):
+        HumanoidRaceEnv(strict="yes")
 
 
 def test_config_fields_are_checked_when_made():
@@ -182,9 +268,11 @@ def test_walk_speed_reward_and_fall_penalty():
         speeds.append(obs[0])
         if terminated:
             break
+        assert reward == sum(info["reward_terms"].values()) and set(info["reward_terms"]) == {"speed", "fall"}
     rewards, speeds = np.array(rewards), np.array(speeds)
     close = np.abs(0.5 - speeds[:-1]) < 0.05
     np.testing.assert_array_equal(rewards[:-1], close.astype(float))
+    assert info["reward_terms"] == {"speed": 0.0, "fall": -100.0}
     assert close[200:400].mean() > 0.5  # a steady 0.55 m/s command walks at about 0.5 m/s
     assert terminated and info["fell"] and rewards[-1] <= -99.0
 

@@ -40,7 +40,7 @@ def throughput(steps: int, seed: int) -> dict[str, float]:
     start = time.perf_counter()
     for k in range(steps):
         if k % 10 == 0:
-            action = rng.uniform(env.action_low, env.action_high).astype(np.float32)
+            action = rng.uniform(env.command_low, env.command_high).astype(np.float32)
         _, _, terminated, truncated, _ = env.step(action)
         if terminated or truncated:
             env.reset()
@@ -141,6 +141,6 @@ def main(argv: list[str]) -> int:
           f"(the race needs {need:.4f} m/s on average)")
 
     print(_race_line("open-loop go-straight", args.runs, race_runs(lambda env: GoStraightPolicy(), args.runs)))
-    steer = race_runs(lambda env: SteeringReference(env.action_low, env.action_high), args.runs)
+    steer = race_runs(lambda env: SteeringReference(env.command_low, env.command_high), args.runs)
     print(_race_line("steering reference (yaw and y feedback)", args.runs, steer))
     return 0

@@ -8,10 +8,15 @@ from gymnasium.envs.registration import register, registry
 
 COURSE_ENVS: dict[str, dict] = {
     "course/HumanoidWalkSpeed-v0": {"entry_point": "course_lib.envs.humanoid.walk_speed:HumanoidWalkSpeedEnv"},
-    "course/HumanoidRace-v0": {"entry_point": "course_lib.envs.humanoid.race:HumanoidRaceEnv"},
+    "course/HumanoidRace-v0": {"entry_point": "course_lib.envs.humanoid.race:HumanoidRaceEnv",
+                               "kwargs": {"normalized_actions": True}},
     "course/Baird-v0": {"entry_point": "course_lib.envs.baird:BairdEnv", "max_episode_steps": 1000},
     "course/Keepaway-v0": {"entry_point": "course_lib.envs.keepaway.env:KeepawayEnv"},
     "course/CartPoleSwingUp-v0": {"entry_point": "course_lib.envs.cartpole:CartPoleEnv", "kwargs": {"task": "swing_up"}},
+    "course/FlappyBird-v0": {
+        "entry_point": "course_lib.envs.flappy:FlappyBirdEnv",
+        "vector_entry_point": "course_lib.envs.flappy:FlappyVectorEnv",
+    },
     "course/CartPoleBalance-v0": {"entry_point": "course_lib.envs.cartpole:CartPoleEnv", "kwargs": {"task": "balance"}},
 }
 

@@ -16,6 +16,10 @@ class GoStraightPolicy:
     ``explore`` ignored (a fixed policy); ``batched = True``: given a batch of observations with a leading axis,
     it returns one action per row.
 
+    Its action is the command itself, which is what an environment made with ``normalized_actions=False``
+    (the classes' default) takes; for the registered ``course/HumanoidRace-v0``, whose actions are normalized,
+    use :meth:`for_env`, which asks the environment for the action of the command.
+
     Args:
         forward_speed: the constant u_x in m/s (default 0.8, the engine's maximum).
         action_dim: 3 for ``course/HumanoidRace-v0`` (u_x, u_y, u_theta), 1 for
@@ -29,6 +33,17 @@ class GoStraightPolicy:
             raise ValueError(f"action_dim must be 1 or 3, got {action_dim}")
         self.action = np.zeros(action_dim, dtype=np.float32)
         self.action[0] = forward_speed
+
+    @classmethod
+    def for_env(cls, env, forward_speed: float | None = None) -> GoStraightPolicy:
+        """The policy for ``env`` (a humanoid task, wrapped or not): its action commands ``forward_speed``
+        (default: the engine's maximum u_x) and nothing else, in the environment's action convention."""
+        task = env.unwrapped
+        command = np.zeros(len(task.command_low))
+        command[0] = task.command_high[0] if forward_speed is None else forward_speed
+        policy = cls(float(command[0]), len(command))
+        policy.action = task.action_for(command)
+        return policy
 
     def act(self, obs: np.ndarray, explore: bool = False) -> np.ndarray:
         """The constant action, whatever the observation: shape ``(action_dim,)`` for one observation (1-D),

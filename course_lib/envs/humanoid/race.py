@@ -10,7 +10,6 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from gymnasium import spaces
 
 from course_lib.envs.humanoid.sim import TorsoState
 from course_lib.envs.humanoid.task import HumanoidTaskConfig, HumanoidTaskEnv
@@ -35,33 +34,45 @@ class HumanoidRaceEnv(HumanoidTaskEnv):
 
     ## Action Space
 
-    ``Box(low, high, (3,), float32)``, the walking command:
+    The walking command, ``Box(-1, 1, (3,), float32)`` with ``normalized_actions=True`` (the default of the
+    registered ``course/HumanoidRace-v0``), ``Box(low, high, (3,), float32)`` in physical units otherwise (the
+    class's default):
 
-    | Num | Action | Min | Max |
-    |---|---|---|---|
-    | 0 | u_x: forward speed command (m/s) | -0.3 | 0.8 |
-    | 1 | u_y: sideways speed command, + is left (m/s) | -0.2 | 0.2 |
-    | 2 | u_theta: turning-rate command, + is anticlockwise (rad/s) | -0.8 | 0.8 |
+    | Num | Command | Min | Max | normalized action a |
+    |---|---|---|---|---|
+    | 0 | u_x: forward speed command (m/s) | -0.3 | 0.8 | u_x = -0.3 + 0.55 (a + 1) |
+    | 1 | u_y: sideways speed command, + is left (m/s) | -0.2 | 0.2 | u_y = 0.2 a |
+    | 2 | u_theta: turning-rate command, + is anticlockwise (rad/s) | -0.8 | 0.8 | u_theta = 0.8 a |
 
-    The bounds are the walking engine's ``limits`` (the defaults of :class:`WalkingParams` are shown).
-    An action of the wrong shape, not finite or outside the bounds raises ``ValueError``.
+    The limits are the walking engine's ``limits`` (the defaults of :class:`WalkingParams` are shown); the
+    normalized map is u = low + (a + 1) (high - low) / 2, so a = 0 asks for u_x = 0.25 m/s, and
+    :meth:`action_for` gives the action of a command (e.g. ``env.unwrapped.action_for([0.8, 0, 0])`` for full
+    speed ahead). An action outside the action space is clipped to it, as the humanoid racing spec clips
+    commands (with ``strict=True`` it raises ``ValueError`` instead); an action of the wrong shape or not
+    finite raises ``ValueError``.
 
     ## Observation Space
 
-    ``Box(-inf, inf, (7,), float32)``, the thesis' seven variables:
+    ``Box(low, high, (7,), float32)``, the thesis' seven variables, or ``Box(-1, 1, (7,), float32)`` with
+    ``scale_observations=True`` (each variable mapped affinely from [Min, Max] to [-1, 1]):
 
     | Num | Observation | Min | Max |
     |---|---|---|---|
-    | 0 | torso x: its centre of mass, ground truth (m) | -Inf | Inf |
-    | 1 | torso y (m) | -Inf | Inf |
-    | 2 | torso z (m) | -Inf | Inf |
+    | 0 | torso x: its centre of mass, ground truth (m) | -(0.3 horizon dt + 1) = -10.6 | track_length + 1 |
+    | 1 | torso y (m) | -(half_width + 1) | half_width + 1 |
+    | 2 | torso z (m) | 0 | 1 |
     | 3 | torso yaw (rad) | -pi | pi |
-    | 4 | v_x: speed along the track, world x (m/s) | -Inf | Inf |
-    | 5 | v_y: speed across the track, world y (m/s) | -Inf | Inf |
-    | 6 | v_theta: yaw rate (rad/s) | -Inf | Inf |
+    | 4 | v_x: speed along the track, world x (m/s) | -2 | 2 |
+    | 5 | v_y: speed across the track, world y (m/s) | -2 | 2 |
+    | 6 | v_theta: yaw rate (rad/s) | -2 pi | 2 pi |
 
-    The speeds are finite differences of the pose, smoothed by a low-pass filter as the thesis smooths them
-    (section 5.5); the filter's time constant is 0.2 s by default (see :mod:`course_lib.envs.humanoid.sim`).
+    The bounds hold what an episode can reach (x: walking backwards at the slowest command for a whole
+    horizon; y and x ahead: the episode ends at the border and the finish line; the speeds: about 2.5 times the
+    fastest walk); an observation is clipped to them all the same. The speeds are finite differences of the
+    pose, smoothed by a low-pass filter as the thesis smooths them (section 5.5); the filter's time constant is
+    0.2 s by default (see :mod:`course_lib.envs.humanoid.sim`). The thesis' PPO (OpenAI Baselines) normalised
+    its observations with running statistics; ``scale_observations`` is a fixed alternative, and the course's
+    PPO has its own running normalisation (``PPOConfig.normalize_obs``).
 
     ## Rewards
 
@@ -107,6 +118,9 @@ class HumanoidRaceEnv(HumanoidTaskEnv):
     | ``finish_bonus`` | 50.0 | reward for crossing the finish line | the thesis |
     | ``leave_penalty`` | 10.0 | subtracted on leaving the track | the thesis |
     | ``fall_penalty`` | 10.0 | subtracted on falling | the thesis |
+    | ``strict`` | False | raise ``ValueError`` on actions outside the action space instead of clipping | |
+    | ``normalized_actions`` | False (True registered) | actions in [-1, 1] mapped onto the command limits | |
+    | ``scale_observations`` | False | observations mapped from their bounds to [-1, 1] | |
     | ``config`` | ``HumanoidTaskConfig()`` | horizon, fall height, pushes, walking engine, simulation | |
     | ``render_mode`` | None | None or ``"rgb_array"`` (a chase-camera image) | |
 
@@ -119,26 +133,26 @@ class HumanoidRaceEnv(HumanoidTaskEnv):
     ## Version History
 
     - v0: first version: the thesis' racing task on the course's pybullet humanoid and ZMP walking engine,
-      with the thesis' track, observation, action and reward.
+      with the thesis' track, observation, action and reward; out-of-range actions are clipped (``strict``
+      keeps the error), actions are normalized when registered, observations have finite bounds.
     """
 
     def __init__(self, *, track_length: float = 18.0, half_width: float = 2.0, velocity_cost: float = 0.005,
                  action_cost: float = 0.05, lateral_cost: float = 0.05, finish_bonus: float = 50.0,
-                 leave_penalty: float = 10.0, fall_penalty: float = 10.0,
+                 leave_penalty: float = 10.0, fall_penalty: float = 10.0, strict: bool = False,
+                 normalized_actions: bool = False, scale_observations: bool = False,
                  config: HumanoidTaskConfig | None = None, render_mode: str | None = None) -> None:
         if not (track_length > 0 and half_width > 0):
             raise ValueError(f"need track_length > 0 and half_width > 0 (metres), got {track_length}, "
                              f"{half_width}")
-        super().__init__(config=config, render_mode=render_mode)
+        super().__init__(strict=strict, normalized_actions=normalized_actions,
+                         scale_observations=scale_observations, config=config, render_mode=render_mode)
         self.track_length, self.half_width = track_length, half_width
         self.velocity_cost, self.action_cost, self.lateral_cost = velocity_cost, action_cost, lateral_cost
         self.finish_bonus, self.leave_penalty, self.fall_penalty = finish_bonus, leave_penalty, fall_penalty
-        limits = self.sim.engine.params.limits
-        self.action_low = np.array([lo for lo, _ in limits])
-        self.action_high = np.array([hi for _, hi in limits])
-        self.action_space = spaces.Box(self.action_low.astype(np.float32),
-                                       self.action_high.astype(np.float32), dtype=np.float32)
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(7,), dtype=np.float32)
+        backwards = -self.sim.engine.params.limits[0][0] * self.config.horizon * self.dt + 1.0
+        self._make_spaces([0, 1, 2], obs_low=[-backwards, -half_width - 1, 0.0, -np.pi, -2.0, -2.0, -2 * np.pi],
+                          obs_high=[track_length + 1, half_width + 1, 1.0, np.pi, 2.0, 2.0, 2 * np.pi])
         self._draw_track()
 
     def _draw_track(self) -> None:
@@ -149,11 +163,11 @@ class HumanoidRaceEnv(HumanoidTaskEnv):
         for y in (width, -width):
             self.sim.add_marker((length / 2, y), (length, line), (0.05, 0.05, 0.05, 1))
 
-    def _command(self, action: np.ndarray) -> np.ndarray:
-        return action
+    def _command(self, command: np.ndarray) -> np.ndarray:
+        return command
 
     def _observe(self, state: TorsoState) -> np.ndarray:
-        return np.concatenate([state.position, [state.yaw], state.velocity]).astype(np.float32)
+        return np.concatenate([state.position, [state.yaw], state.velocity])
 
     def _reward(self, state: TorsoState, command: np.ndarray,
                 fell: bool) -> tuple[float, bool, dict[str, Any]]:

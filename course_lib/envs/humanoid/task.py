@@ -22,6 +22,7 @@ from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
+from gymnasium import spaces
 
 from course_lib.envs.humanoid.sim import HumanoidSim, TorsoState
 from course_lib.envs.humanoid.walking import WalkingParams
@@ -105,18 +106,45 @@ def _is_number(value: Any) -> bool:
 class HumanoidTaskEnv(gym.Env):
     """Base class: one :class:`HumanoidSim` per environment, stepped once per ``env.step``.
 
+    Actions. The walking engine takes commands in physical units, bounded by ``command_low`` and
+    ``command_high`` (the engine's ``limits``). With ``normalized_actions=False`` the action *is* the command
+    and the action space has those bounds; with ``normalized_actions=True`` the action space is [-1, 1] per
+    axis and an action a maps affinely onto the limits,
+
+        u = low + (a + 1) (high - low) / 2,   so a = -1 gives low, a = +1 gives high
+
+    (the limits are asymmetric, so a = 0 is their midpoint, not u = 0). An action outside the action space is
+    clipped to it, as the walking engine clips its commands; with ``strict=True`` it raises ``ValueError``
+    instead. An action of the wrong shape or not finite always raises ``ValueError``.
+
+    Observations. Each task states finite bounds ``obs_low`` and ``obs_high`` (chosen wide enough that an
+    episode stays inside them; an observation is clipped to them all the same, so the space never lies). With
+    ``scale_observations=True`` each observation o is mapped affinely from its bounds to [-1, 1],
+    o' = 2 (o - low) / (high - low) - 1, and the observation space is [-1, 1] per axis.
+
     Args:
+        strict: raise on actions outside the action space instead of clipping them (default False).
+        normalized_actions: actions in [-1, 1] mapped onto the command limits (default False: actions are the
+            commands themselves).
+        scale_observations: observations mapped from their bounds to [-1, 1] (default False).
         config: the shared settings (default ``HumanoidTaskConfig()``); see :class:`HumanoidTaskConfig`.
         render_mode: None or ``"rgb_array"`` (a chase-camera image from :meth:`render`).
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 1 / 0.016}
-    action_low: np.ndarray
-    action_high: np.ndarray
+    command_low: np.ndarray
+    command_high: np.ndarray
+    obs_low: np.ndarray
+    obs_high: np.ndarray
 
-    def __init__(self, *, config: HumanoidTaskConfig | None = None, render_mode: str | None = None) -> None:
+    def __init__(self, *, strict: bool = False, normalized_actions: bool = False, scale_observations: bool = False,
+                 config: HumanoidTaskConfig | None = None, render_mode: str | None = None) -> None:
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        for name, flag in (("strict", strict), ("normalized_actions", normalized_actions),
+                           ("scale_observations", scale_observations)):
+            if not isinstance(flag, (bool, np.bool_)):
+                raise TypeError(f"{name} must be True or False, got {flag!r}")
         if config is None:
             config = HumanoidTaskConfig()
         elif not isinstance(config, HumanoidTaskConfig):
@@ -124,21 +152,44 @@ class HumanoidTaskEnv(gym.Env):
                             f"{type(config).__name__}")
         self.render_mode = render_mode
         self.config = config
+        self.strict, self.normalized_actions = bool(strict), bool(normalized_actions)
+        self.scale_observations = bool(scale_observations)
         self.sim = HumanoidSim(config.walking, **config.sim_kwargs)
         self.dt = self.sim.dt
         self.steps = 0
 
+    def _make_spaces(self, command_axes: list[int], obs_low: np.ndarray, obs_high: np.ndarray) -> None:
+        """Set the command limits of the walking-engine axes ``command_axes`` (0: u_x, 1: u_y, 2: u_theta), the
+        observation bounds, and the two spaces they imply."""
+        limits = self.sim.engine.params.limits
+        self.command_low = np.array([limits[i][0] for i in command_axes], dtype=np.float64)
+        self.command_high = np.array([limits[i][1] for i in command_axes], dtype=np.float64)
+        if self.normalized_actions:
+            self._action_low, self._action_high = -np.ones(len(command_axes)), np.ones(len(command_axes))
+        else:
+            self._action_low, self._action_high = self.command_low, self.command_high
+        self.action_space = spaces.Box(self._action_low.astype(np.float32), self._action_high.astype(np.float32),
+                                       dtype=np.float32)
+        self.obs_low, self.obs_high = np.asarray(obs_low, np.float64), np.asarray(obs_high, np.float64)
+        if self.scale_observations:
+            ones = np.ones(len(self.obs_low), dtype=np.float32)
+            self.observation_space = spaces.Box(-ones, ones, dtype=np.float32)
+        else:
+            self.observation_space = spaces.Box(self.obs_low.astype(np.float32), self.obs_high.astype(np.float32),
+                                                dtype=np.float32)
+
     # --- for subclasses ---------------------------------------------------------------------------------
-    def _command(self, action: np.ndarray) -> np.ndarray:
-        """The walking command (u_x, u_y, u_theta) for a checked action."""
+    def _command(self, command: np.ndarray) -> np.ndarray:
+        """The walking command (u_x, u_y, u_theta) for the task's commanded axes (already within limits)."""
         raise NotImplementedError
 
     def _observe(self, state: TorsoState) -> np.ndarray:
+        """The task's observation in physical units (float64), before clipping and scaling."""
         raise NotImplementedError
 
     def _reward(self, state: TorsoState, command: np.ndarray,
                 fell: bool) -> tuple[float, bool, dict[str, Any]]:
-        """(reward, task-terminated, info) for the step that reached ``state``."""
+        """(reward, task-terminated, info) for the step that reached ``state``; info holds ``reward_terms``."""
         raise NotImplementedError
 
     # --- gymnasium API ----------------------------------------------------------------------------------
@@ -146,24 +197,45 @@ class HumanoidTaskEnv(gym.Env):
         super().reset(seed=seed)
         self.steps = 0
         state = self.sim.reset(rng=self.np_random)
-        return self._observe(state), self._info(state)
+        return self.observation(state), self._info(state)
 
-    def check_action(self, action: Any) -> np.ndarray:
-        """``action`` as a float array, or a ValueError saying what was expected."""
+    def command_for(self, action: Any) -> np.ndarray:
+        """The command (physical units, the task's axes) that ``action`` gives: checked, clipped to the action
+        space (or a ValueError if ``strict``) and, with ``normalized_actions``, mapped onto the limits."""
         a = np.asarray(action, dtype=np.float64)
         shape = self.action_space.shape
         if a.shape != shape:
             raise ValueError(f"action must have shape {shape}, got {a.shape}")
         if not np.all(np.isfinite(a)):
             raise ValueError(f"action must be finite, got {a}")
-        if np.any(a < self.action_low - 1e-6) or np.any(a > self.action_high + 1e-6):
-            raise ValueError(f"action must lie in [{self.action_low}, {self.action_high}], got {a}")
+        low, high = self._action_low, self._action_high
+        if self.strict and (np.any(a < low - 1e-6) or np.any(a > high + 1e-6)):
+            raise ValueError(f"action must lie in [{low}, {high}] (strict=True), got {a}")
+        a = np.clip(a, low, high)
+        if self.normalized_actions:
+            a = self.command_low + (a + 1.0) * (self.command_high - self.command_low) / 2.0
         return a
+
+    def action_for(self, command: Any) -> np.ndarray:
+        """The action (float32, in the action space) that gives ``command``: the inverse of :meth:`command_for`
+        on the limits; a command outside them is clipped first."""
+        u = np.clip(np.asarray(command, dtype=np.float64), self.command_low, self.command_high)
+        if self.normalized_actions:
+            u = 2.0 * (u - self.command_low) / (self.command_high - self.command_low) - 1.0
+        return u.astype(np.float32)
+
+    def observation(self, state: TorsoState) -> np.ndarray:
+        """The observation of ``state``: the task's variables clipped to their bounds and, with
+        ``scale_observations``, mapped to [-1, 1]."""
+        o = np.clip(self._observe(state), self.obs_low, self.obs_high)
+        if self.scale_observations:
+            o = 2.0 * (o - self.obs_low) / (self.obs_high - self.obs_low) - 1.0
+        return o.astype(np.float32)
 
     def step(self, action: Any):
         if self.sim.state is None:
             raise RuntimeError("call reset() before step()")
-        command = self._command(self.check_action(action))
+        command = self._command(self.command_for(action))
         config = self.config
         if config.push_interval is not None and self.steps > 0 and self.steps % config.push_interval == 0:
             angle = self.np_random.uniform(-np.pi, np.pi)
@@ -176,7 +248,7 @@ class HumanoidTaskEnv(gym.Env):
         info.update(self._info(state))
         info["fell"] = fell
         truncated = self.steps >= config.horizon and not (fell or task_done)
-        return self._observe(state), float(reward), bool(fell or task_done), bool(truncated), info
+        return self.observation(state), float(reward), bool(fell or task_done), bool(truncated), info
 
     def push(self, force: tuple[float, float, float], duration: float) -> None:
         """Push the torso with ``force`` (N, world frame) for ``duration`` seconds from the next step on."""

@@ -8,7 +8,6 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from gymnasium import spaces
 
 from course_lib.envs.humanoid.sim import TorsoState
 from course_lib.envs.humanoid.task import HumanoidTaskConfig, HumanoidTaskEnv
@@ -36,15 +35,18 @@ class HumanoidWalkSpeedEnv(HumanoidTaskEnv):
     | 0 | u_x: commanded forward speed (m/s) | -0.3 | 0.8 |
 
     The bounds are the walking engine's u_x limits (the default of :class:`WalkingParams` is shown).
-    An action of the wrong shape, not finite or outside the bounds raises ``ValueError``.
+    With ``normalized_actions=True`` the action space is [-1, 1] instead and u_x = -0.3 + 0.55 (a + 1) (see
+    :class:`~course_lib.envs.humanoid.task.HumanoidTaskEnv`). An action outside the action space is clipped to
+    it (with ``strict=True`` it raises ``ValueError``); one of the wrong shape or not finite raises
+    ``ValueError``.
 
     ## Observation Space
 
-    ``Box(-inf, inf, (1,), float32)``:
+    ``Box(-2, 2, (1,), float32)`` (``Box(-1, 1, (1,), float32)`` with ``scale_observations=True``: v_x / 2):
 
     | Num | Observation | Min | Max |
     |---|---|---|---|
-    | 0 | v_x: forward (world x) speed of the torso (m/s) | -Inf | Inf |
+    | 0 | v_x: forward (world x) speed of the torso (m/s) | -2 | 2 |
 
     The speed is a finite difference of the ground-truth pose, smoothed by a low-pass filter as the thesis
     smooths it (section 5.5); the filter's time constant is 0.2 s by default (see
@@ -53,7 +55,8 @@ class HumanoidWalkSpeedEnv(HumanoidTaskEnv):
     ## Rewards
 
     The thesis' reward (section 5.5.1): r = 1[|v_ref - v_x| < epsilon] - fall_penalty 1[fell].
-    ``info["close_to_ref"]`` says whether the first term was earned.
+    ``info["close_to_ref"]`` says whether the first term was earned; ``info["reward_terms"]`` holds the two
+    terms, ``speed`` and ``fall`` (they sum to the reward).
 
     ## Starting State
 
@@ -69,7 +72,7 @@ class HumanoidWalkSpeedEnv(HumanoidTaskEnv):
     1. Termination: the robot falls: its torso's centre of mass is below ``config.fall_height``.
     2. Truncation: the episode has lasted ``config.horizon`` steps (2000, the thesis' T).
 
-    ``info`` holds ``close_to_ref``, ``fell`` and the torso's position, yaw, filtered velocity
+    ``info`` holds ``close_to_ref``, ``reward_terms``, ``fell`` and the torso's position, yaw, filtered velocity
     (v_x, v_y, v_theta) and tilt.
 
     ## Arguments
@@ -79,6 +82,9 @@ class HumanoidWalkSpeedEnv(HumanoidTaskEnv):
     | ``v_ref`` | 0.5 | reference speed (m/s) | the course |
     | ``epsilon`` | 0.05 | tolerance of the speed reward (m/s) | the course |
     | ``fall_penalty`` | 100.0 | subtracted on the step the robot falls | the thesis |
+    | ``strict`` | False | raise ``ValueError`` on actions outside the action space instead of clipping | |
+    | ``normalized_actions`` | False | an action in [-1, 1] mapped onto the u_x limits | |
+    | ``scale_observations`` | False | v_x / 2, in [-1, 1] | |
     | ``config`` | ``HumanoidTaskConfig()`` | horizon, fall height, pushes, walking engine, simulation | |
     | ``render_mode`` | None | None or ``"rgb_array"`` (a chase-camera image) | |
 
@@ -92,27 +98,28 @@ class HumanoidWalkSpeedEnv(HumanoidTaskEnv):
     ## Version History
 
     - v0: first version: the thesis' constant-speed walker on the course's pybullet humanoid and ZMP walking
-      engine, with the course's v_ref and epsilon.
+      engine, with the course's v_ref and epsilon; out-of-range actions are clipped (``strict`` keeps the
+      error), the observation has finite bounds.
     """
 
     def __init__(self, *, v_ref: float = 0.5, epsilon: float = 0.05, fall_penalty: float = 100.0,
+                 strict: bool = False, normalized_actions: bool = False, scale_observations: bool = False,
                  config: HumanoidTaskConfig | None = None, render_mode: str | None = None) -> None:
         if not epsilon > 0:
             raise ValueError(f"epsilon must be positive (m/s), got {epsilon}")
-        super().__init__(config=config, render_mode=render_mode)
+        super().__init__(strict=strict, normalized_actions=normalized_actions,
+                         scale_observations=scale_observations, config=config, render_mode=render_mode)
         self.v_ref, self.epsilon, self.fall_penalty = v_ref, epsilon, fall_penalty
-        lo, hi = self.sim.engine.params.limits[0]
-        self.action_low, self.action_high = np.array([lo]), np.array([hi])
-        self.action_space = spaces.Box(np.float32(lo), np.float32(hi), shape=(1,), dtype=np.float32)
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(1,), dtype=np.float32)
+        self._make_spaces([0], obs_low=[-2.0], obs_high=[2.0])
 
-    def _command(self, action: np.ndarray) -> np.ndarray:
-        return np.array([action[0], 0.0, 0.0])
+    def _command(self, command: np.ndarray) -> np.ndarray:
+        return np.array([command[0], 0.0, 0.0])
 
     def _observe(self, state: TorsoState) -> np.ndarray:
-        return np.array([state.velocity[0]], dtype=np.float32)
+        return state.velocity[:1].copy()
 
     def _reward(self, state: TorsoState, command: np.ndarray,
                 fell: bool) -> tuple[float, bool, dict[str, Any]]:
         close = float(abs(self.v_ref - state.velocity[0]) < self.epsilon)
-        return close - self.fall_penalty * fell, False, {"close_to_ref": bool(close)}
+        terms = {"speed": close, "fall": -self.fall_penalty * fell}
+        return sum(terms.values()), False, {"close_to_ref": bool(close), "reward_terms": terms}

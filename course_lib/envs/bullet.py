@@ -1,13 +1,28 @@
 """pybullet without its start-up chatter: importing pybullet prints its build time on stderr and every new
 client prints ``argv[0]=`` on stdout, from C, where Python's ``sys.stdout`` cannot catch it. In a notebook those
 lines land in the committed outputs, so the course's environments import pybullet and open clients from here.
+
+The file descriptor is pointed at /dev/null while pybullet speaks, and C's stdio buffers are flushed before it
+is pointed back: when stdout is a pipe or a file (a notebook kernel, a subprocess worker, a log) C buffers its
+output, and an unflushed ``argv[0]=`` would otherwise come out later, on the restored stdout.
 """
 
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import os
 import sys
+
+try:
+    _LIBC = ctypes.CDLL(None)  # the C library this process runs on (POSIX); fflush(NULL) flushes every stream
+except (OSError, TypeError):  # Windows: no such handle, and its C runtime flushes on its own
+    _LIBC = None
+
+
+def _flush_c_streams() -> None:
+    if _LIBC is not None:
+        _LIBC.fflush(None)
 
 
 @contextlib.contextmanager
@@ -15,19 +30,21 @@ def _quiet(fd: int):
     """Point the OS-level file descriptor ``fd`` at /dev/null for the duration (C code writes there directly)."""
     stream = sys.stdout if fd == 1 else sys.stderr
     stream.flush()
+    _flush_c_streams()
     saved = os.dup(fd)
     try:
         with open(os.devnull, "w") as devnull:
             os.dup2(devnull.fileno(), fd)
             yield
+            _flush_c_streams()
     finally:
         os.dup2(saved, fd)
         os.close(saved)
 
 
 with _quiet(2):
-    import pybullet  # noqa: E402  (imported here, silently)
-from pybullet_utils.bullet_client import BulletClient  # noqa: E402
+    import pybullet  # imported here, silently
+from pybullet_utils.bullet_client import BulletClient
 
 
 def quiet_client(connection_mode: int = pybullet.DIRECT) -> BulletClient:

@@ -83,6 +83,14 @@ def test_hold_ball_keeps_the_ball_when_alone():
         assert sim.kickable(0)
 
 
+def test_pass_lane_ignores_takers_farther_than_the_target():
+    # a lane from (0, 0) to (10, 0); each taker projects onto the segment within the 0.3-per-metre cone
+    near = placed([(0.0, 0.0), (9.5, 2.5)])   # |w| = 9.82 < 10: in the lane
+    far = placed([(0.0, 0.0), (9.8, 2.9)])    # w.s = 98 <= 100 and 2.9 < 0.3 * 9.8, but |w| = 10.22 > 10
+    assert not Skills(near, 1, 1, 10.0, 10.0).lane_is_open(0.0, 0.0, 10.0, 0.0)
+    assert Skills(far, 1, 1, 10.0, 10.0).lane_is_open(0.0, 0.0, 10.0, 0.0)
+
+
 def test_check_env_and_registration():
     env = gym.make("course/Keepaway-v0")
     assert isinstance(env.unwrapped, KeepawayEnv)

@@ -88,7 +88,9 @@ class KeepawayEnv(gym.Env):
     The takers start at random in the 3 m x 3 m square in the bottom-left corner of the region.
     The keepers take the same squares in the other three corners, in an order that starts at a random corner;
     keepers beyond three start in the 2 m x 2 m square at the centre.
-    Every player faces a random direction.
+    Players keep the body directions of the previous episode, as rcssserver's keepaway referee moves them
+    without turning them (``KeepawayRef::resetField``); ``reset(seed=...)`` starts a new game, in which every
+    player faces a random direction.
     The ball lies 4 m in from the top-left corner along both sides.
     ``reset`` then plays the opening cycles until a keeper has the ball within kicking distance and returns
     that first decision point; an opening that ends the episode before any decision is drawn again.
@@ -220,10 +222,14 @@ class KeepawayEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         rng = self.np_random
+        # the server's referee moves the players without turning them: a game goes on with the body directions
+        # the last episode left (a seed starts a new game, with random ones)
+        bodies = list(self._sim.body) if seed is None and self._sim is not None else None
         while True:
             self._sim = Simulator(self.n_keepers + self.n_takers, self.params, self.noise, rng)
             half = self.region_size / 2.0
-            self._referee.reset(self._sim, rng)
+            self._referee.reset(self._sim, rng, bodies)
+            bodies = list(self._sim.body)
             n = self.n_keepers + self.n_takers
             if self.world_models:
                 self._models = [WorldModel(i, self._sim, self.n_keepers, self.quantize_step, self.sense_step,

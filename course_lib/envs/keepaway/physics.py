@@ -1,18 +1,25 @@
-"""Soccer-server-style 2D physics for keepaway: the movement model, the dash/turn/kick commands, stamina, collisions.
+"""Soccer-server 2D physics for keepaway: the movement model, the dash/turn/kick commands, stamina, collisions.
 
-This follows the movement model of the RoboCup soccer server (rcssserver) as its manual describes it, with the
-server's default parameters. Per cycle (100 ms) every object (ball or player) moves as
+This follows rcssserver 15.2.2, the server the keepaway thesis ran (the file named with each step is the
+server's source at tag ``rcssserver-15.2.2``). Per cycle (100 ms) every object (ball or player) moves as
+(``object.cpp``, ``MPObject::_inc``)
 
     u = v + a            (a is capped at accel_max, then u is capped at speed_max)
-    u = u + noise        (each component uniform in [-r, r], r = rand * |u|)
+    u = u + noise        (polar: length uniform in [0, rand * |u|], direction uniform in (-pi, pi])
     p = p + u
     v = decay * u,  a = 0
 
-A dash of power P (in [-100, 100]) accelerates a player along its body direction by P * dash_power_rate * effort.
+A dash of power P (in [-100, 100]) accelerates a player along its body direction by P * dash_power_rate * effort,
+and costs P stamina (2|P| backwards), at most stamina + extra_stamina (``player.cpp``, ``dash``).
 A kick of power P (in [0, 100]) in direction theta (relative to the body) accelerates the ball by
 P * kick_power_rate * (1 - 0.25 dir_diff / 180 - 0.25 dist_diff / kickable_margin), where dir_diff is the angle
 between the body direction and the direction to the ball (degrees) and dist_diff the gap between the player's and
-the ball's edges. A turn by moment m (in [-180, 180] degrees) rotates the body by m / (1 + inertia_moment * speed).
+the ball's edges, plus a polar noise of length uniform in [0, kick_rand * P / 100 * (pos_rate + speed_rate)],
+pos_rate = 0.5 + 0.25 (dir_diff / 180 + dist_diff / kickable_margin), speed_rate = 0.5 + 0.5 |v_ball| /
+(ball_speed_max * ball_decay) (``player.cpp``, ``kick``). A turn by moment m (in [-180, 180] degrees) rotates the
+body by (1 + r) m / (1 + inertia_moment * speed), r uniform in [-player_rand, player_rand] (``player.cpp``,
+``turn``). Overlapping objects are moved apart and each one's velocity is multiplied by -0.1 (``stadium.cpp``,
+``collisions``); stamina, effort and recovery follow ``player.cpp``'s ``updateStamina``.
 
 Everything is plain Python floats on purpose: with five players and a ball, numpy's per-call overhead costs more
 than the arithmetic, and the simulator must run more than 10 000 cycles per second on one core.
@@ -32,6 +39,7 @@ DEG = math.pi / 180.0
 # command kinds: a command is a tuple (kind, arg1, arg2)
 NONE, DASH, TURN, KICK = 0, 1, 2, 3
 NO_COMMAND = (NONE, 0.0, 0.0)
+EPS = 1.0e-10   # the server's EPS (utility.h)
 
 
 def normalize_angle(a: float) -> float:
@@ -41,37 +49,47 @@ def normalize_angle(a: float) -> float:
 
 @dataclass(frozen=True)
 class ServerParams:
-    """The soccer server's physical parameters (defaults: rcssserver's player and ball defaults).
+    """The soccer server's physical parameters as the keepaway thesis ran them: rcssserver 15.2.2's defaults, with
+    the one value that the keepaway framework 0.6 sets when it starts the server.
 
     Distances are in metres, speeds in metres per cycle, accelerations in metres per cycle squared, angles in
-    degrees. Source: the RoboCup soccer server manual and its default ``server.conf``, as summarised in the course's
-    keepaway spec; the keepaway thesis ("Deep Reinforcement Learning in Keepaway Soccer", master's thesis) ran
-    rcssserver 15.2.2 with these values.
+    degrees. Sources: ``serverparam.cpp`` is rcssserver 15.2.2's ``src/serverparam.cpp`` (its constants such as
+    ``PLAYER_SPEED_MAX``), which the default player type copies (``heteroplayer.cpp``, ``setDefault``);
+    ``keepaway.py`` is the keepaway framework's launcher, which starts the server with
+    ``server::stamina_inc_max=3500``; ``player.cpp`` and ``object.h`` are the server's sources where a value is
+    written into the code rather than a parameter.
 
-    | name | default | meaning |
-    |---|---|---|
-    | ball_decay | 0.94 | ball speed kept per cycle |
-    | ball_rand | 0.05 | ball motion noise factor |
-    | ball_size | 0.085 | ball radius |
-    | ball_speed_max | 3.0 | ball speed cap |
-    | ball_accel_max | 2.7 | ball acceleration cap (one cycle's kicks together) |
-    | player_decay | 0.4 | player speed kept per cycle |
-    | player_rand | 0.1 | player motion (and turn) noise factor |
-    | player_size | 0.3 | player radius |
-    | player_speed_max | 1.0 | player speed cap |
-    | player_accel_max | 1.0 | player acceleration cap |
-    | dash_power_rate | 0.006 | acceleration per unit of dash power (times effort) |
-    | kick_power_rate | 0.027 | acceleration per unit of kick power (times the kick-position factor) |
-    | kickable_margin | 0.7 | ball kickable within player_size + ball_size + kickable_margin |
-    | inertia_moment | 5.0 | turn = moment / (1 + inertia_moment * speed) |
-    | max_power | 100.0 | dash/kick power limit |
-    | max_moment | 180.0 | turn moment limit |
-    | stamina_max | 4000.0 | full stamina |
-    | stamina_inc_max | 45.0 | stamina recovered per cycle (times recovery) |
-    | recover_dec_thr, recover_dec, recover_min | 0.3, 0.002, 0.5 | recovery drops below 30% stamina |
-    | effort_dec_thr, effort_dec, effort_min | 0.3, 0.005, 0.6 | effort drops below 30% stamina |
-    | effort_inc_thr, effort_inc | 0.6, 0.01 | effort recovers above 60% stamina |
-    | collision_factor | -0.1 | velocity factor of two colliding objects |
+    | name | default | meaning | source |
+    |---|---|---|---|
+    | ball_decay | 0.94 | ball speed kept per cycle | serverparam.cpp |
+    | ball_rand | 0.05 | ball motion noise factor | serverparam.cpp |
+    | ball_size | 0.085 | ball radius | serverparam.cpp |
+    | ball_speed_max | 3.0 | ball speed cap (2.7 before 12.0.0) | serverparam.cpp |
+    | ball_accel_max | 2.7 | ball acceleration cap (one cycle's kicks together) | serverparam.cpp |
+    | player_decay | 0.4 | player speed kept per cycle | serverparam.cpp |
+    | player_rand | 0.1 | player motion (and turn) noise factor | serverparam.cpp |
+    | player_size | 0.3 | player radius | serverparam.cpp |
+    | player_speed_max | 1.05 | player speed cap (1.2 before 13.0.0) | serverparam.cpp |
+    | player_accel_max | 1.0 | player acceleration cap | serverparam.cpp |
+    | dash_power_rate | 0.006 | acceleration per unit of dash power (times effort) | serverparam.cpp |
+    | kick_power_rate | 0.027 | acceleration per unit of kick power (times the kick-position factor) | serverparam.cpp |
+    | kick_rand | 0.1 | kick noise factor (0 before 12.0.0) | serverparam.cpp |
+    | kickable_margin | 0.7 | ball kickable within player_size + ball_size + kickable_margin | serverparam.cpp |
+    | inertia_moment | 5.0 | turn = moment / (1 + inertia_moment * speed) | serverparam.cpp |
+    | max_power | 100.0 | dash/kick power limit | serverparam.cpp |
+    | max_moment | 180.0 | turn moment limit | serverparam.cpp |
+    | stamina_max | 8000.0 | full stamina (4000 before 13.0.0) | serverparam.cpp |
+    | stamina_inc_max | 3500.0 | stamina recovered per cycle (times recovery); the server's default is 45 | keepaway.py |
+    | extra_stamina | 50.0 | a dash may spend this much more than the stamina left (0 before 13.0.0) | serverparam.cpp |
+    | stamina_capacity | 130600.0 | stamina a player can recover in one episode; negative: no limit | serverparam.cpp |
+    | recover_dec_thr, recover_dec, recover_min | 0.3, 0.002, 0.5 | recovery drops below 30% stamina | serverparam.cpp |
+    | effort_dec_thr, effort_dec, effort_min | 0.3, 0.005, 0.6 | effort drops below 30% stamina | serverparam.cpp |
+    | effort_inc_thr, effort_inc | 0.6, 0.01 | effort recovers above 60% stamina | serverparam.cpp |
+    | collision_factor | -0.1 | velocity factor of an object that collided in a cycle | object.h |
+
+    With stamina_inc_max 3500 a player regains in one cycle more than a cycle of dashing costs, so in keepaway
+    nobody tires; the referee gives every player full stamina and capacity at each episode's start
+    (``referee.cpp``, ``KeepawayRef::resetField``).
     """
 
     ball_decay: float = 0.94
@@ -82,16 +100,19 @@ class ServerParams:
     player_decay: float = 0.4
     player_rand: float = 0.1
     player_size: float = 0.3
-    player_speed_max: float = 1.0
+    player_speed_max: float = 1.05
     player_accel_max: float = 1.0
     dash_power_rate: float = 0.006
     kick_power_rate: float = 0.027
+    kick_rand: float = 0.1
     kickable_margin: float = 0.7
     inertia_moment: float = 5.0
     max_power: float = 100.0
     max_moment: float = 180.0
-    stamina_max: float = 4000.0
-    stamina_inc_max: float = 45.0
+    stamina_max: float = 8000.0
+    stamina_inc_max: float = 3500.0
+    extra_stamina: float = 50.0
+    stamina_capacity: float = 130600.0
     recover_dec_thr: float = 0.3
     recover_dec: float = 0.002
     recover_min: float = 0.5
@@ -112,6 +133,9 @@ class ServerParams:
                      "stamina_max"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"ServerParams.{name} must be > 0, got {getattr(self, name)!r}")
+        for name in ("ball_rand", "player_rand", "kick_rand", "extra_stamina", "stamina_inc_max"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"ServerParams.{name} must be >= 0, got {getattr(self, name)!r}")
         for name in ("ball_decay", "player_decay"):
             if not 0.0 <= getattr(self, name) < 1.0:
                 raise ValueError(f"ServerParams.{name} must be in [0, 1), got {getattr(self, name)!r}")
@@ -198,7 +222,7 @@ class World:
 
 class Simulator(World):
     """The true world of one keepaway game, moved by soccer-server physics (see :class:`World` for the state; the
-    simulator adds ``stamina`` and ``recovery`` per player).
+    simulator adds ``stamina``, ``recovery`` and ``capacity`` per player).
 
     Each cycle, :meth:`execute` applies one command per player (simultaneously: turns and kicks are computed from
     the state at the start of the cycle) and then moves every object, resolves collisions and updates stamina.
@@ -206,7 +230,7 @@ class Simulator(World):
     Args:
         n_players: number of players (keepers and takers together).
         params: physical parameters (see :class:`ServerParams`).
-        noise: add the server's motion and turn noise (``ball_rand``, ``player_rand``).
+        noise: add the server's motion, turn and kick noise (``ball_rand``, ``player_rand``, ``kick_rand``).
         rng: the random generator that drives the noise.
     """
 
@@ -216,20 +240,43 @@ class Simulator(World):
         self.uniform = UniformStream(rng)
         self.stamina = [params.stamina_max] * n_players
         self.recovery = [1.0] * n_players
+        self.capacity = [params.stamina_capacity] * n_players
 
     # ------------------------------------------------------------------ placement
 
     def place_player(self, i: int, x: float, y: float, body: float) -> None:
-        """Put player i at (x, y), at rest, facing ``body`` radians, with full stamina (the referee's reset)."""
+        """Put player i at (x, y), at rest, facing ``body`` radians, with full stamina, effort, recovery and
+        capacity (the referee's reset: ``Player::place`` and ``Player::recoverAll``)."""
         self.px[i], self.py[i], self.vx[i], self.vy[i] = float(x), float(y), 0.0, 0.0
         self.body[i] = normalize_angle(float(body))
         self.stamina[i], self.effort[i], self.recovery[i] = self.p.stamina_max, 1.0, 1.0
+        self.capacity[i] = self.p.stamina_capacity
 
     def place_ball(self, x: float, y: float, vx: float = 0.0, vy: float = 0.0) -> None:
         """Put the ball at (x, y) with velocity (vx, vy)."""
         self.bx, self.by, self.bvx, self.bvy = float(x), float(y), float(vx), float(vy)
 
     # ------------------------------------------------------------------ one cycle
+
+    def polar_noise(self, max_length: float) -> tuple[float, float]:
+        """The server's noise vector: length uniform in [0, max_length], direction uniform in (-pi, pi]
+        (``object.cpp``, ``MPObject::noise``; ``player.cpp``, the kick noise)."""
+        u = self.uniform
+        length = 0.5 * (u.next() + 1.0) * max_length
+        direction = math.pi * u.next()
+        return length * math.cos(direction), length * math.sin(direction)
+
+    def kick_noise_max(self, i: int, power: float) -> float:
+        """Largest kick-noise length of player i's kick of ``power`` now (``player.cpp``, ``Player::kick``):
+        kick_rand * power / max_power * (pos_rate + speed_rate), where pos_rate = 0.5 + 0.25 (dir_diff / 180 +
+        dist_diff / kickable_margin) and speed_rate = 0.5 + 0.5 |v_ball| / (ball_speed_max * ball_decay)."""
+        p = self.p
+        dx, dy = self.bx - self.px[i], self.by - self.py[i]
+        dir_diff = abs(normalize_angle(math.atan2(dy, dx) - self.body[i])) / DEG
+        dist_diff = max(0.0, math.hypot(dx, dy) - p.player_size - p.ball_size)
+        pos_rate = 0.5 + 0.25 * (dir_diff / 180.0 + dist_diff / p.kickable_margin)
+        speed_rate = 0.5 + 0.5 * math.hypot(self.bvx, self.bvy) / (p.ball_speed_max * p.ball_decay)
+        return p.kick_rand * power / p.max_power * (pos_rate + speed_rate)
 
     def execute(self, commands: list[tuple[int, float, float]]) -> None:
         """Apply one command per player, then move everything one cycle (see the module docstring).
@@ -260,13 +307,16 @@ class Simulator(World):
                     acc = power * rate
                     bax += acc * math.cos(d)
                     bay += acc * math.sin(d)
+                    if noise and power > 0.0 and p.kick_rand > 0.0:
+                        nx, ny = self.polar_noise(self.kick_noise_max(i, power))
+                        bax += nx
+                        bay += ny
             elif kind == DASH:
                 power = min(max(a1, -p.max_power), p.max_power)
-                cost = power if power >= 0.0 else -2.0 * power
-                if cost > self.stamina[i]:  # not enough stamina: dash with what is left
-                    power = math.copysign(self.stamina[i] if power >= 0.0 else self.stamina[i] / 2.0, power)
-                    cost = self.stamina[i]
-                self.stamina[i] -= cost
+                # the stamina a dash needs (twice the power backwards), at most stamina + extra_stamina
+                cost = min(power if power >= 0.0 else -2.0 * power, self.stamina[i] + p.extra_stamina)
+                self.stamina[i] = max(0.0, self.stamina[i] - cost)
+                power = cost if power >= 0.0 else -0.5 * cost
                 acc = power * p.dash_power_rate * self.effort[i]
                 b = self.body[i]
                 acc_x[i] = acc * math.cos(b)
@@ -288,9 +338,9 @@ class Simulator(World):
         if s > p.ball_speed_max:
             ux, uy, s = ux * p.ball_speed_max / s, uy * p.ball_speed_max / s, p.ball_speed_max
         if noise and s > 0.0:
-            r = p.ball_rand * s
-            ux += r * u.next()
-            uy += r * u.next()
+            nx, ny = self.polar_noise(p.ball_rand * s)
+            ux += nx
+            uy += ny
         self.bx += ux
         self.by += uy
         self.bvx, self.bvy = p.ball_decay * ux, p.ball_decay * uy
@@ -308,9 +358,9 @@ class Simulator(World):
             if s > smax:
                 ux, uy, s = ux * smax / s, uy * smax / s, smax
             if noise and s > 0.0:
-                r = prand * s
-                ux += r * u.next()
-                uy += r * u.next()
+                nx, ny = self.polar_noise(prand * s)
+                ux += nx
+                uy += ny
             px[i] += ux
             py[i] += uy
             vx[i], vy[i] = decay * ux, decay * uy
@@ -320,47 +370,75 @@ class Simulator(World):
         self.cycle += 1
 
     def _collide(self) -> None:
-        """Push overlapping objects apart along their centre line; both velocities are multiplied by -0.1."""
+        """Resolve overlaps as ``stadium.cpp``'s ``Stadium::collisions`` does.
+
+        Up to 10 rounds while anything overlaps: every overlapping pair (ball-player at centre distance below
+        ball_size + player_size, player-player below 2 player_size) proposes for each of its two objects the
+        position at (sum of radii) / 2 from the pair's midpoint along their centre line, and each object moves to
+        the mean of the positions proposed to it. Afterwards each object that collided in the cycle has its
+        velocity multiplied by collision_factor (-0.1) once (``object.h``, ``updateCollisionVel``).
+        """
         p = self.p
-        px, py, vx, vy = self.px, self.py, self.vx, self.vy
-        cf = p.collision_factor
-        # ball against players: the ball is moved out to the contact distance
-        rb = p.player_size + p.ball_size
-        for i in range(self.n):
-            dx, dy = self.bx - px[i], self.by - py[i]
-            if abs(dx) < rb and abs(dy) < rb:
+        n = self.n
+        px, py = self.px, self.py
+        rb, rp = p.player_size + p.ball_size, 2.0 * p.player_size
+        ball_hit, hit = False, [False] * n
+        for _ in range(10):
+            pairs = []  # (a, b, sum of radii); index n is the ball
+            for i in range(n):
+                dx, dy = px[i] - self.bx, py[i] - self.by
+                if dx * dx + dy * dy < rb * rb:
+                    pairs.append((n, i, rb))
+            for i in range(n - 1):
+                for j in range(i + 1, n):
+                    dx, dy = px[j] - px[i], py[j] - py[i]
+                    if dx * dx + dy * dy < rp * rp:
+                        pairs.append((i, j, rp))
+            if not pairs:
+                break
+            xs, ys = [*px, self.bx], [*py, self.by]
+            sum_x, sum_y, count = [0.0] * (n + 1), [0.0] * (n + 1), [0] * (n + 1)
+            for a, b, r in pairs:
+                mx, my = 0.5 * (xs[a] + xs[b]), 0.5 * (ys[a] + ys[b])
+                dx, dy = xs[a] - mx, ys[a] - my
                 d = math.hypot(dx, dy)
-                if d < rb:
-                    if d < 1e-9:
-                        dx, dy, d = 1.0, 0.0, 1.0
-                    self.bx, self.by = px[i] + dx * rb / d, py[i] + dy * rb / d
-                    self.bvx, self.bvy = cf * self.bvx, cf * self.bvy
-                    vx[i], vy[i] = cf * vx[i], cf * vy[i]
-        # players against players: each moves half the overlap
-        rp = 2.0 * p.player_size
-        for i in range(self.n - 1):
-            for j in range(i + 1, self.n):
-                dx, dy = px[j] - px[i], py[j] - py[i]
-                if abs(dx) < rp and abs(dy) < rp:
-                    d = math.hypot(dx, dy)
-                    if d < rp:
-                        if d < 1e-9:
-                            dx, dy, d = 1.0, 0.0, 1.0
-                        push = 0.5 * (rp - d) / d
-                        px[i] -= dx * push
-                        py[i] -= dy * push
-                        px[j] += dx * push
-                        py[j] += dy * push
-                        vx[i], vy[i], vx[j], vy[j] = cf * vx[i], cf * vy[i], cf * vx[j], cf * vy[j]
+                if d < EPS:  # on top of each other: apart at a random angle
+                    ang = math.pi * self.uniform.next()
+                    dx, dy, d = math.cos(ang), math.sin(ang), 1.0
+                half = 0.5 * r + EPS
+                dx, dy = dx * half / d, dy * half / d
+                sum_x[a] += mx + dx
+                sum_y[a] += my + dy
+                sum_x[b] += mx - dx
+                sum_y[b] += my - dy
+                count[a] += 1
+                count[b] += 1
+            for k in range(n):
+                if count[k]:
+                    px[k], py[k] = sum_x[k] / count[k], sum_y[k] / count[k]
+                    hit[k] = True
+            if count[n]:
+                self.bx, self.by = sum_x[n] / count[n], sum_y[n] / count[n]
+                ball_hit = True
+        cf = p.collision_factor
+        if ball_hit:
+            self.bvx, self.bvy = cf * self.bvx, cf * self.bvy
+        vx, vy = self.vx, self.vy
+        for k in range(n):
+            if hit[k]:
+                vx[k], vy[k] = cf * vx[k], cf * vy[k]
 
     def _update_stamina(self) -> None:
-        """Recovery and effort fall when stamina is low; stamina regains stamina_inc_max * recovery per cycle."""
+        """``player.cpp``'s ``updateStamina``: recovery falls below recover_dec_thr of stamina_max and effort below
+        effort_dec_thr; effort rises above effort_inc_thr; stamina regains min(stamina_inc_max * recovery,
+        stamina_max - stamina), at most what is left of the player's capacity (unless stamina_capacity < 0)."""
         p = self.p
         smax = p.stamina_max
         low = p.recover_dec_thr * smax
         tired = p.effort_dec_thr * smax
         fresh = p.effort_inc_thr * smax
-        stamina, effort, recovery = self.stamina, self.effort, self.recovery
+        limited = p.stamina_capacity >= 0.0
+        stamina, effort, recovery, capacity = self.stamina, self.effort, self.recovery, self.capacity
         for i in range(self.n):
             s = stamina[i]
             if s >= fresh:  # the usual case: only effort can recover
@@ -372,4 +450,8 @@ class Simulator(World):
                 if s <= tired:
                     effort[i] = max(p.effort_min, effort[i] - p.effort_dec)
             if s < smax:
-                stamina[i] = min(smax, s + p.stamina_inc_max * recovery[i])
+                inc = min(p.stamina_inc_max * recovery[i], smax - s)
+                if limited:
+                    inc = min(inc, capacity[i])
+                    capacity[i] -= inc
+                stamina[i] = s + inc

@@ -113,8 +113,10 @@ def hold_times(env, policy: Policy, episodes: int, seed: int) -> tuple[np.ndarra
     """Run ``episodes`` episodes of ``policy.act(obs)`` (greedy: ``explore=False``) and return hold times (s) and
     end causes.
 
-    Episode e resets the environment with seed + e; a policy with a ``reset`` method gets ``reset(seed)`` once,
-    before the first episode, as ``course_lib.training.evaluate`` does.
+    The first episode resets the environment with ``seed``, the others with no seed, so that the episodes follow
+    one another as in one game of the server (the players keep their body directions, see ``KeepawayEnv``);
+    a policy with a ``reset`` method gets ``reset(seed)`` once, before the first episode, as
+    ``course_lib.training.evaluate`` does.
 
     Returns:
         (hold_times, end_causes): float array of shape (episodes,), and a str array of "o", "t" or "" (truncated).
@@ -126,7 +128,7 @@ def hold_times(env, policy: Policy, episodes: int, seed: int) -> tuple[np.ndarra
     if callable(getattr(policy, "reset", None)):
         policy.reset(seed)
     for e in range(episodes):
-        obs, info = env.reset(seed=seed + e)
+        obs, info = env.reset(seed=seed if e == 0 else None)
         done = False
         while not done:
             obs, _, terminated, truncated, info = env.step(policy.act(obs, explore=False))

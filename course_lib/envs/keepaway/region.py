@@ -6,7 +6,8 @@ Follows the keepaway mode of the RoboCup soccer server (its ``KeepawayRef``), wh
 * Start: the takers start in the bottom-left corner; the keepers take the other three corners (top-left,
   top-right, bottom-right) in an order that starts at a random corner; keepers beyond three start near the centre.
   Each corner position is drawn uniformly within 3 m of the corner (1 m of the centre for extra keepers). The ball
-  lies 4 m in from the top-left corner along both sides.
+  lies 4 m in from the top-left corner along both sides. Players keep their body directions from the previous
+  episode (the server's ``Player::place`` sets only position and velocity); a new game draws them at random.
 * End "o": the ball leaves the region.
 * End "t": the takers win the ball. As in the server, each cycle in which some taker is within kickable distance
   of the ball adds one to a counter; a cycle in which only keepers are within kickable distance resets it; a cycle
@@ -53,8 +54,17 @@ class Referee:
         self.turnover_time = int(turnover_time)
         self.take_time = 0
 
-    def reset(self, sim: Simulator, rng: np.random.Generator) -> None:
-        """Place the players and the ball in the start formation (random body directions) and clear the counter."""
+    def reset(self, sim: Simulator, rng: np.random.Generator, bodies: list[float] | None = None) -> None:
+        """Place the players and the ball in the start formation and clear the counter.
+
+        Args:
+            sim: the simulator to set up.
+            rng: draws the positions (and the body directions when ``bodies`` is None).
+            bodies: each player's body direction in radians, kept from the previous episode as the server's
+                ``KeepawayRef::resetField`` does; None draws them uniformly (a new game).
+        """
+        if bodies is not None and len(bodies) != self.n_keepers + self.n_takers:
+            raise ValueError(f"bodies must give {self.n_keepers + self.n_takers} directions, got {len(bodies)}")
         hx, hy = self.half_x, self.half_y
         corners = [(-hx, hy, 1.0, -1.0),    # top-left (the ball's corner)
                    (hx, hy, -1.0, -1.0),    # top-right
@@ -67,10 +77,11 @@ class Referee:
                 x, y = cx + sx * rng.uniform(0.0, 3.0), cy + sy * rng.uniform(0.0, 3.0)
             else:
                 x, y = rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)
-            sim.place_player(k, x, y, rng.uniform(-math.pi, math.pi))
+            sim.place_player(k, x, y, rng.uniform(-math.pi, math.pi) if bodies is None else bodies[k])
         for j in range(self.n_takers):
             x, y = -hx + rng.uniform(0.0, 3.0), -hy + rng.uniform(0.0, 3.0)
-            sim.place_player(self.n_keepers + j, x, y, rng.uniform(-math.pi, math.pi))
+            i = self.n_keepers + j
+            sim.place_player(i, x, y, rng.uniform(-math.pi, math.pi) if bodies is None else bodies[i])
         sim.place_ball(-hx + 4.0, hy - 4.0)
         self.take_time = 0
 

@@ -11,8 +11,8 @@ thesis) describes them, and the behaviour of the standardized keepaway player fr
   the ball lies well, otherwise first a kick that repositions the ball on the receiver's side of the body).
 * GoToBall(): intercept: run to the ball's predicted position at the first cycle at which the player can reach it.
 * GetOpen(): move to the least congested point of a 5 x 5 grid over the region (15% border) whose pass lane from
-  the predicted receiving point is free of takers (a cone of half-width 0.3 per metre): the framework's simple
-  stand-in for SPAR.
+  the predicted receiving point is free of takers (a cone of half-width 0.3 per metre, takers farther than the
+  point do not count): the framework's simple stand-in for SPAR.
 * BlockPass(k): stand between the ball and keeper k (4 m in front of k, or half-way when closer).
 * Receive (keepers without the ball): GoToBall() if this keeper can reach the ball first, else GetOpen().
 * Takers (hand-coded-T): the two takers closest to the ball (and the fastest one) go to the ball, a taker that has
@@ -361,8 +361,9 @@ class Skills:
         """Whether no taker stands in the pass lane from (from_x, from_y) to (x, y).
 
         A taker at w (relative to the start) is in the lane s when its projection lies on the segment,
-        0 <= w.s <= |s|^2, and it lies within the cone, |s x w| < CONE_WIDTH * (w.s) (distance from the lane less
-        than CONE_WIDTH times the distance along it).
+        0 <= w.s <= |s|^2, it lies within the cone, |s x w| < CONE_WIDTH * (w.s) (distance from the lane less
+        than CONE_WIDTH times the distance along it), and it is closer to the start than the target, |w| < |s|
+        (the keepaway framework's ``WorldModel::getNrInSetInCone``).
         """
         sim = self.world
         sx, sy = x - from_x, y - from_y
@@ -370,7 +371,7 @@ class Skills:
         for j in range(self.k, self.k + self.t):
             wx, wy = sim.px[j] - from_x, sim.py[j] - from_y
             dot = wx * sx + wy * sy
-            if 0.0 <= dot <= ss and abs(sx * wy - sy * wx) < CONE_WIDTH * dot:
+            if 0.0 <= dot <= ss and abs(sx * wy - sy * wx) < CONE_WIDTH * dot and wx * wx + wy * wy < ss:
                 return False
         return True
 

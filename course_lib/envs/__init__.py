@@ -8,6 +8,7 @@ from gymnasium.envs.registration import register, registry
 
 COURSE_ENVS: dict[str, dict] = {
     "course/HumanoidWalkSpeed-v0": {"entry_point": "course_lib.envs.humanoid.walk_speed:HumanoidWalkSpeedEnv"},
+    "course/HumanoidBalance-v0": {"entry_point": "course_lib.envs.humanoid.balance:HumanoidBalanceEnv"},
     "course/HumanoidRace-v0": {"entry_point": "course_lib.envs.humanoid.race:HumanoidRaceEnv",
                                "kwargs": {"normalized_actions": True}},
     "course/Baird-v0": {"entry_point": "course_lib.envs.baird:BairdEnv", "max_episode_steps": 1000},

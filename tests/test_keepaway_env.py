@@ -9,7 +9,15 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import course_lib  # noqa: F401  (registers course/Keepaway-v0)
-from course_lib.envs.keepaway import AlwaysHold, HandCoded, KeepawayEnv, RandomPolicy, StateLayout, hold_times
+from course_lib.envs.keepaway import (
+    AlwaysHold,
+    HandCoded,
+    KeepawayEnv,
+    RandomPolicy,
+    StateLayout,
+    hold_times,
+    make_policy,
+)
 from course_lib.envs.keepaway.perception import seen_distance
 from course_lib.envs.keepaway.physics import KICK, NO_COMMAND, ServerParams, Simulator
 from course_lib.envs.keepaway.skills import Skills
@@ -198,6 +206,16 @@ def test_hand_coded_rule():
     obs[layout.open_dist] = [10.0, 12.0]  # scores 4 * 10 + 10 = 50 and 4 * 12 + 50 = 98 > 90: pass to K3
     obs[layout.open_angle] = [10.0, 50.0]
     assert policy.act(obs) == 2
+    obs[layout.taker_dist] = [7.0, 15.0]  # a taker at 7 m: the paper's rule (10 m) passes, the framework's (5 m) holds
+    assert policy.act(obs) == 2
+    assert HandCoded(layout, hold_distance=5.0).act(obs) == 0
+    env = KeepawayEnv()
+    assert make_policy("hand_coded", env).hold_distance == 10.0
+    assert make_policy("hand_coded_5m", env).hold_distance == 5.0
+    with pytest.raises(ValueError, match="hold_distance"):
+        HandCoded(layout, hold_distance=-1.0)
+    with pytest.raises(ValueError, match="hand_coded_5m"):
+        make_policy("hand", env)
     obs[layout.open_angle] = [10.0, 30.0]  # best score 78 < 90: hold
     assert policy.act(obs) == 0
     with pytest.raises(ValueError, match="shape"):

@@ -10,6 +10,9 @@ gymnasium environment ``course/Keepaway-v0``).
 from course_lib.envs.keepaway.env import KeepawayEnv
 from course_lib.envs.keepaway.physics import ServerParams
 from course_lib.envs.keepaway.policies import (
+                                               HOLD_DISTANCE_FRAMEWORK,
+                                               HOLD_DISTANCE_PAPER,
+                                               POLICY_NAMES,
                                                PUBLISHED_HOLD_TIMES,
                                                AlwaysHold,
                                                HandCoded,
@@ -19,5 +22,5 @@ from course_lib.envs.keepaway.policies import (
 )
 from course_lib.envs.keepaway.state import StateLayout
 
-__all__ = ["PUBLISHED_HOLD_TIMES", "AlwaysHold", "HandCoded", "KeepawayEnv", "RandomPolicy", "ServerParams",
-           "StateLayout", "hold_times", "make_policy"]
+__all__ = ["HOLD_DISTANCE_FRAMEWORK", "HOLD_DISTANCE_PAPER", "POLICY_NAMES", "PUBLISHED_HOLD_TIMES", "AlwaysHold",
+           "HandCoded", "KeepawayEnv", "RandomPolicy", "ServerParams", "StateLayout", "hold_times", "make_policy"]

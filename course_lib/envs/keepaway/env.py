@@ -130,7 +130,7 @@ class KeepawayEnv(gym.Env):
     | ``n_keepers`` | 3 | keepers K | the thesis, Section 4.2 (3 vs 2) |
     | ``n_takers`` | None | takers T; None means K - 1 | the thesis, Section 4.2 |
     | ``region_size`` | 20.0 | side of the square region (m) | the thesis, Section 4.2 |
-    | ``noise`` | True | the server's motion, turn and perception noise | rcssserver (the thesis, 4.1) |
+    | ``noise`` | True | the server's motion, turn, kick and perception noise | rcssserver (the thesis, 4.1) |
     | ``world_models`` | False | with noise: each player decides from its own world model | the course |
     | ``communication`` | True | with world models: players say and hear every cycle | keepaway framework |
     | ``quantize_step`` | 0.1 | log-quantisation step of perceived distances | rcssserver |

@@ -10,8 +10,11 @@ Section 4.4.3) lists them, with the published 3 vs 2 hold times (20 m x 20 m reg
 | Hand-coded | no taker within 10 m: HoldBall; else pass to a teammate in a better position whose pass is likely to succeed; else HoldBall | 13.3 +- 8.3 s |
 
 The hand-coded policy judges "better position" and "likely to succeed" as the standardized keepaway framework
-does: teammate k scores ``dist_weight * min_j dist(Kk, Tj) + min_j ang(Kk, K1, Tj)`` (metres, degrees), holding
-scores ``hold_score``, and the best score wins (the 2005 paper used a pass evaluator trained with C4.5 instead).
+does (``HandCodedAgent.cc``): teammate k scores ``dist_weight * min_j dist(Kk, Tj) + min_j ang(Kk, K1, Tj)``
+(metres, degrees), holding scores ``hold_score``, and the best score wins (the 2005 paper used a pass evaluator
+trained with C4.5 instead). The hold threshold comes in two versions: 10 m in the 2005 paper, the rule behind the
+published 13.3 s (:data:`HOLD_DISTANCE_PAPER`, policy name ``"hand_coded"``), and 5 m in the framework 0.6's
+``HandCodedAgent.cc`` (:data:`HOLD_DISTANCE_FRAMEWORK`, ``"hand_coded_5m"``), for which no figure is published.
 Every policy reads only the observation, so it sees the perception noise a learner sees.
 
 Each follows the course's policy contract (``course_lib.training.Policy``): ``act(obs, explore=False)`` returns
@@ -31,6 +34,9 @@ if TYPE_CHECKING:  # environments must not import the training layer at run time
     from course_lib.training import Policy
 
 PUBLISHED_HOLD_TIMES = {"always_hold": (2.9, 1.0), "random": (5.3, 1.8), "hand_coded": (13.3, 8.3)}
+HOLD_DISTANCE_PAPER = 10.0       # Stone, Sutton & Kuhlmann (2005): hold while no taker is within 10 m
+HOLD_DISTANCE_FRAMEWORK = 5.0    # the keepaway framework 0.6, HandCodedAgent.cc: WB_dist_to_T[0] > 5
+POLICY_NAMES = ("always_hold", "random", "hand_coded", "hand_coded_5m")
 
 
 class AlwaysHold:
@@ -71,14 +77,17 @@ class HandCoded:
 
     Args:
         layout: the state layout of the environment (``env.layout``).
-        hold_distance: hold whenever the nearest taker is farther than this, metres (10, Stone et al. 2005).
+        hold_distance: hold whenever the nearest taker is farther than this, metres: 10 in Stone et al. (2005),
+            whose rule the published 13.3 s measures; 5 in the keepaway framework 0.6 (``HandCodedAgent.cc``).
         hold_score: the score of holding, alpha (90, the keepaway framework).
         dist_weight: metres-to-degrees weight of the teammate's distance to its nearest taker, beta (4, the
             keepaway framework).
     """
 
-    def __init__(self, layout: StateLayout, hold_distance: float = 10.0, hold_score: float = 90.0,
+    def __init__(self, layout: StateLayout, hold_distance: float = HOLD_DISTANCE_PAPER, hold_score: float = 90.0,
                  dist_weight: float = 4.0) -> None:
+        if not hold_distance >= 0:
+            raise ValueError(f"hold_distance must be >= 0 metres, got {hold_distance!r}")
         self.layout = layout
         self.hold_distance = hold_distance
         self.hold_score = hold_score
@@ -98,15 +107,18 @@ class HandCoded:
 
 
 def make_policy(name: str, env, seed: int | None = None) -> Policy:
-    """A benchmark policy by name (``"always_hold"``, ``"random"``, ``"hand_coded"``) for a ``KeepawayEnv``."""
+    """A benchmark policy by name for a ``KeepawayEnv``: ``"always_hold"``, ``"random"``, ``"hand_coded"`` (the
+    paper's 10 m hold threshold) or ``"hand_coded_5m"`` (the framework's 5 m)."""
     base = getattr(env, "unwrapped", env)
     if name == "always_hold":
         return AlwaysHold()
     if name == "random":
         return RandomPolicy(base.action_space.n, seed)
     if name == "hand_coded":
-        return HandCoded(base.layout)
-    raise ValueError(f"unknown policy {name!r}; expected one of {sorted(PUBLISHED_HOLD_TIMES)}")
+        return HandCoded(base.layout, HOLD_DISTANCE_PAPER)
+    if name == "hand_coded_5m":
+        return HandCoded(base.layout, HOLD_DISTANCE_FRAMEWORK)
+    raise ValueError(f"unknown policy {name!r}; expected one of {list(POLICY_NAMES)}")
 
 
 def hold_times(env, policy: Policy, episodes: int, seed: int) -> tuple[np.ndarray, np.ndarray]:

@@ -7,17 +7,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import course_lib  # noqa: F401  (registers the environments)
-from course_lib.envs.humanoid.balance import HumanoidBalanceEnv
-
-# A joint-space PD controller towards the standing posture (N m per rad and N m s per rad, per leg joint:
-# hip yaw, hip roll, hip pitch, knee, ankle pitch, ankle roll); low gains on the light joints keep it stable.
-KP = np.array([20, 20, 100, 100, 100, 20] * 2, float)
-KD = np.array([0.1, 0.3, 1.0, 0.5, 0.5, 0.2] * 2)
-
-
-def pd_action(env: HumanoidBalanceEnv, obs: np.ndarray) -> np.ndarray:
-    torque = KP * (env.posture - obs[:12]) - KD * obs[12:24]
-    return np.clip(torque / env.max_torque, -1, 1).astype(np.float32)
+from course_lib.envs.humanoid.balance import HumanoidBalanceEnv, StandingPD
 
 
 def episode(env: HumanoidBalanceEnv, policy, seed: int):
@@ -54,7 +44,11 @@ def test_start_reads_gravity_and_zero_torque_falls_with_the_penalty():
 
 def test_pd_controller_stands_the_whole_episode_and_beats_zero_torque():
     env = HumanoidBalanceEnv()
-    rewards, terminated, truncated, info = episode(env, lambda obs: pd_action(env, obs), 1)
+    pd = StandingPD()
+    np.testing.assert_allclose(pd.act(np.concatenate([env.posture, np.zeros(15)])), 0.0)  # at the posture
+    torque = pd.act(np.concatenate([env.posture + 0.01, np.ones(12), np.zeros(3)])) * env.max_torque
+    np.testing.assert_allclose(torque, -0.01 * pd.kp - pd.kd)  # tau = kp (q* - q) - kd q_dot, by hand
+    rewards, terminated, truncated, info = episode(env, pd.act, 1)
     assert truncated and not terminated and len(rewards) == 1000
     assert info["tilt"] < 0.2 and info["height"] > 0.55
     zero, *_ = episode(env, lambda obs: np.zeros(12, np.float32), 1)

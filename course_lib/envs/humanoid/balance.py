@@ -47,8 +47,8 @@ class HumanoidBalanceEnv(gym.Env):
     on the cart-pole) over ``substeps`` = 4 physics steps of 2.5 ms. Joint limits stay in force; arms and
     head are fixed to the torso. The walking tasks step 0.016 s, but their motors are pybullet's implicit
     position servos; an explicit torque held that long on a 0.5 kg foot makes the ankles chatter, and no
-    joint PD controller the course tried stood for a second at 0.016 s, while at 0.01 s one stands for the
-    whole episode (``tests/test_humanoid_balance.py``).
+    joint PD controller the course tried stood for a second at 0.016 s, while at 0.01 s one (:class:`StandingPD`)
+    stands for the whole episode.
 
     ## Action Space
 
@@ -252,4 +252,31 @@ class HumanoidBalanceEnv(gym.Env):
             self.client = None
 
 
-__all__ = ["HumanoidBalanceEnv", "standing_posture"]
+class StandingPD:
+    """A baseline :class:`~course_lib.training.Policy` for :class:`HumanoidBalanceEnv`: a joint-space PD
+    controller towards the standing posture, :math:`\\tau_j = k_{p,j} (q^*_j - q_j) - k_{d,j} \\dot q_j`,
+    divided by each joint's force limit and clipped to [-1, 1].
+
+    The gains (N m/rad and N m s/rad for hip yaw, hip roll, hip pitch, knee, ankle pitch, ankle roll, both
+    legs alike) are stiff in pitch, where the body's weight loads the joints, and soft in yaw and roll, whose
+    light links an explicit torque held for a control step would set chattering. It stands the whole
+    episode from every start the course tried; the agent gets no such model.
+    """
+
+    batched = True
+    KP = (20.0, 20.0, 100.0, 100.0, 100.0, 20.0)
+    KD = (0.1, 0.3, 1.0, 0.5, 0.5, 0.2)
+
+    def __init__(self, pelvis_height: float = 0.42):
+        g = Geometry()
+        self.posture = standing_posture(pelvis_height, g)
+        self.kp, self.kd = np.array(self.KP * 2), np.array(self.KD * 2)
+        self.max_torque = np.array(g.max_torque * 2)
+
+    def act(self, obs: np.ndarray, explore: bool = False) -> np.ndarray:
+        obs = np.asarray(obs, dtype=np.float64)
+        torque = self.kp * (self.posture - obs[..., :12]) - self.kd * obs[..., 12:24]
+        return np.clip(torque / self.max_torque, -1.0, 1.0).astype(np.float32)
+
+
+__all__ = ["HumanoidBalanceEnv", "StandingPD", "standing_posture"]

@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
-from course_lib.grading.batch import format_table, grade_notebook
+from course_lib.grading.batch import Limits, exit_status, format_table, grade_batch
 from course_lib.grading.build import MarkerError, build
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -20,6 +19,20 @@ def _positive(text: str) -> float:
     return value
 
 
+def _count(text: str) -> int:
+    value = int(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be 0 (no limit) or a positive whole number, got {text}")
+    return value
+
+
+def _gigabytes(text: str) -> int:
+    value = float(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be 0 (no limit) or a positive number of GB, got {text}")
+    return int(value * 2**30)
+
+
 def parser() -> argparse.ArgumentParser:
     top = argparse.ArgumentParser(prog="python -m course_lib.grading", description=__doc__)
     commands = top.add_subparsers(dest="command", required=True)
@@ -29,14 +42,31 @@ def parser() -> argparse.ArgumentParser:
     b.add_argument("--exercises", type=Path, default=ROOT / "exercises")
     g = commands.add_parser("grade", help="run notebooks headless and grade their checks")
     g.add_argument("notebooks", nargs="+", type=Path)
-    g.add_argument("--json", type=Path, help="write the results as JSON to this file")
-    g.add_argument("--timeout", type=_positive, default=600.0, help="seconds allowed per notebook (default 600)")
+    g.add_argument("--json", type=Path, help="write the results as JSON to this file (rewritten after each notebook)")
+    g.add_argument("--timeout", type=_positive, default=600.0,
+                   help="CPU seconds allowed per notebook's kernel (default 600)")
+    g.add_argument("--wall-timeout", type=_positive, default=None,
+                   help="wall-clock backstop per notebook in seconds (default: 4 x --timeout + 60)")
+    g.add_argument("--memory", type=_gigabytes, default=4 * 2**30, help="address space per kernel in GB (default 4)")
+    g.add_argument("--max-processes", type=_count, default=256,
+                   help="processes and threads a kernel may add to your user's (default 256)")
+    g.add_argument("--max-output", type=_count, default=1_000_000,
+                   help="characters of output kept per notebook before it is stopped (default 1,000,000)")
+    g.add_argument("--seed", type=_count, default=None,
+                   help="seed of the test cases (default: a fresh secret one per run; printed to reproduce it)")
     g.add_argument("--full", action="store_true", help="run experiments at full size (default: quick mode)")
     return top
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Exit status of ``grade``: 0 all graded, 1 some notebook not gradable, 2 bad arguments, 3 a grader error."""
     args = parser().parse_args(argv)
+    if args.command == "grade":
+        try:
+            return _grade(args)
+        except Exception as err:  # the grader's own failure, outside any one notebook
+            print(f"internal error of the grader: {type(err).__name__}: {err}".splitlines()[0], file=sys.stderr)
+            return 3
     if args.command == "build":
         if not args.solutions.is_dir():
             print(f"no solutions folder at {args.solutions}", file=sys.stderr)
@@ -54,14 +84,17 @@ def main(argv: list[str] | None = None) -> int:
         else:
             print(f"wrote {len(stale)} exercise notebook(s)" + (": " + ", ".join(stale) if stale else ""))
         return 0
-    rows: list[dict] = []
-    for notebook in args.notebooks:
-        print(f"grading {notebook} ...", file=sys.stderr, flush=True)
-        rows += grade_notebook(notebook, timeout=args.timeout, full=args.full)
+    return 0
+
+
+def _grade(args) -> int:
+    limits = Limits(cpu_timeout=args.timeout, wall_timeout=args.wall_timeout or 0.0, memory_bytes=args.memory,
+                    max_processes=args.max_processes, output_limit=args.max_output)
+    rows, seed = grade_batch(args.notebooks, limits, seed=args.seed, full=args.full, json_path=args.json,
+                             progress=lambda path: print(f"grading {path} ...", file=sys.stderr, flush=True))
     print(format_table(rows))
-    if args.json:
-        args.json.write_text(json.dumps(rows, indent=2) + "\n", encoding="utf-8")
-    return 1 if any(row.get("error") for row in rows) else 0
+    print(f"test cases drawn with --seed {seed}", file=sys.stderr)
+    return exit_status(rows)
 
 
 if __name__ == "__main__":

@@ -1,124 +1,196 @@
-"""Batch grading: run notebooks headless, each in its own fresh kernel, and collect their checks.
+"""Batch grading: every notebook graded in its own worker process and sandbox; one notebook never breaks the batch.
 
-Each notebook runs with ``COURSE_GRADING_RESULTS`` pointing at a temporary file (every ``check`` appends its
-result there) and ``COURSE_QUICK=1`` unless ``full=True``. A notebook's exercises are those of the lesson named by
-its file prefix (``04_dqn.ipynb`` -> lesson 04); an exercise whose check never ran scores zero.
+All submissions are read into memory, and every lesson's checks and references are imported, before any kernel
+starts. Each notebook is then graded in a forked worker (:mod:`course_lib.grading.worker`: the kernel computes,
+the worker judges), which sends its rows back through a pipe after a secret token. The grader is a child subreaper
+and kills every process a notebook left behind before the next one starts. A worker that dies, hangs or reports
+garbage gives an error row for its notebook, and the batch goes on. A notebook that changed the grading code on
+disk is reported (later kernels import it to answer the grader's calls). The JSON file is rewritten atomically
+after each notebook.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
-import re
+import secrets
+import select
+import signal
+import sys
 import tempfile
 import time
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
-import nbformat
-from nbclient import NotebookClient
-from nbclient.exceptions import CellTimeoutError, DeadKernelError
-
+from course_lib.grading import sandbox
 from course_lib.grading.registry import all_exercises
-from course_lib.grading.session import RESULTS_ENV_VAR
+from course_lib.grading.worker import INTERNAL, KEYS, error_row, lesson_exercises, report, row
 
-KEYS = ("notebook", "exercise", "points", "max_points", "passed", "message")
-
-
-class NotGraded(Exception):
-    """The notebook could not be graded; the message says why."""
+LIBRARY = Path(__file__).resolve().parents[1]
 
 
-def grade_notebook(path: Path, timeout: float = 600.0, full: bool = False) -> list[dict]:
-    """Grade one notebook: one dict per exercise (keys ``KEYS``), plus one with ``error`` if it could not be graded."""
+@dataclass(frozen=True)
+class Limits:
+    """Per-notebook limits: CPU seconds of the kernel, a wall-clock backstop, memory, processes, output, files."""
+
+    cpu_timeout: float = 600.0
+    wall_timeout: float = 0.0  # 0: four times the CPU limit, plus a minute
+    memory_bytes: int = 4 * 2**30
+    max_processes: int = 256
+    output_limit: int = 1_000_000
+    file_bytes: int = 2**30
+
+    def job(self) -> dict:
+        fields = asdict(self)
+        fields["wall_timeout"] = self.wall_timeout or 4 * self.cpu_timeout + 60
+        return fields
+
+
+def grade_batch(paths: list[Path], limits: Limits = Limits(), seed: int | None = None, full: bool = False,
+                json_path: Path | None = None, progress=None) -> tuple[list[dict], int]:
+    """Grade ``paths``; returns (rows, the run's seed). ``progress(path)`` is called before each notebook."""
+    seed = secrets.randbits(63) if seed is None else seed
+    submissions = [(path, _read(path)) for path in paths]
+    all_exercises()  # every check and reference in memory now, as they are on disk before any notebook ran
+    library = _library_state()
+    sandbox.become_subreaper()
     rows: list[dict] = []
-    error = None
-    with tempfile.TemporaryDirectory() as scratch:
-        results_file = Path(scratch) / "results.jsonl"
+    for path, data in submissions:
+        if progress:
+            progress(path)
         try:
-            _execute(path, results_file, timeout, full)
-        except NotGraded as reason:
-            error = str(reason)
-        recorded = _read_results(results_file)
-    for ex in _expected_exercises(path, recorded):
-        result = recorded.pop(ex, None)
-        if result is None:
-            rows.append(_row(path, ex, 0, _max_points(ex), False, "the check did not run in this notebook"))
-        else:
-            rows.append(_row(path, ex, result["points"], result["max_points"], result["passed"], result["message"]))
-    if error:
-        rows.append({**_row(path, None, 0, 0, False, error), "error": error})
+            if isinstance(data, str):
+                rows += [row(str(path), ex.id, 0, ex.points, False, "not graded") for ex in lesson_exercises(path.name)]
+                rows.append(error_row(str(path), data))
+            else:
+                rows += _grade_in_worker(path, data, limits, seed, full)
+        except Exception as err:  # the grader's own failure on this notebook: reported, and the batch goes on
+            rows.append(error_row(str(path), INTERNAL + f"{type(err).__name__}: {err}".splitlines()[0][:300]))
+        finally:
+            sandbox.kill_descendants()
+        changed = sorted(name for name, digest in _library_state().items() if library.get(name) != digest)
+        changed += sorted(set(library) - set(_library_state()))
+        if changed:
+            rows.append(error_row(str(path), "changed the grading code on disk: " + ", ".join(changed[:5]) +
+                                  " (restore it, e.g. with git checkout, and regrade the notebooks after this one)"))
+            library = _library_state()
+        if json_path:
+            write_json(json_path, rows)
+    return rows, seed
+
+
+def _read(path: Path) -> bytes | str:
+    """The submission's bytes, or why it cannot be read."""
+    try:
+        return path.read_bytes()
+    except FileNotFoundError:
+        return f"missing file: {path} does not exist"
+    except OSError as err:
+        return f"unreadable file: {path} ({err.strerror})"
+
+
+def _library_state() -> dict[str, str]:
+    """A digest of each file a kernel imports to answer the grader (the package's start and the grading code)."""
+    files = [LIBRARY / "__init__.py", *sorted((LIBRARY / "grading").rglob("*.py"))]
+    return {str(p.relative_to(LIBRARY.parent)): hashlib.sha256(p.read_bytes()).hexdigest() for p in files}
+
+
+def _grade_in_worker(path: Path, data: bytes, limits: Limits, seed: int, full: bool) -> list[dict]:
+    """Grade one notebook in a forked worker; its rows come back through a pipe after a token only it knows."""
+    token = secrets.token_hex(16)
+    job = {"name": str(path), "notebook": data.decode("utf-8", errors="replace"), "seed": seed, "full": full,
+           **limits.job()}
+    read_end, write_end = os.pipe()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    pid = os.fork()
+    if pid == 0:  # the worker: never return from this branch
+        try:
+            os.close(read_end)
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, 1)  # nothing but the table on the grader's stdout
+            line = (token + json.dumps(report(job)) + "\n").encode("utf-8")
+            with os.fdopen(write_end, "wb") as pipe:
+                pipe.write(line)
+        finally:
+            os._exit(0)
+    os.close(write_end)
+    received, limit = _receive(read_end, deadline=time.monotonic() + job["wall_timeout"] + 600)
+    if limit:
+        os.kill(pid, signal.SIGKILL)
+    _, status = os.waitpid(pid, 0)
+    lines = [line[len(token):] for line in received.decode("utf-8", errors="replace").splitlines()
+             if line.startswith(token)]
+    if limit:
+        return [error_row(str(path), f"timed out: grading this notebook {limit}")]
+    if not lines:
+        how = (f"was killed by signal {os.WTERMSIG(status)}" if os.WIFSIGNALED(status)
+               else f"exited with status {os.WEXITSTATUS(status)}")
+        return [error_row(str(path), f"grading process died: the process grading this notebook {how} without a "
+                                     "report (did the notebook kill its parent?)")]
+    rows = json.loads(lines[-1])
+    if not isinstance(rows, list) or not all(isinstance(r, dict) and set(KEYS) <= set(r) for r in rows):
+        raise ValueError("the worker's report is malformed")
     return rows
 
 
-def _row(path: Path, exercise, points, max_points, passed, message) -> dict:
-    return dict(zip(KEYS, (str(path), exercise, points, max_points, passed, message)))
+def _receive(fd: int, deadline: float, cap: int = 16 * 2**20) -> tuple[bytes, str]:
+    """What the worker writes to ``fd`` until it closes it; (data, "" or why reading stopped early)."""
+    chunks, size = [], 0
+    with os.fdopen(fd, "rb", buffering=0) as pipe:
+        while True:
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                return b"".join(chunks), "ran past the backstop of the whole notebook's grading"
+            ready, _, _ = select.select([pipe], [], [], remaining)
+            if not ready:
+                continue
+            chunk = pipe.read(1 << 16)
+            if not chunk:
+                return b"".join(chunks), ""
+            chunks.append(chunk)
+            size += len(chunk)
+            if size > cap:
+                return b"", "sent more than 16 MB to the grader's pipe (a notebook writing into it?)"
 
 
-def _execute(path: Path, results_file: Path, timeout: float, full: bool) -> None:
-    if not path.exists():
-        raise NotGraded(f"missing file: {path} does not exist")
+def write_json(path: Path, rows: list[dict]) -> None:
+    """Write ``rows`` to ``path`` atomically (a temporary file in the same folder, then a rename)."""
+    path = Path(path)
+    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent or ".")
     try:
-        notebook = nbformat.read(path, as_version=4)
-    except Exception as err:  # nbformat raises several kinds for broken files
-        raise NotGraded(f"invalid notebook: {path.name} is not valid notebook JSON ({type(err).__name__})") from None
-    env = {**os.environ, RESULTS_ENV_VAR: str(results_file), "COURSE_QUICK": "0" if full else "1"}
-    client = NotebookClient(notebook, timeout=timeout, kernel_name="python3", allow_errors=True,
-                            resources={"metadata": {"path": str(path.parent.resolve())}})
-    deadline = time.monotonic() + timeout
-    try:
-        with client.setup_kernel(env=env):
-            for index, cell in enumerate(notebook.cells):
-                remaining = deadline - time.monotonic()
-                if remaining <= 0:
-                    raise CellTimeoutError(f"cell {index}")
-                client.timeout = max(1, int(remaining))
-                client.execute_cell(cell, index)
-    except CellTimeoutError:
-        raise NotGraded(f"timed out: the notebook did not finish within {timeout:g} s") from None
-    except DeadKernelError:
-        raise NotGraded("kernel died: the notebook's kernel stopped (sys.exit, os._exit or a crash)") from None
-    except RuntimeError as err:  # e.g. the kernel failed to start
-        raise NotGraded(f"kernel error: {err}") from None
+        with os.fdopen(handle, "w", encoding="utf-8") as out:
+            out.write(json.dumps(rows, indent=2) + "\n")
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
 
 
-def _read_results(results_file: Path) -> dict[str, dict]:
-    """The last recorded result of each exercise."""
-    latest: dict[str, dict] = {}
-    if results_file.exists():
-        for line in results_file.read_text(encoding="utf-8").splitlines():
-            try:
-                result = json.loads(line)
-                latest[result["exercise"]] = result
-            except (json.JSONDecodeError, KeyError, TypeError):
-                continue  # a line the learner's code garbled: ignore it
-    return latest
-
-
-def _expected_exercises(path: Path, recorded: dict[str, dict]) -> list[str]:
-    match = re.match(r"(\d{2})[_\W]", path.name)
-    lesson = [ex.id for ex in all_exercises() if match and ex.lesson == match.group(1)]
-    return lesson + sorted(set(recorded) - set(lesson))
-
-
-def _max_points(exercise_id: str) -> int:
-    return next(ex.points for ex in all_exercises() if ex.id == exercise_id)
+def exit_status(rows: list[dict]) -> int:
+    """0: every notebook graded; 1: some notebook could not be graded (to the end); 3: an internal error."""
+    if any(r.get("error", "").startswith(INTERNAL) for r in rows):
+        return 3
+    return 1 if any(r.get("error") for r in rows) else 0
 
 
 def format_table(rows: list[dict]) -> str:
     """The grading table: notebook, exercise, points, verdict; then a total per notebook."""
-    width = max([len("notebook")] + [len(row["notebook"]) for row in rows])
+    width = max([len("notebook")] + [len(r["notebook"]) for r in rows])
     lines = [f"{'notebook':<{width}}  {'exercise':<30} {'points':>7}  verdict"]
     totals: dict[str, list] = {}
-    for row in rows:
-        total = totals.setdefault(row["notebook"], [0, 0, ""])
-        if row.get("error"):
-            lines.append(f"{row['notebook']:<{width}}  {'-':<30} {'-':>7}  NOT GRADED: {row['message']}")
+    for r in rows:
+        total = totals.setdefault(r["notebook"], [0, 0, ""])
+        if r.get("error"):
+            lines.append(f"{r['notebook']:<{width}}  {'-':<30} {'-':>7}  NOT GRADED: {r['message']}")
             total[2] = " (not graded to the end: see above)"
             continue
-        verdict = "pass" if row["passed"] else "fail: " + row["message"].splitlines()[0][:80]
-        lines.append(f"{row['notebook']:<{width}}  {row['exercise']:<30} {row['points']:>3}/{row['max_points']:<3}  {verdict}")
-        total[0] += row["points"]
-        total[1] += row["max_points"]
+        message = (r["message"] or "(no message)").splitlines()[0][:80]
+        verdict = "pass" if r["passed"] else "fail: " + message
+        lines.append(f"{r['notebook']:<{width}}  {r['exercise']:<30} {r['points']:>3}/{r['max_points']:<3}  {verdict}")
+        total[0] += r["points"]
+        total[1] += r["max_points"]
     lines.append("")
     lines += [f"{name:<{width}}  total {got}/{out_of}{note}" for name, (got, out_of, note) in totals.items()]
     return "\n".join(lines)

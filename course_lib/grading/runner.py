@@ -79,6 +79,12 @@ class _BoundedWriter(io.TextIOBase):
             raise _PrintFlood()
         return len(text)
 
+    def skip(self, count: int) -> None:
+        """Count ``count`` more characters without keeping them (printed elsewhere and cut there)."""
+        self.count += count
+        if self.count > self.hard_limit:
+            raise _PrintFlood()
+
     def text(self) -> str:
         shown = "".join(self.kept)
         return shown + (f"\n... ({self.count - len(shown)} more characters)" if self.count > len(shown) else "")
@@ -145,7 +151,12 @@ def _evaluate(ex: Exercise, fn: Callable, seed: int) -> CheckResult:
 
 
 def _describe_exception(err: BaseException) -> str:
-    """One line for the exception, plus the learner's own frames of the traceback (library frames left out)."""
+    """One line for the exception, plus the learner's own frames of the traceback (library frames left out).
+
+    An exception that carries ``learner_description`` was described where it happened (in a learner's kernel).
+    """
+    if getattr(err, "learner_description", None):
+        return err.learner_description
     if isinstance(err, SystemExit):
         return "Your code called sys.exit() (or exit()); a function under test should return a value instead."
     if isinstance(err, KeyboardInterrupt):

@@ -1,18 +1,14 @@
-"""What the checks of one notebook session have recorded: shown by ``score()``, collected by the grader.
+"""What the checks of one notebook session have recorded, shown by ``score()``.
 
-When the environment variable ``COURSE_GRADING_RESULTS`` names a file (the batch grader sets it), every check
-appends its result there as one JSON line, so the results survive even if the kernel dies later.
+This is the learner's instant feedback only: the batch grader never reads it (it judges the notebook's functions
+itself, see :mod:`course_lib.grading.worker`).
 """
 
 from __future__ import annotations
 
-import json
-import os
-
 from course_lib.grading.registry import all_exercises
 from course_lib.grading.runner import CheckResult, run_check
 
-RESULTS_ENV_VAR = "COURSE_GRADING_RESULTS"
 _results: dict[str, CheckResult] = {}
 
 
@@ -24,10 +20,6 @@ def check(exercise_id: str, fn) -> bool:
         print(f"[FAIL] this check could not run: {err.args[0] if err.args else err}")
         return False
     _results[result.exercise] = result
-    target = os.environ.get(RESULTS_ENV_VAR)
-    if target:
-        with open(target, "a", encoding="utf-8") as out:
-            out.write(json.dumps(result.to_dict()) + "\n")
     print(result.verdict())
     return result.passed
 

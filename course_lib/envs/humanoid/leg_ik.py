@@ -28,25 +28,34 @@ from __future__ import annotations
 import numpy as np
 
 
-def rot_x(angle: np.ndarray | float) -> np.ndarray:
-    """Rotation matrices about x, shape ``(*angle.shape, 3, 3)``."""
+def _rotation(angle: np.ndarray | float, axis: int) -> np.ndarray:
+    """Rotation matrices about coordinate axis ``axis`` (0: x, 1: y, 2: z), shape ``(*angle.shape, 3, 3)``.
+
+    Filled in place (the cheapest way for the walking engine's few small matrices, called every step)."""
     c, s = np.cos(angle), np.sin(angle)
-    o, z = np.ones_like(c), np.zeros_like(c)
-    return np.stack([np.stack([o, z, z], -1), np.stack([z, c, -s], -1), np.stack([z, s, c], -1)], -2)
+    out = np.zeros(np.shape(c) + (3, 3))
+    i, j = (axis + 1) % 3, (axis + 2) % 3  # the rotated plane: (y, z) for x, (z, x) for y, (x, y) for z
+    out[..., axis, axis] = 1.0
+    out[..., i, i] = c
+    out[..., j, j] = c
+    out[..., i, j] = -s
+    out[..., j, i] = s
+    return out
+
+
+def rot_x(angle: np.ndarray | float) -> np.ndarray:
+    """Rotation matrices about x, shape ``(*angle.shape, 3, 3)``: [[1, 0, 0], [0, c, -s], [0, s, c]]."""
+    return _rotation(angle, 0)
 
 
 def rot_y(angle: np.ndarray | float) -> np.ndarray:
-    """Rotation matrices about y, shape ``(*angle.shape, 3, 3)``."""
-    c, s = np.cos(angle), np.sin(angle)
-    o, z = np.ones_like(c), np.zeros_like(c)
-    return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1), np.stack([-s, z, c], -1)], -2)
+    """Rotation matrices about y, shape ``(*angle.shape, 3, 3)``: [[c, 0, s], [0, 1, 0], [-s, 0, c]]."""
+    return _rotation(angle, 1)
 
 
 def rot_z(angle: np.ndarray | float) -> np.ndarray:
-    """Rotation matrices about z, shape ``(*angle.shape, 3, 3)``."""
-    c, s = np.cos(angle), np.sin(angle)
-    o, z = np.ones_like(c), np.zeros_like(c)
-    return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2)
+    """Rotation matrices about z, shape ``(*angle.shape, 3, 3)``: [[c, -s, 0], [s, c, 0], [0, 0, 1]]."""
+    return _rotation(angle, 2)
 
 
 def leg_forward(q: np.ndarray, hip: np.ndarray, thigh: float, tibia: float) -> tuple[np.ndarray, np.ndarray]:
@@ -93,13 +102,13 @@ def leg_inverse(hip: np.ndarray, ankle: np.ndarray, r_foot: np.ndarray, thigh: f
                          f"{r_foot.shape}")
     r = (np.swapaxes(r_foot, -1, -2) @ (hip - ankle)[..., None])[..., 0]
     length_sq = np.sum(r * r, axis=-1)
-    cos_knee = np.clip((length_sq - thigh**2 - tibia**2) / (2 * thigh * tibia), -1.0, 1.0)
+    cos_knee = np.minimum(np.maximum((length_sq - thigh**2 - tibia**2) / (2 * thigh * tibia), -1.0), 1.0)
     knee = np.arccos(cos_knee)
     ankle_roll = np.arctan2(r[..., 1], r[..., 2])
     ankle_pitch = (np.arctan2(-thigh * np.sin(knee), thigh * cos_knee + tibia)
                    - np.arctan2(r[..., 0], np.hypot(r[..., 1], r[..., 2])))
     r_hip = r_foot @ rot_x(-ankle_roll) @ rot_y(-ankle_pitch - knee)
-    hip_roll = np.arcsin(np.clip(r_hip[..., 2, 1], -1.0, 1.0))
+    hip_roll = np.arcsin(np.minimum(np.maximum(r_hip[..., 2, 1], -1.0), 1.0))
     hip_yaw = np.arctan2(-r_hip[..., 0, 1], r_hip[..., 1, 1])
     hip_pitch = np.arctan2(-r_hip[..., 2, 0], r_hip[..., 2, 2])
     return np.stack([hip_yaw, hip_roll, hip_pitch, knee, ankle_pitch, ankle_roll], axis=-1)

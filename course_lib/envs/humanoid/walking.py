@@ -104,10 +104,14 @@ class PreviewController:
         return out
 
 
-def _compose(pose: np.ndarray, dx: float, dy: float, dyaw: float) -> np.ndarray:
-    """The 2-D pose (x, y, yaw) followed by the displacement (dx, dy, dyaw) expressed in its own frame."""
-    c, s = math.cos(pose[2]), math.sin(pose[2])
-    return np.array([pose[0] + c * dx - s * dy, pose[1] + s * dx + c * dy, pose[2] + dyaw])
+def _compose(pose, dx: float, dy: float, dyaw: float) -> tuple[float, float, float]:
+    """The 2-D pose (x, y, yaw) followed by the displacement (dx, dy, dyaw) expressed in its own frame.
+
+    In plain floats: the planner composes a few poses every control step, where numpy's per-call cost would
+    dominate."""
+    x, y, yaw = float(pose[0]), float(pose[1]), float(pose[2])
+    c, s = math.cos(yaw), math.sin(yaw)
+    return x + c * dx - s * dy, y + s * dx + c * dy, yaw + dyaw
 
 
 def _wrap(angle: float) -> float:
@@ -191,7 +195,9 @@ class WalkingEngine:
         self._sole_to_ankle = np.array([-g.foot_forward, 0.0, g.ankle_height])
         self._lo = np.array([lim[0] for lim in p.limits])
         self._hi = np.array([lim[1] for lim in p.limits])
-        self._dv = np.array(p.max_accel) * p.step_period
+        self._dv_t = tuple((np.array(p.max_accel) * p.step_period).tolist())
+        self._lean = rot_y(p.torso_lean)
+        self._ticks = p.dt * np.arange(1, self.preview.horizon + 1)  # preview sample times ahead of now
         self.reset(np.random.default_rng(0))
 
     # ----------------------------------------------------------------------------------------------------
@@ -211,6 +217,7 @@ class WalkingEngine:
         self.swing_target = self.feet[0].copy()
         self.velocity = np.zeros(3)
         self.command = np.zeros(3)
+        self._command = (0.0, 0.0, 0.0)
         com = centre[:2]
         self.com = np.array([com, [0.0, 0.0], [0.0, 0.0]])
         self._stance_zmp = com.copy()
@@ -231,13 +238,14 @@ class WalkingEngine:
         u = np.asarray(u, dtype=float)
         if u.shape != (3,) or not np.all(np.isfinite(u)):
             raise ValueError(f"command must be three finite numbers (u_x, u_y, u_theta), got {u!r}")
-        return np.clip(u, self._lo, self._hi)
+        return np.minimum(np.maximum(u, self._lo), self._hi)  # np.clip's result, at a third of its cost
 
     # ----------------------------------------------------------------------------------------------------
-    def _next_velocity(self, v: np.ndarray) -> np.ndarray:
-        return v + np.clip(self.command - v, -self._dv, self._dv)
+    def _next_velocity(self, v) -> tuple[float, float, float]:
+        """One step's velocity change towards the command, at most ``max_accel * step_period`` per axis."""
+        return tuple(vi + min(max(ui - vi, -dvi), dvi) for vi, ui, dvi in zip(v, self._command, self._dv_t))
 
-    def _next_foot(self, support_pose: np.ndarray, support_side: int, v: np.ndarray) -> np.ndarray:
+    def _next_foot(self, support_pose, support_side: int, v) -> tuple[float, float, float]:
         """Where the foot opposite to ``support_side`` lands, walking at velocity v (no noise)."""
         p = self.params
         w = p.foot_spacing
@@ -261,7 +269,7 @@ class WalkingEngine:
             points[1] = self.feet[self.support][:2]
             support_pose, side = self.swing_target, 1 - self.support
         points[2] = support_pose[:2]
-        v = self.velocity
+        v = self.velocity.tolist()
         for i in range(3, count):
             v = self._next_velocity(v)
             support_pose = self._next_foot(support_pose, side, v)
@@ -276,7 +284,7 @@ class WalkingEngine:
         if not self.walking:
             return np.broadcast_to(self._stance_zmp, (horizon, 2))
         period = p.step_period
-        times = self.time_in_step + p.dt * np.arange(1, horizon + 1)
+        times = self.time_in_step + self._ticks
         offset = np.floor(times / period).astype(int)
         phase = (times / period - offset)[:, None]
         points = self._plan_zmp_points(int(offset[-1]) + 3)
@@ -284,8 +292,8 @@ class WalkingEngine:
         half = p.double_support / 2
         if half == 0:
             return here
-        lam_late = np.clip((phase - (1 - half)) / p.double_support, 0.0, None)
-        lam_early = np.clip((half - phase) / p.double_support, 0.0, None)
+        lam_late = np.maximum((phase - (1 - half)) / p.double_support, 0.0)
+        lam_early = np.maximum((half - phase) / p.double_support, 0.0)
         return here + lam_late * (after - here) + lam_early * (before - here)
 
     def _begin_step(self) -> None:
@@ -299,12 +307,12 @@ class WalkingEngine:
             self.feet[1 - self.support] = self.swing_target
             self.support = 1 - self.support
         self.step_index += 1
-        self.velocity = self._next_velocity(self.velocity)
+        self.velocity = np.array(self._next_velocity(self.velocity.tolist()))
         swing = 1 - self.support
         self.swing_start = self.feet[swing].copy()
         target = self._next_foot(self.feet[self.support], self.support, self.velocity)
         noise = self.rng.normal(0.0, 1.0, 3) * np.array(p.foot_noise) + self.bias
-        self.swing_target = _compose(target, noise[0], noise[1], noise[2])
+        self.swing_target = np.array(_compose(target, noise[0], noise[1], noise[2]))
 
     def _swing_pose(self) -> tuple[np.ndarray, float]:
         """Current swing-foot pose (x, y, yaw) and height."""
@@ -331,6 +339,7 @@ class WalkingEngine:
         """
         p = self.params
         self.command = self.clip_command(command)
+        self._command = tuple(self.command.tolist())
         zmp = self._zmp_reference()
         self.com = self.preview.step(self.com, zmp)
         if self.walking:
@@ -357,9 +366,10 @@ class WalkingEngine:
         c, s = math.cos(yaw), math.sin(yaw)
         pelvis = np.array([self.com[0, 0] - c * p.com_forward, self.com[0, 1] - s * p.com_forward,
                            p.pelvis_height])
-        r_torso = rot_z(yaw) @ rot_y(p.torso_lean)
+        r_torso = rot_z(yaw) @ self._lean
         r_feet = rot_z(poses[:, 2])
-        soles = np.column_stack([poses[:, :2], heights])
+        soles = np.empty((2, 3))
+        soles[:, :2], soles[:, 2] = poses[:, :2], heights
         ankles = soles + r_feet @ self._sole_to_ankle
         r_t = r_torso.T
         g = p.geometry

@@ -53,4 +53,17 @@ def quiet_client(connection_mode: int = pybullet.DIRECT) -> BulletClient:
         return BulletClient(connection_mode=connection_mode)
 
 
-__all__ = ["BulletClient", "pybullet", "quiet_client"]
+def camera_image(client: BulletClient, target, distance: float, yaw: float, pitch: float, width: int = 320,
+                 height: int = 240, fov: float = 60.0):
+    """An RGB image (height, width, 3) uint8 from pybullet's tiny (CPU) renderer, the camera ``distance`` m
+    from ``target`` (x, y, z) at ``yaw`` and ``pitch`` degrees (z up)."""
+    import numpy as np
+
+    view = client.computeViewMatrixFromYawPitchRoll(cameraTargetPosition=list(target), distance=distance, yaw=yaw,
+                                                    pitch=pitch, roll=0, upAxisIndex=2)
+    proj = client.computeProjectionMatrixFOV(fov=fov, aspect=width / height, nearVal=0.05, farVal=30)
+    _, _, rgba, _, _ = client.getCameraImage(width, height, view, proj, renderer=pybullet.ER_TINY_RENDERER)
+    return np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)[:, :, :3]
+
+
+__all__ = ["BulletClient", "camera_image", "pybullet", "quiet_client"]

@@ -16,7 +16,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from course_lib.envs.bullet import pybullet, quiet_client
+from course_lib.envs.bullet import camera_image, pybullet, quiet_client
 from course_lib.envs.humanoid.leg_ik import leg_inverse
 from course_lib.envs.humanoid.robot import LEG_JOINTS, SIDES, URDF_PATH, Geometry
 
@@ -237,14 +237,9 @@ class HumanoidBalanceEnv(gym.Env):
         """An RGB side view (height, width, 3) uint8 of the robot, from pybullet's tiny renderer."""
         if self.render_mode != "rgb_array":
             return None
-        c = self.client
-        target = list(c.getBasePositionAndOrientation(self.robot)[0])
-        target[2] = 0.4
-        view = c.computeViewMatrixFromYawPitchRoll(cameraTargetPosition=target, distance=1.8, yaw=60, pitch=-10,
-                                                   roll=0, upAxisIndex=2)
-        proj = c.computeProjectionMatrixFOV(fov=50, aspect=width / height, nearVal=0.05, farVal=20)
-        _, _, rgba, _, _ = c.getCameraImage(width, height, view, proj, renderer=pybullet.ER_TINY_RENDERER)
-        return np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)[:, :, :3]
+        x, y, _ = self.client.getBasePositionAndOrientation(self.robot)[0]
+        return camera_image(self.client, (x, y, 0.4), distance=1.8, yaw=60, pitch=-10, width=width, height=height,
+                            fov=50)
 
     def close(self) -> None:
         if getattr(self, "client", None) is not None:

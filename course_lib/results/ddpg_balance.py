@@ -1,0 +1,183 @@
+"""Lesson 08's "beyond the cart": DDPG learning to keep the humanoid standing under joint torque control,
+``course/HumanoidBalance-v0``, the thesis' bipedal balancing task (bachelor's thesis "Neural networks for
+humanoid robot control", section 5.5.2: "The robot was able to successfully balance after ~ 600 k"
+training steps, Table A.2 for the settings).
+
+``python -m course_lib.results make ddpg_balance --local`` trains one DDPG run (seed :data:`SEED`) with
+DDPGConfig's defaults, which are the thesis' Table A.2 (actor 50-50, critic 100-100, Adam 1e-4 / 1e-3,
+gamma 0.99, tau 1e-3, batch 64, uniform replay of 1e6, OU noise theta 0.15 and sigma 0.2 with the
+environment's dt = 0.01 s, critic and actor learning from steps 1e4 and 3e4), for :data:`STEPS` steps, less
+than the thesis' ~600 k so that the run fits about an hour of one core (about 310 steps per CPU second on the
+course's 2-core machine). Every :data:`EVAL_EVERY` steps the greedy actor plays :data:`EVAL_EPISODES`
+episodes; ``balance.json`` records their lengths and returns, every training episode's length and return,
+block means of the critic's loss and predicted value, and the episode lengths of the two baselines (zero
+torque, and the :class:`~course_lib.envs.humanoid.balance.StandingPD` controller). The final actor is
+``actor_seed<S>.pt`` (:func:`load_actor`).
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+import json
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+from course_lib.agents.ddpg import DDPG, Actor, DDPGConfig
+from course_lib.envs.humanoid.balance import StandingPD
+from course_lib.results import RESULTS_DIR, grid
+from course_lib.training import train
+
+ENV_ID = "course/HumanoidBalance-v0"
+SEED = 0
+STEPS = 500_000
+EVAL_EVERY = 25_000
+EVAL_EPISODES = 5
+METRIC_BLOCK = 5000  # steps per block mean of the critic's loss and predicted value
+BASELINE_EPISODES = 10
+CHECK_SEED = 20_000  # the greedy episode a test replays on the shipped actor
+CONFIG: dict = {}  # the thesis' settings are DDPGConfig's defaults
+
+
+class ZeroTorque:
+    """The do-nothing baseline: every motor off."""
+
+    batched = True
+
+    def act(self, obs: np.ndarray, explore: bool = False) -> np.ndarray:
+        return np.zeros((*np.shape(obs)[:-1], 12), np.float32)
+
+
+def play(policy, seed: int) -> tuple[int, float]:
+    """Length (steps) and return of one greedy episode of ``policy`` from ``reset(seed=seed)``."""
+    env = gym.make(ENV_ID)
+    obs, _ = env.reset(seed=seed)
+    steps, total, done = 0, 0.0, False
+    while not done:
+        obs, reward, terminated, truncated, _ = env.step(policy.act(obs))
+        steps, total, done = steps + 1, total + float(reward), terminated or truncated
+    env.close()
+    return steps, round(total, 4)
+
+
+def baselines(episodes: int = BASELINE_EPISODES) -> dict:
+    """Episode lengths and returns of zero torque and of the standing PD controller, seeds 0..episodes-1."""
+    out = {}
+    for name, policy in (("zero_torque", ZeroTorque()), ("standing_pd", StandingPD())):
+        played = [play(policy, seed) for seed in range(episodes)]
+        out[name] = {"lengths": [p[0] for p in played], "returns": [p[1] for p in played]}
+    return out
+
+
+def block_means(steps: np.ndarray, values: np.ndarray, block: int) -> tuple[list[int], list[float]]:
+    """Means of ``values`` over blocks of ``block`` environment steps (the block's end step, its mean)."""
+    ends = (steps - 1) // block
+    keys = np.unique(ends)
+    return [int((k + 1) * block) for k in keys], [round(float(values[ends == k].mean()), 5) for k in keys]
+
+
+def run_one(seed: int, steps: int, config: dict, eval_every: int = EVAL_EVERY,
+            eval_episodes: int = EVAL_EPISODES) -> dict:
+    """One DDPG run (the grid's task): training episodes, greedy evaluations (lengths and returns), critic
+    diagnostics, a replayable check episode and the final actor (base64)."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        env = gym.make(ENV_ID)
+        agent = DDPG(env.observation_space.shape[0], env.action_space.low, env.action_space.high, seed=seed,
+                     **config)
+        evaluation = gym.wrappers.RecordEpisodeStatistics(gym.make(ENV_ID), buffer_length=10**6)
+        history = train(agent, env, steps, seed=seed, eval_env=evaluation, eval_every=eval_every,
+                        eval_episodes=eval_episodes)
+        env.close()
+        evaluation.close()
+    finally:
+        torch.set_num_threads(threads)
+    lengths = np.array(evaluation.length_queue).reshape(len(history.eval_steps), eval_episodes)
+    buffer = io.BytesIO()
+    torch.save(agent.actor.state_dict(), buffer)
+    result = {
+        "episode_lengths": history.episode_lengths.tolist(),
+        "episode_returns": [round(r, 4) for r in history.episode_returns.tolist()],
+        "episode_end_steps": history.episode_end_steps.tolist(),
+        "eval_steps": history.eval_steps.tolist(),
+        "eval_returns": [round(r, 4) for r in history.eval_returns.tolist()],
+        "eval_lengths": lengths.tolist(),
+        "train_wall_s": round(history.wall_time, 1),
+        "train_cpu_s": round(history.cpu_time, 1),
+        "eval_wall_s": round(history.eval_time, 1),
+    }
+    for name in ("critic_loss", "q_mean"):
+        if name in history.metrics:
+            result[f"{name}_steps"], result[name] = block_means(history.update_steps, history.metrics[name],
+                                                                METRIC_BLOCK)
+    result["check_length"], result["check_return"] = play(agent, CHECK_SEED)
+    result["actor_state"] = base64.b64encode(buffer.getvalue()).decode("ascii")
+    return result
+
+
+def make(out_dir: Path, **options) -> dict:
+    """Run (or resume) the run, cached under ``out_dir/runs/``; write ``balance.json`` and the actor."""
+    out_dir = Path(out_dir)
+    cache_dir = options.pop("cache_dir", None) or out_dir / "runs"
+    key = f"seed={SEED}"
+    finished = grid.run_grid(run_one, {key: {"seed": SEED, "steps": STEPS, "config": CONFIG}}, cache_dir, **options)
+    run = dict(finished[key])
+    (out_dir / f"actor_seed{SEED}.pt").write_bytes(base64.b64decode(run.pop("actor_state")))
+    results = {
+        "env_id": ENV_ID,
+        "steps": STEPS,
+        "seed": SEED,
+        "eval_every": EVAL_EVERY,
+        "eval_episodes": EVAL_EPISODES,
+        "config": {**vars(DDPGConfig()), **CONFIG},
+        "run": run,
+        "baselines": baselines(),
+    }
+    (out_dir / "balance.json").write_text(json.dumps(results, indent=1), encoding="utf-8")
+    return {
+        "seed": SEED,
+        "steps": STEPS,
+        "environment": ENV_ID,
+        "torch": "1 thread",
+        "runs": grid.timing_summary(cache_dir),
+    }
+
+
+def results_file() -> Path:
+    return RESULTS_DIR / "ddpg_balance" / "balance.json"
+
+
+def load(path: Path | None = None) -> dict:
+    return json.loads(Path(path or results_file()).read_text(encoding="utf-8"))
+
+
+def load_actor(seed: int = SEED) -> Actor:
+    """The committed run's final actor ``mu(s)``: ``load_actor()(torch.as_tensor(obs)[None])`` is the
+    action; :class:`ActorPolicy` wraps it as a policy for :func:`course_lib.training.evaluate` or
+    :func:`play`."""
+    cfg = DDPGConfig(**load()["config"])
+    actor = Actor(27, [-1.0] * 12, [1.0] * 12, cfg.actor_hidden)
+    state = torch.load(results_file().with_name(f"actor_seed{seed}.pt"), weights_only=True)
+    actor.load_state_dict(state)
+    return actor.eval()
+
+
+class ActorPolicy:
+    """An actor network as a :class:`~course_lib.training.Policy`: ``act(obs)`` is ``mu(obs)``."""
+
+    batched = True
+
+    def __init__(self, actor: Actor):
+        self.actor = actor
+
+    def act(self, obs: np.ndarray, explore: bool = False) -> np.ndarray:
+        with torch.no_grad():
+            return self.actor(torch.as_tensor(np.asarray(obs, np.float32))).numpy()
+
+
+__all__ = ["CONFIG", "ENV_ID", "SEED", "STEPS", "ActorPolicy", "ZeroTorque", "baselines", "load", "load_actor",
+           "make", "play", "results_file", "run_one"]

@@ -1,0 +1,43 @@
+"""The DDPG humanoid-balance result: its maker's pieces on a tiny run, the committed file against its maker,
+and the shipped actor replaying the check episode its file records."""
+
+import numpy as np
+import pytest
+
+from course_lib.results import ddpg_balance
+
+
+def test_block_means_by_hand():
+    steps, means = ddpg_balance.block_means(np.array([1, 2, 5, 6, 10, 11]), np.array([1.0, 3, 5, 7, 9, 11]), 5)
+    assert steps == [5, 10, 15] and means == [3.0, 8.0, 11.0]
+
+
+def test_a_tiny_run_records_every_curve():
+    config = {"critic_learning_starts": 100, "actor_learning_starts": 200, "buffer_size": 1000}
+    run = ddpg_balance.run_one(seed=0, steps=400, config=config, eval_every=200, eval_episodes=2)
+    assert run["eval_steps"] == [200, 400] and np.shape(run["eval_lengths"]) == (2, 2)
+    assert sum(run["episode_lengths"]) <= 400 and run["episode_end_steps"][-1] <= 400
+    assert run["critic_loss_steps"] == [5000] and run["check_length"] >= 1 and run["actor_state"]
+
+
+@pytest.fixture(scope="module")
+def results():
+    if not ddpg_balance.results_file().exists():
+        pytest.skip("ddpg_balance not made yet")
+    return ddpg_balance.load()
+
+
+def test_committed_result_matches_its_maker(results):
+    run = results["run"]
+    assert results["steps"] == ddpg_balance.STEPS and results["seed"] == ddpg_balance.SEED
+    assert run["eval_steps"][-1] == ddpg_balance.STEPS
+    assert np.shape(run["eval_lengths"]) == (len(run["eval_steps"]), ddpg_balance.EVAL_EPISODES)
+    assert np.all(np.diff(run["episode_end_steps"]) > 0)
+    base = results["baselines"]
+    assert max(base["zero_torque"]["lengths"]) < 60 and min(base["standing_pd"]["lengths"]) == 1000
+
+
+def test_shipped_actor_replays_its_check_episode(results):
+    policy = ddpg_balance.ActorPolicy(ddpg_balance.load_actor())
+    length, total = ddpg_balance.play(policy, ddpg_balance.CHECK_SEED)
+    assert length == results["run"]["check_length"] and total == pytest.approx(results["run"]["check_return"])

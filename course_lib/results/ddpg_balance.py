@@ -6,9 +6,9 @@ training steps, Table A.2 for the settings).
 ``python -m course_lib.results make ddpg_balance --local`` trains one DDPG run (seed :data:`SEED`) with
 DDPGConfig's defaults, which are the thesis' Table A.2 (actor 50-50, critic 100-100, Adam 1e-4 / 1e-3,
 gamma 0.99, tau 1e-3, batch 64, uniform replay of 1e6, OU noise theta 0.15 and sigma 0.2 with the
-environment's dt = 0.01 s, critic and actor learning from steps 1e4 and 3e4), for :data:`STEPS` steps, less
-than the thesis' ~600 k so that the run fits about an hour of one core (about 310 steps per CPU second on the
-course's 2-core machine). Every :data:`EVAL_EVERY` steps the greedy actor plays :data:`EVAL_EPISODES`
+environment's dt = 0.01 s, critic and actor learning from steps 1e4 and 3e4), for :data:`STEPS` steps, half
+the thesis' ~600 k, so that the run fits well within an hour of one core (about 310 steps per CPU second
+once both networks learn, 1300 before, on the course's 2-core machine). Every :data:`EVAL_EVERY` steps the greedy actor plays :data:`EVAL_EPISODES`
 episodes; ``balance.json`` records their lengths and returns, every training episode's length and return,
 block means of the critic's loss and predicted value, and the episode lengths of the two baselines (zero
 torque, and the :class:`~course_lib.envs.humanoid.balance.StandingPD` controller). The final actor is
@@ -33,8 +33,8 @@ from course_lib.training import train
 
 ENV_ID = "course/HumanoidBalance-v0"
 SEED = 0
-STEPS = 500_000
-EVAL_EVERY = 25_000
+STEPS = 300_000
+EVAL_EVERY = 20_000
 EVAL_EPISODES = 5
 METRIC_BLOCK = 5000  # steps per block mean of the critic's loss and predicted value
 BASELINE_EPISODES = 10

@@ -86,7 +86,7 @@ class HumanoidBalanceEnv(gym.Env):
 
     ## Starting State
 
-    The :func:`standing_posture` (pelvis 0.42 m above the ground, knees bent 0.75 rad), each joint angle
+    The :func:`standing_posture` (pelvis 0.42 m above the ground, knees bent 0.78 rad), each joint angle
     perturbed by U(-``init_noise``, ``init_noise``) (0.02 rad) and each joint velocity by
     U(-``10 init_noise``, ``10 init_noise``) rad/s, the torso upright and at rest, lowered until the lower
     foot just touches the ground.

@@ -60,7 +60,7 @@ def test_bad_arguments_exit_2(tmp_path):
 
 def test_an_internal_error_exits_3_with_one_line(tmp_path):
     good = notebook(tmp_path / "00_good.ipynb", GOOD_00)
-    status, rows, out = grade([good], tmp_path, args=["--json", str(tmp_path / "no" / "such" / "dir.json")])
+    status, _rows, out = grade([good], tmp_path, args=["--json", str(tmp_path / "no" / "such" / "dir.json")])
     assert status == 3, out
     assert "internal error of the grader: FileNotFoundError" in out
     assert "Traceback" not in out

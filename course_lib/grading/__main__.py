@@ -83,7 +83,6 @@ def main(argv: list[str] | None = None) -> int:
             print("exercises/ is up to date.")
         else:
             print(f"wrote {len(stale)} exercise notebook(s)" + (": " + ", ".join(stale) if stale else ""))
-        return 0
     return 0
 
 

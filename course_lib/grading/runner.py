@@ -2,13 +2,16 @@
 
 The check runs in a forked child process (where the platform can fork), so that nothing the learner's code does
 (an infinite loop, ``sys.exit()``, ``os._exit()``, a crash, a flood of prints, a mutated global) can hurt the
-notebook's kernel. The parent waits at most the exercise's time limit, then kills the child. Where ``fork`` is
+notebook's kernel. The child may use the exercise's time limit in CPU seconds (``RLIMIT_CPU``), so a busy machine
+does not fail a correct answer; the parent kills it after a wall-clock backstop of three times that plus 5 s
+(for a function that sleeps or waits). Where ``fork`` is
 not available (Windows) the check runs in-process, still catching exceptions and capping printed output.
 """
 
 from __future__ import annotations
 
 import io
+import math
 import os
 import pickle
 import select
@@ -103,7 +106,7 @@ def run_check(exercise_id: str, fn: Callable, *, seed: int | None = None,
         exercise_id: e.g. ``"01.q_learning_update"``. An unknown id raises KeyError (an authoring error).
         fn: the learner's function.
         seed: seed of the check's random cases (default: fixed per exercise).
-        time_limit: seconds before the check is stopped (default: the exercise's own limit).
+        time_limit: CPU seconds before the check is stopped (default: the exercise's own limit).
     """
     ex = get(exercise_id)
     if not callable(fn):
@@ -181,6 +184,10 @@ def _run_forked(ex: Exercise, fn: Callable, seed: int, limit: float) -> CheckRes
     if pid == 0:  # child: never return from this branch
         os.close(read_end)
         try:
+            import resource  # POSIX, as fork is
+
+            cpu = max(1, math.ceil(limit))
+            resource.setrlimit(resource.RLIMIT_CPU, (cpu, cpu + 1))
             if "torch" in sys.modules:
                 sys.modules["torch"].set_num_threads(1)  # OpenMP pools do not survive fork
             payload = pickle.dumps(_evaluate(ex, fn, seed))
@@ -190,7 +197,7 @@ def _run_forked(ex: Exercise, fn: Callable, seed: int, limit: float) -> CheckRes
             pipe.write(payload)
         os._exit(0)
     os.close(write_end)
-    chunks, deadline, timed_out = [], time.monotonic() + limit, False
+    chunks, deadline, timed_out = [], time.monotonic() + 3 * limit + 5, False
     with os.fdopen(read_end, "rb") as pipe:
         while True:
             remaining = deadline - time.monotonic()
@@ -207,7 +214,10 @@ def _run_forked(ex: Exercise, fn: Callable, seed: int, limit: float) -> CheckRes
         os.kill(pid, signal.SIGKILL)
     _, status = os.waitpid(pid, 0)
     if timed_out:
-        return _failed(ex, f"Your function did not finish within {limit:g} s: look for an infinite loop "
+        return _failed(ex, f"Your function did not finish within {3 * limit + 5:g} s: is it waiting for input or "
+                           "sleeping?")
+    if not chunks and os.WIFSIGNALED(status) and os.WTERMSIG(status) == signal.SIGXCPU:
+        return _failed(ex, f"Your function did not finish within {limit:g} s of CPU time: look for an infinite loop "
                            "(a `while` whose condition never becomes false) or a far too large computation.")
     if not chunks:
         how = (f"was killed by signal {os.WTERMSIG(status)}" if os.WIFSIGNALED(status)

@@ -58,7 +58,7 @@ def test_gravity_flap_and_the_velocity_cap_match_hand_computations():
     assert obs[1] == 244 and obs[8] == -9  # y = int((512 - 24) / 2), v = -9
     y, v, expected = 244.0, -9.0, []
     for action in [0, 0, 1, 0, 0, 1, 1] + [0] * 60:
-        v = -5.0 if action else (v + 1 if v < 10 else v)  # a flap sets v = -J; gravity only when v < 10
+        v = -5.0 if action else (v + 2 if v < 10 else v)  # a flap sets v = -J; gravity 2 only when v < 10
         y += min(v, 404.48 - y - 24)
         expected.append((y, v))
         obs, _, terminated, _, _ = env.step(action)
@@ -66,8 +66,16 @@ def test_gravity_flap_and_the_velocity_cap_match_hand_computations():
         if terminated:
             break
     velocities = [v for _, v in expected]
-    assert max(velocities) == 10 and velocities[-1] == 10  # capped at the maximum descent speed
+    assert max(velocities) == 11 and velocities[-1] == 11  # 9 + 2: the last increment starts below 10
     assert terminated and y + 24 >= 404.48 - 1  # ...and it hits the ground
+
+
+def test_the_original_games_gravity_is_an_argument():
+    env = FlappyBirdEnv(gravity=1.0, normalize=False)
+    env.reset(seed=0)
+    velocities = [env.step(0)[0][8] for _ in range(22)]
+    np.testing.assert_array_equal(velocities[:19], np.arange(-8, 11))  # -9 + 1 per frame up to the cap 10
+    assert velocities[19:] == [10, 10, 10][: len(velocities) - 19]
 
 
 def test_each_crash_cause():
@@ -75,9 +83,9 @@ def test_each_crash_cause():
     assert terminated and infos[-1]["crash"] == "ground"
     _, infos, terminated, _ = play(FlappyBirdEnv(flap_force=9.0), lambda obs: 1)
     assert terminated and infos[-1]["crash"] == "ceiling" and len(infos) < 40
-    # Hovering 60 px below the gap's middle puts the bird into the lower pipe, 30 px above it into the upper
+    # Hovering 60 px below the gap's middle puts the bird into the lower pipe, 40 px above it into the upper
     # one, when the first pipe's left edge passes the bird's right edge: x = 488 - 4 f < 57 + 34 at f = 100.
-    for offset in (60.0, -30.0):
+    for offset in (60.0, -40.0):
         _, infos, terminated, _ = play(
             FlappyBirdEnv(), lambda obs, offset=offset: below_gap_centre(obs, offset)
         )
@@ -128,7 +136,7 @@ def test_action_i_flaps_with_a_share_of_the_force(n_actions):
         obs = env.step(action)[0]
         assert obs[8] == pytest.approx(-9.0 * action / (n_actions - 1))  # J(a) = J0 i_a / (|A| - 1)
     env.reset(seed=0)
-    assert env.step(0)[0][8] == -8.0  # idle: gravity only
+    assert env.step(0)[0][8] == -7.0  # idle: gravity only (-9 + 2)
     for bad in (n_actions, -1, 0.5, "flap", None):
         with pytest.raises(ValueError, match="integer in"):
             env.step(bad)

@@ -74,7 +74,11 @@ class FlappyParams:
     ``jump_k``               0.0         flap force times ``1 + k x``, ``x ~ U(-1, 1)`` (eq. 6.1; k in 0..2.5)
                                          [T1]
     ``flap_force``           5.0         J0: 5 is the thesis' "easy" game (chapters 4, 6), 9 the original [T1]
-    ``gravity``              1.0         downward acceleration (Table 2) [T1, G]
+    ``gravity``              2.0         downward acceleration per frame, as the thesis' fork applies it [F]:
+                                         Table 2 and the original game say 1, but the fork adds
+                                         ``PLAYER_ACC_Y + (1 + GRAVITY_VARIANCE x)`` = 1 + 1 every frame.
+                                         ``gravity=1.0`` is the original game; DQN at the thesis' settings
+                                         learns it far more slowly (see the lesson)
     ``max_fall_speed``       10.0        gravity acts only while the velocity is below it [G]
     ``start_velocity``       -9.0        the bird's vertical velocity at the start [G]
     ``flap_min_y``           -48.0       a flap is ignored unless ``y > flap_min_y`` (= -2 bird heights) [G]
@@ -111,7 +115,7 @@ class FlappyParams:
     n_actions: int = 2
     jump_k: float = 0.0
     flap_force: float = 5.0
-    gravity: float = 1.0
+    gravity: float = 2.0
     max_fall_speed: float = 10.0
     start_velocity: float = -9.0
     flap_min_y: float = -48.0

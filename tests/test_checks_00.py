@@ -13,3 +13,5 @@ MUTANTS = {
 
 def test_hint_names_the_mistake():
     assert "plain sum" in run_check("00.discounted_return", MUTANTS["00.discounted_return"][0]).message
+    assert "once too often" in run_check("00.discounted_return", MUTANTS["00.discounted_return"][1]).message
+    assert "discounted from the end" in run_check("00.discounted_return", MUTANTS["00.discounted_return"][2]).message

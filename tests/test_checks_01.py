@@ -132,6 +132,20 @@ def sarsa_uses_max(q, s, a, r, s2, a2, terminated, alpha, gamma):
     tabular.q_learning_update(q, s, a, r, s2, terminated, alpha, gamma)
 
 
+def sarsa_uses_current_action(q, s, a, r, s2, a2, terminated, alpha, gamma):
+    q[s, a] += alpha * (r + (0 if terminated else gamma * q[s2, a]) - q[s, a])
+
+
+def q_zero_terminal_reward(q, s, a, r, s2, terminated, alpha, gamma):
+    q[s, a] += alpha * ((0.0 if terminated else r + gamma * q[s2].max()) - q[s, a])
+
+
+def greedy_with_np_random(q_values, epsilon, rng):
+    if np.random.random() < epsilon:
+        return int(np.random.randint(len(q_values)))
+    return int(rng.choice(np.flatnonzero(q_values == q_values.max())))
+
+
 def sarsa_no_terminal_mask(q, s, a, r, s2, a2, terminated, alpha, gamma):
     q[s, a] += alpha * (r + gamma * q[s2, a2] - q[s, a])
 
@@ -156,18 +170,28 @@ MUTANTS = {
     "01.value_iteration": [vi_mean_over_actions, vi_terminal_backed_up, vi_one_sweep, vi_no_discount, vi_min],
     "01.first_visit_mc": [mc_every_visit, mc_skips_own_reward, mc_whole_episode_return, mc_no_discount,
                           mc_divides_by_episodes, mc_nan_for_unvisited],
-    "01.epsilon_greedy": [greedy_first_tie, explores_only_non_greedy,
+    "01.epsilon_greedy": [greedy_first_tie, explores_only_non_greedy, greedy_with_np_random,
                           lambda q, eps, rng: int(np.argmax(q)), lambda q, eps, rng: float(np.argmax(q))],
-    "01.q_learning_update": [q_no_terminal_mask, q_uses_taken_action, q_returns_copy],
-    "01.sarsa_update": [sarsa_uses_max, sarsa_no_terminal_mask],
+    "01.q_learning_update": [q_no_terminal_mask, q_uses_taken_action, q_returns_copy, q_zero_terminal_reward],
+    "01.sarsa_update": [sarsa_uses_max, sarsa_no_terminal_mask, sarsa_uses_current_action],
     "01.discretize": [discretize_edges_as_radix, discretize_left_side],
 }
 
 
 @pytest.mark.parametrize("mutant,phrase", [(q_no_terminal_mask, "terminal"), (q_uses_taken_action, "SARSA"),
-                                           (q_returns_copy, "in place")])
+                                           (q_returns_copy, "in place"), (q_zero_terminal_reward, "reward r itself")])
 def test_q_learning_hints_diagnose(mutant, phrase):
     assert phrase in run_check("01.q_learning_update", mutant).message
+
+
+@pytest.mark.parametrize("exercise_id,mutant,phrase", [
+    ("01.sarsa_update", sarsa_uses_current_action, "this step's action a"),
+    ("01.sarsa_update", sarsa_uses_max, "max_b Q(s', b)"),
+    ("01.epsilon_greedy", greedy_with_np_random, "not from np.random"),
+])
+def test_sarsa_and_epsilon_greedy_hints_name_the_mistake(exercise_id, mutant, phrase):
+    result = run_check(exercise_id, mutant)
+    assert not result.passed and phrase in result.message, result.message
 
 
 @pytest.mark.parametrize("exercise_id,mutant,phrase", [

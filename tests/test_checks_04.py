@@ -77,9 +77,23 @@ def update_moves_online(online, target, tau):
             o.copy_(tau * o + (1 - tau) * t)
 
 
+def target_as_list(rewards, next_q_values, terminated, gamma):  # right numbers, breaks td_loss
+    return (rewards + gamma * (1 - terminated) * next_q_values.max(dim=1).values).tolist()
+
+
+def target_float64(rewards, next_q_values, terminated, gamma):  # right numbers, breaks the float32 loss
+    return rewards.double() + gamma * (1 - terminated.double()) * next_q_values.double().max(dim=1).values
+
+
+def loss_numpy_errors(q_values, actions, targets):  # right numbers, breaks delta.abs().mean()
+    q_taken = q_values.gather(1, actions.unsqueeze(1)).squeeze(1)
+    return F.smooth_l1_loss(q_taken, targets), (targets - q_taken).detach().numpy()
+
+
 MUTANTS = {
-    "04.td_target": [target_without_mask, target_mean, target_wrong_dim, target_inverted_mask],
-    "04.td_loss": [loss_mse, loss_max_q, loss_detached, loss_sign, loss_sum],
+    "04.td_target": [target_without_mask, target_mean, target_wrong_dim, target_inverted_mask, target_as_list,
+                     target_float64],
+    "04.td_loss": [loss_mse, loss_max_q, loss_detached, loss_sign, loss_sum, loss_numpy_errors],
     "04.linear_schedule": [schedule_no_clamp, schedule_backwards],
     "04.update_target": [update_swapped, update_always_hard, update_not_in_place, update_moves_online],
 }
@@ -91,6 +105,10 @@ MUTANTS = {
         ("04.td_target", target_without_mask, "(1 - terminated)"),
         ("04.td_target", target_mean, "max_a'"),
         ("04.td_target", target_wrong_dim, "dim=1"),
+        ("04.td_target", target_as_list, "should be a torch tensor"),
+        ("04.td_target", target_float64, "torch.float32"),
+        ("04.td_loss", loss_numpy_errors, "td_errors should be a torch tensor"),
+        ("04.linear_schedule", schedule_backwards, "check the direction and the clamp"),
         ("04.td_loss", loss_mse, "Huber"),
         ("04.td_loss", loss_max_q, "action actually taken"),
         ("04.td_loss", loss_detached, "depends on q_values"),
@@ -104,4 +122,5 @@ MUTANTS = {
     ],
 )
 def test_hints_diagnose(exercise_id, mutant, phrase):
-    assert phrase in run_check(exercise_id, mutant).message
+    message = run_check(exercise_id, mutant).message
+    assert phrase in message and "min(step / duration" not in message, message

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from course_lib import replay
 from course_lib.grading.runner import run_check
 
 
@@ -117,6 +118,12 @@ def n_step_first_reward_discounted(rewards, gamma, bootstrap_value, terminated):
     return g + (0.0 if terminated else gamma ** len(rewards) * bootstrap_value)
 
 
+def update_returns_new_tree(tree, leaf, priority):  # right values, but the caller's tree is untouched
+    tree = tree.copy()
+    replay.sum_tree_update(tree, leaf, priority)
+    return tree
+
+
 MUTANTS = {
     "05.double_td_target": [double_is_plain, double_roles_swapped, double_online_value, double_no_mask],
     "05.dueling_aggregate": [dueling_uncentred, dueling_max, dueling_batch_mean],
@@ -125,6 +132,7 @@ MUTANTS = {
         update_adds,
         update_off_by_one,
         update_adds_priority_to_ancestors,
+        update_returns_new_tree,
     ],
     "05.sum_tree_find": [find_left_on_equal, find_no_subtract, find_returns_node],
     "05.n_step_return": [n_step_gamma_n_minus_1, n_step_ignores_terminal, n_step_undiscounted_rewards,
@@ -146,6 +154,7 @@ def test_a_correct_linear_scan_passes_the_find_check():
         ("05.sum_tree_update", update_leaf_only, "root did not change"),
         ("05.sum_tree_update", update_adds, "do not add"),
         ("05.sum_tree_update", update_off_by_one, "one slot too early"),
+        ("05.sum_tree_update", update_returns_new_tree, "in place"),
         ("05.sum_tree_find", find_left_on_equal, "next leaf"),
         ("05.sum_tree_find", find_returns_node, "node - L"),
         ("05.n_step_return", n_step_gamma_n_minus_1, "gamma^(n-1)"),

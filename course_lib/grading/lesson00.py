@@ -21,6 +21,10 @@ def discounted_return(fn, rng):
         if got.ndim != 0:
             raise CheckFailed(f"the return should be a single number, got an array of shape {got.shape}.")
         powers = gamma ** np.arange(len(rewards))
+        backwards = np.sum(rewards[::-1] * powers)
+        if len(rewards) > 1 and np.isclose(got, backwards) and not np.isclose(want, backwards):
+            raise CheckFailed("you discounted from the end: the FIRST reward rewards[0] is r_1 and gets gamma**0 = 1, "
+                              "the last one the highest power of gamma.")
         if len(rewards) > 1 and np.isclose(got, rewards.sum()) and not np.isclose(want, rewards.sum()):
             raise CheckFailed("your return is the plain sum of the rewards: multiply rewards[t] (that is r_{t+1}) by gamma**t.")
         if len(rewards) > 0 and np.isclose(got, np.sum(rewards * powers * gamma)) and not np.isclose(got, want):

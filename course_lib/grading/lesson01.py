@@ -169,6 +169,12 @@ def epsilon_greedy(fn, rng):
                                   "one, so pick among ALL actions when exploring.")
             raise CheckFailed(f"with epsilon = {epsilon} your action frequencies are {np.round(counts / n, 2)}; "
                               "explore with probability epsilon, uniformly over all actions.")
+    seed = int(rng.integers(2**32))
+    runs = [[_as_action(fn(q_values.copy(), 0.5, draw), 4) for _ in range(40)]
+            for draw in (np.random.default_rng(seed), np.random.default_rng(seed))]
+    expect(runs[0] == runs[1], "given the same rng, your function chose different actions: draw every random number "
+                               "from the rng argument (rng.random(), rng.integers(...)), not from np.random or "
+                               "random, so that a seeded run repeats exactly.")
 
 
 def _transition_cases(rng, n: int = 12):
@@ -191,6 +197,9 @@ def q_learning_update(fn, rng):
         got, want = q.copy(), q.copy()
         fn(got, s, a, r, s2, done, alpha, gamma)
         tabular.q_learning_update(want, s, a, r, s2, done, alpha, gamma)
+        if done and np.isclose(got[s, a], q[s, a] - alpha * q[s, a]) and not np.isclose(got[s, a], want[s, a]):
+            raise CheckFailed("Q[s, a] is off on a terminal step: there the target is the reward r itself; only the "
+                              "bootstrap term gamma max Q(s', .) is dropped, not r.")
         expect(not np.array_equal(got, q) or np.array_equal(want, q),
                "Q was not changed: update the table in place (Q[s, a] += ...), do not build a new one.")
         changed = np.argwhere(~np.isclose(got, q))
@@ -220,6 +229,7 @@ def _q_target(q, s, a, r, s2, done, alpha, gamma) -> float:
 @exercise("01.sarsa_update", points=2, reference=tabular.sarsa_update)
 def sarsa_update(fn, rng):
     """In place: Q[s, a] += alpha (r + gamma Q[s', a'] (1 - terminated) - Q[s, a])."""
+    ambiguous = False
     for q, s, a, r, s2, done, alpha, gamma in _transition_cases(rng):
         a2 = int(np.argmin(q[s2]))  # the next action is deliberately not the greedy one
         got, want = q.copy(), q.copy()
@@ -227,12 +237,22 @@ def sarsa_update(fn, rng):
         tabular.sarsa_update(want, s, a, r, s2, a2, done, alpha, gamma)
         expect(not np.array_equal(got, q) or np.array_equal(want, q),
                "Q was not changed: update the table in place (Q[s, a] += ...).")
-        if not done and np.isclose(got[s, a], _q_target(q, s, a, r, s2, done, alpha, gamma)) \
-                and not np.isclose(got[s, a], want[s, a]):
-            raise CheckFailed("you bootstrapped from max_b Q(s', b) (that is Q-learning); SARSA uses Q(s', a').")
+        if not done and not np.isclose(got[s, a], want[s, a]):
+            from_max = np.isclose(got[s, a], _q_target(q, s, a, r, s2, done, alpha, gamma))
+            from_a = np.isclose(got[s, a], q[s, a] + alpha * (r + gamma * q[s2, a] - q[s, a]))
+            if from_max and from_a:  # a is the greedy next action here: a later case tells the two apart
+                ambiguous = True
+                continue
+            if from_a:
+                raise CheckFailed("you bootstrapped from Q(s', a) with this step's action a; SARSA uses the NEXT "
+                                  "action: Q(s', a') with a' = next_action.")
+            if from_max:
+                raise CheckFailed("you bootstrapped from max_b Q(s', b) (that is Q-learning); SARSA uses Q(s', a').")
         if done and not np.isclose(got[s, a], want[s, a]):
             raise CheckFailed("on a terminal transition the target is just r: drop the bootstrap term.")
         expect_close(got, want, "Q after the update", hint="Compare your target with r + gamma Q(s', a').")
+    expect(not ambiguous, "the bootstrap term uses the wrong value of the next state: SARSA uses Q(s', a') with "
+                          "a' = next_action.")
 
 
 @exercise("01.discretize", points=2, reference=tabular.discretize)

@@ -42,6 +42,12 @@ def td_target(fn, rng):
         got = fn(_tensor(rewards), _tensor(next_q), _tensor(terminated), gamma)
         if got is None:
             raise CheckFailed("your function returned None: return the tensor of targets y.")
+        if not isinstance(got, torch.Tensor):
+            raise CheckFailed(f"y should be a torch tensor (td_loss subtracts it from tensors), but your function "
+                              f"returned a {type(got).__name__}: compute it with torch operations on the inputs.")
+        if got.dtype != torch.float32:
+            raise CheckFailed(f"y should keep the inputs' dtype torch.float32, got {got.dtype}: do not go through "
+                              "numpy or build it with float64 tensors, or the loss cannot be back-propagated.")
         got = as_array(got, "y")
         want = rewards + gamma * (1 - terminated) * next_q.max(axis=1)
         if got.shape != want.shape:
@@ -109,6 +115,11 @@ def td_loss(fn, rng):
         )
         taken = q[np.arange(len(actions)), actions]
         want_delta = y - taken
+        expect(
+            isinstance(delta, torch.Tensor),
+            f"td_errors should be a torch tensor (the training code calls delta.abs().mean()), got "
+            f"{type(delta).__name__}.",
+        )
         got_delta = as_array(delta, "the TD errors")
         expect(
             got_delta.shape == want_delta.shape,
@@ -167,7 +178,8 @@ def linear_schedule(fn, rng):
             float(got),
             want,
             "epsilon",
-            hint="start + (end - start) * min(step / duration, 1): check the direction and the clamp.",
+            hint="epsilon goes in a straight line from `start` at step 0 to `end` at step `duration` and "
+            "stays at `end` after it: check the direction and the clamp.",
         )
 
 

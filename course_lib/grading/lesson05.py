@@ -141,6 +141,11 @@ def sum_tree_update(fn, rng):
                 continue
             node = n_leaves + leaf
             expect(
+                not np.array_equal(got, tree),
+                "the tree you were given did not change: update that array in place (tree[i] = ...); "
+                "building and returning a new one leaves the caller's tree as it was.",
+            )
+            expect(
                 np.isclose(got[node], priority) or not np.isclose(got[node - 1], priority),
                 f"leaf {leaf} lives at index L + leaf = {n_leaves} + {leaf} of the array; you wrote the "
                 "priority one slot too early.",

@@ -115,7 +115,7 @@ def _copy_back(originals: Any, after: Any) -> None:
             with torch.no_grad():
                 originals.copy_(after)
     elif isinstance(originals, torch.nn.Module) and isinstance(after, torch.nn.Module):
-        wire.load_state(originals, {k: wire._npy(v.numpy()) for k, v in after.state_dict().items()})
+        wire.load_state(originals, {k: wire._array(v.numpy()) for k, v in after.state_dict().items()})
     elif isinstance(originals, np.random.Generator) and isinstance(after, np.random.Generator):
         originals.bit_generator.state = after.bit_generator.state
 

@@ -2,8 +2,8 @@
 
 A message is a 4-byte big-endian length and that many bytes of UTF-8 JSON. Values are JSON numbers, strings,
 booleans, null and arrays (Python lists); everything else is an object with one tag key: ``tuple``, ``dict``,
-``ndarray`` and ``npscalar`` (``.npy`` bytes in base64, loaded with ``allow_pickle=False``), ``tensor`` (the same,
-plus ``requires_grad``), ``generator`` (a numpy Generator's bit-generator state), ``module`` (a
+``array`` (a small numeric array: its numbers, dtype and shape), ``ndarray`` and ``npscalar`` (``.npy`` bytes in
+base64, loaded with ``allow_pickle=False``), ``tensor`` (an array, plus ``requires_grad``), ``generator`` (a numpy Generator's bit-generator state), ``module`` (a
 ``torch.nn.Sequential`` of Linear / ReLU / Tanh layers: its layers and weights) and ``opaque`` (the type name of
 a value that cannot travel). Decoding never runs code from the message: a malformed message is a WireError.
 """
@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 MAX_MESSAGE = 64 * 2**20  # bytes: a larger answer is refused rather than read into memory
+SMALL = 1024  # arrays up to this size travel as JSON numbers (exact for every int and float dtype), not .npy
 _LAYERS = ("Linear", "ReLU", "Tanh")
 
 
@@ -70,6 +71,27 @@ def _read_exactly(sock: socket.socket, size: int) -> bytes:
     return b"".join(chunks)
 
 
+def _array(array: np.ndarray) -> dict:
+    """A numeric array as data: small ones as JSON numbers with dtype and shape, others as .npy bytes."""
+    if array.size <= SMALL and array.dtype.kind in "biuf" and array.dtype.fields is None:
+        return {"array": array.ravel().tolist(), "dtype": array.dtype.str, "shape": list(array.shape)}
+    return {"ndarray": _npy(array)}
+
+
+def _from_array(data: Any) -> np.ndarray:
+    if not isinstance(data, dict):
+        raise WireError("an array was not sent as an object")
+    if "ndarray" in data:
+        return _from_npy(data["ndarray"])
+    dtype = np.dtype(str(data["dtype"]))
+    if dtype.kind not in "biuf" or dtype.fields is not None:
+        raise WireError(f"arrays of dtype {dtype} do not travel as numbers")
+    values = data["array"]
+    if not isinstance(values, list) or not all(isinstance(v, (int, float)) for v in values):
+        raise WireError("an array's numbers are not a flat list of numbers")
+    return np.array(values, dtype=dtype).reshape([int(n) for n in data["shape"]])
+
+
 def _npy(array: np.ndarray) -> str:
     buffer = io.BytesIO()
     np.save(buffer, array, allow_pickle=False)
@@ -98,9 +120,9 @@ def encode(value: Any, grad_inputs: list | None = None, wrt: list | None = None)
     if isinstance(value, (int, float)) and type(value) in (int, float):
         return value
     if isinstance(value, np.ndarray) and value.dtype != object:
-        return {"ndarray": _npy(value)}
+        return _array(value)
     if isinstance(value, np.generic) and not isinstance(value, np.object_):
-        return {"npscalar": _npy(np.asarray(value))}
+        return {"npscalar": _array(np.asarray(value))}
     if isinstance(value, np.random.Generator):
         return {"generator": value.bit_generator.state}
     if isinstance(value, list):
@@ -112,12 +134,12 @@ def encode(value: Any, grad_inputs: list | None = None, wrt: list | None = None)
     if torch is not None and isinstance(value, torch.Tensor):
         if grad_inputs is not None and value.requires_grad:
             grad_inputs.append(value)
-        data = {"tensor": _npy(value.detach().cpu().numpy()), "requires_grad": bool(value.requires_grad)}
+        data = {"tensor": _array(value.detach().cpu().numpy()), "requires_grad": bool(value.requires_grad)}
         if wrt and value.requires_grad:
-            data["jacobians"] = [None if j is None else _npy(j) for j in _jacobians(value, wrt)]
+            data["jacobians"] = [None if j is None else _array(j) for j in _jacobians(value, wrt)]
         return data
     if torch is not None and isinstance(value, torch.nn.Sequential) and _layers(value) is not None:
-        state = {k: _npy(v.detach().cpu().numpy()) for k, v in value.state_dict().items()}
+        state = {k: _array(v.detach().cpu().numpy()) for k, v in value.state_dict().items()}
         return {"module": _layers(value), "state": state}
     return {"opaque": type(value).__name__[:80]}
 
@@ -181,8 +203,9 @@ def _decode(data: Any, grad_inputs: list | None, wrt: list | None) -> Any:
     decoders: dict[str, Callable[[], Any]] = {
         "tuple": lambda: tuple(_decode(v, grad_inputs, wrt) for v in data["tuple"]),
         "dict": lambda: {str(k): _decode(v, grad_inputs, wrt) for k, v in data["dict"].items()},
+        "array": lambda: _from_array(data),
         "ndarray": lambda: _from_npy(data["ndarray"]),
-        "npscalar": lambda: _from_npy(data["npscalar"])[()],
+        "npscalar": lambda: _from_array(data["npscalar"])[()],
         "generator": lambda: _generator(data["generator"]),
         "tensor": lambda: _tensor(data, grad_inputs, wrt),
         "module": lambda: _module(data),
@@ -204,14 +227,14 @@ def _generator(state: Any) -> np.random.Generator:
 def _tensor(data: dict, grad_inputs: list | None, wrt: list | None):
     import torch
 
-    tensor = torch.from_numpy(np.array(_from_npy(data["tensor"])))
+    tensor = torch.from_numpy(np.array(_from_array(data["tensor"])))
     if data.get("requires_grad") is not True or not tensor.is_floating_point():
         return tensor
     jacobians = data.get("jacobians") or []
     if wrt and len(jacobians) == len(wrt) and any(j is not None for j in jacobians):
         for x, j in zip(wrt, jacobians):
             if j is not None:
-                jacobian = torch.from_numpy(np.array(_from_npy(j))).to(tensor.dtype)
+                jacobian = torch.from_numpy(np.array(_from_array(j))).to(tensor.dtype)
                 if tuple(jacobian.shape) != tuple(tensor.shape) + tuple(x.shape):
                     raise WireError("a gradient came back with the wrong shape")
                 tensor = tensor + torch.tensordot(jacobian, (x - x.detach()).to(tensor.dtype), dims=x.dim())
@@ -247,7 +270,7 @@ def load_state(module, state: dict) -> None:
         raise WireError("a network came back with other parameters than it was sent with")
     with torch.no_grad():
         for name, target in own.items():
-            array = _from_npy(state[name])
+            array = _from_array(state[name])
             if array.shape != tuple(target.shape):
                 raise WireError(f"parameter {name} came back with shape {array.shape}, not {tuple(target.shape)}")
             target.copy_(torch.from_numpy(np.array(array)))

@@ -94,6 +94,24 @@ def test_prediction_includes_the_owners_own_kick():
     assert (model.bx, model.by, model.bvx, model.bvy) == pytest.approx((sim.bx, sim.by, sim.bvx, sim.bvy))
 
 
+def test_prediction_puts_a_ball_that_hit_the_owner_at_its_body():
+    sim = placed([(0.0, 0.0)], ball=(-1.0, 0.0), ball_vel=(0.8, 0.0))
+    model = WorldModel(0, sim, 1, quantize_step=0.0, sense_step=100.0)   # no see for 100 cycles
+    sim.execute([NO_COMMAND])
+    assert sim.ball_collision == [True]
+    model.update(NO_COMMAND)
+    # the server: ball at -0.2 and player at 0 overlap; each goes 0.385 / 2 from the midpoint -0.1, so the
+    # player is at 0.0925 and the ball at 0.0925 - 0.385, moving at -0.1 * 0.94 * 0.8; the model, told of the
+    # collision, puts the ball at the body on the side it came from, with the bounced velocity
+    assert (model.bx, model.by) == (pytest.approx(0.0925 - 0.385), pytest.approx(0.0))
+    assert model.bvx == pytest.approx(-0.1 * 0.94 * 0.8)
+    assert (model.bx, model.bvx) == (pytest.approx(sim.bx), pytest.approx(sim.bvx))
+    sim.execute([NO_COMMAND])  # no collision now: plain dead reckoning again
+    model.update(NO_COMMAND)
+    assert sim.ball_collision == [False]
+    assert model.bx == pytest.approx(0.0925 - 0.385 - 0.1 * 0.94 * 0.8)
+
+
 def test_world_model_differs_from_truth_with_noise_and_is_the_truth_without():
     env = KeepawayEnv(world_models=True)
     env.reset(seed=3)

@@ -208,10 +208,25 @@ class WorldModel(World):
         """Move every other object one cycle with the noise-free movement model; add the owner's kick to the ball.
 
         Runs before the owner's own state is refreshed, so that the kick's acceleration (power * kick_rate in the
-        kick direction) comes from the same state the owner decided on.
+        kick direction) comes from the same state the owner decided on. When the owner's body sensor reports that
+        the ball hit it, the ball is put at the owner's body (at ball_size + player_size, on the side it was
+        estimated before the cycle) with its velocity times collision_factor, as the keepaway framework's
+        ``WorldModel::updateBallForCollision`` does (at 0.2 m there); dead reckoning alone would move a received
+        pass on through the receiver, and a hold kick planned on that estimate shoots the ball away.
         """
+        before_x, before_y = self.bx, self.by
         self.bx, self.by, self.bvx, self.bvy = self._ball_after(command)
         decay, i = self.p.player_decay, self.owner
+        sim = self.sim
+        if sim.ball_collision[i]:  # the ball hit the owner: it lies at the body, bounced back by -0.1
+            ox, oy = sim.px[i], sim.py[i]
+            dx, dy = before_x - ox, before_y - oy
+            d = math.hypot(dx, dy)
+            if d > 0.0:
+                r = self.p.ball_size + self.p.player_size
+                cf = self.p.collision_factor
+                self.bx, self.by = ox + dx * r / d, oy + dy * r / d
+                self.bvx, self.bvy = cf * self.bvx, cf * self.bvy
         px, py, vx, vy = self.px, self.py, self.vx, self.vy
         for j in range(self.n):
             if j != i:

@@ -241,6 +241,7 @@ class Simulator(World):
         self.stamina = [params.stamina_max] * n_players
         self.recovery = [1.0] * n_players
         self.capacity = [params.stamina_capacity] * n_players
+        self.ball_collision = [False] * n_players  # player i touched the ball in the last cycle (sense_body)
 
     # ------------------------------------------------------------------ placement
 
@@ -376,19 +377,25 @@ class Simulator(World):
         ball_size + player_size, player-player below 2 player_size) proposes for each of its two objects the
         position at (sum of radii) / 2 from the pair's midpoint along their centre line, and each object moves to
         the mean of the positions proposed to it. Afterwards each object that collided in the cycle has its
-        velocity multiplied by collision_factor (-0.1) once (``object.h``, ``updateCollisionVel``).
+        velocity multiplied by collision_factor (-0.1) once (``object.h``, ``updateCollisionVel``). A player
+        that touched the ball is marked in ``ball_collision`` (its body sensor reports it: ``sense_body``'s
+        ``collision`` from protocol 14 on; the keepaway framework's players infer it from their own velocity).
         """
         p = self.p
         n = self.n
         px, py = self.px, self.py
         rb, rp = p.player_size + p.ball_size, 2.0 * p.player_size
         ball_hit, hit = False, [False] * n
+        touched = self.ball_collision
+        for i in range(n):
+            touched[i] = False
         for _ in range(10):
             pairs = []  # (a, b, sum of radii); index n is the ball
             for i in range(n):
                 dx, dy = px[i] - self.bx, py[i] - self.by
                 if dx * dx + dy * dy < rb * rb:
                     pairs.append((n, i, rb))
+                    touched[i] = True
             for i in range(n - 1):
                 for j in range(i + 1, n):
                     dx, dy = px[j] - px[i], py[j] - py[i]

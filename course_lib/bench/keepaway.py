@@ -13,12 +13,22 @@ process's CPU time (the target) and per second of wall-clock time (lower on a sh
 ``--world-models`` makes every player decide from its own quantised, possibly stale world model
 (``KeepawayEnv(world_models=True)``, see ``envs.keepaway.perception``), with the players' say/hear communication
 unless ``--no-communication``; ``--sense-step`` sets the see interval. ``--policies`` runs a subset.
+
+``--learned N`` calibrates with a learned policy instead: it trains the keepaway thesis' champion DQN (Table
+6.8 and Listing B.1: 13-200-30-3, minibatch 64, memory 10 000, gamma 1, epsilon linear from 1 to 0.005 over
+15 000 episodes, DeepMind RMSProp with learning rate 1e-4 and rho 0.9, squared error without clipping, no target
+network, learning from episode 300 on, one minibatch step per decision) for N episodes, with the keepaway
+framework's reward (the cycles a macro-action lasted, ``keeperReward`` in ``WorldModelKeepaway.cc``) and one
+network for the team (the thesis' homogeneous team), then evaluates it greedily over ``--episodes`` episodes
+(300 is the issue's choice) and flags a mean above 40 s as a likely exploit of the simulator. The thesis' champion
+held 18.4 s +- 1.3 after 25 000 episodes, over 17 s from 6 000 on.
 """
 
 from __future__ import annotations
 
 import argparse
 import datetime
+import functools
 import math
 import platform
 import time
@@ -27,12 +37,22 @@ import numpy as np
 
 from course_lib.envs.keepaway import POLICY_NAMES, PUBLISHED_HOLD_TIMES, KeepawayEnv, hold_times, make_policy
 from course_lib.envs.keepaway.perception import SENSE_STEP
+from course_lib.schedules import linear_schedule
+from course_lib.training import Transition
 
 TOLERANCE = 0.20
 THROUGHPUT_TARGET = 10_000
 NAMES = {"always_hold": "Always Hold", "random": "Random", "hand_coded": "Hand-coded 10 m",
          "hand_coded_5m": "Hand-coded 5 m"}
 PUBLISHED = {**PUBLISHED_HOLD_TIMES, "hand_coded_5m": PUBLISHED_HOLD_TIMES["hand_coded"]}
+# the thesis' champion (Table 6.8, Listing B.1); torch's centered RMSprop adds eps outside the square root, the
+# thesis' DeepMind RMSProp adds 1e-6 inside it: eps = sqrt(1e-6) matches it where the gradient variance is small
+CHAMPION = {"hidden": (200, 30), "optimizer": "centered_rmsprop", "learning_rate": 1e-4, "rmsprop_rho": 0.9,
+            "optimizer_eps": 1e-3, "loss": "mse", "gamma": 1.0, "target_update": "none", "buffer_size": 10_000,
+            "batch_size": 64, "learning_starts": 0}
+EXPLORATION_EPISODES, FINAL_EPSILON, LEARN_AFTER_EPISODES = 15_000, 0.005, 300
+THESIS_CHAMPION = (18.4, 1.3)
+EXPLOIT_HOLD_TIME = 40.0
 
 
 def main(argv: list[str]) -> int:
@@ -47,11 +67,15 @@ def main(argv: list[str]) -> int:
                         help=f"cycles between see messages with --world-models (default {SENSE_STEP})")
     parser.add_argument("--policies", nargs="+", choices=POLICY_NAMES, default=list(POLICY_NAMES),
                         help="which benchmark policies to run (default: all)")
+    parser.add_argument("--learned", type=int, default=0, metavar="N",
+                        help="instead: train the thesis' champion DQN for N episodes, evaluate it over --episodes")
     args = parser.parse_args(argv)
     if args.episodes < 1:
         parser.error(f"--episodes must be >= 1, got {args.episodes}")
     if args.sense_step < 1:
         parser.error(f"--sense-step must be >= 1, got {args.sense_step}")
+    if args.learned < 0:
+        parser.error(f"--learned must be >= 0 episodes, got {args.learned}")
     talk = "no communication" if args.no_communication else "say/hear every cycle"
     perception = (f"players' world models (see every {args.sense_step:g} cycles, {talk})" if args.world_models
                   else "players read the true world")
@@ -60,14 +84,17 @@ def main(argv: list[str]) -> int:
           f"policy, seed {args.seed}")
     print(f"{datetime.datetime.now().isoformat(timespec='seconds')}, {platform.node()}, "
           f"{platform.processor() or platform.machine()}, python {platform.python_version()}")
+    make_env = functools.partial(KeepawayEnv, world_models=args.world_models,
+                                 communication=not args.no_communication, sense_step=args.sense_step)
+    if args.learned:
+        return learned_calibration(make_env, args.learned, args.episodes, args.seed)
     print(f"{'policy':<16} {'mean (s)':>9} {'95% CI':>7} {'std (s)':>8} {'published':>12} {'mean diff':>10} "
           f"{'ends o/t':>10}  within 20%")
     all_ok = True
     speed = speed_wall = 0.0
     for name in args.policies:
         pub_mean, pub_std = PUBLISHED[name]
-        env = KeepawayEnv(world_models=args.world_models, communication=not args.no_communication,
-                          sense_step=args.sense_step)
+        env = make_env()
         policy = make_policy(name, env, seed=args.seed)
         start, start_cpu = time.perf_counter(), time.process_time()
         times, causes = hold_times(env, policy, args.episodes, args.seed)
@@ -89,4 +116,64 @@ def main(argv: list[str]) -> int:
         print(f"throughput, hand-coded keepers, one core: {speed:,.0f} simulated cycles per CPU second, "
               f"{speed_wall:,.0f} per wall-clock second "
               f"(target {THROUGHPUT_TARGET:,}: {'met' if speed >= THROUGHPUT_TARGET else 'NOT met'} by CPU time)")
+    return 0
+
+
+class _Tally:
+    """A policy wrapper that counts the actions it returns (the share of HoldBall among the decisions)."""
+
+    def __init__(self, policy, n_actions: int) -> None:
+        self.policy, self.counts = policy, np.zeros(n_actions, dtype=np.int64)
+
+    def act(self, obs: np.ndarray, explore: bool = False) -> int:
+        action = int(self.policy.act(obs, explore=False))
+        self.counts[action] += 1
+        return action
+
+
+def train_champion(env: KeepawayEnv, episodes: int, seed: int):
+    """Train the thesis' champion DQN on ``env`` for ``episodes`` episodes (epsilon per episode, module
+    docstring); returns the agent and each training episode's hold time in seconds."""
+    from course_lib.agents.dqn import DQN
+
+    agent = DQN(env.observation_space.shape[0], env.action_space.n, seed=seed, **CHAMPION)
+    times = np.empty(episodes)
+    for e in range(episodes):
+        obs, info = env.reset(seed=seed if e == 0 else None)
+        epsilon = linear_schedule(e, 1.0, FINAL_EPSILON, EXPLORATION_EPISODES)
+        done = False
+        while not done:
+            action = agent.epsilon_greedy(obs, epsilon)
+            next_obs, _, terminated, truncated, info = env.step(action)
+            cycles = info["elapsed"]  # the framework's reward: cycles since the decision
+            agent.observe(Transition(obs, action, float(cycles), next_obs, terminated, truncated, cycles))
+            if e >= LEARN_AFTER_EPISODES:
+                agent.learn(1)
+            obs, done = next_obs, terminated or truncated
+        times[e] = info["hold_time"]
+    return agent, times
+
+
+def learned_calibration(make_env, episodes: int, eval_episodes: int, seed: int) -> int:
+    """Train the champion for ``episodes`` episodes, evaluate it greedily, print both against the thesis."""
+    import torch
+
+    torch.set_num_threads(1)
+    start_cpu = time.process_time()
+    agent, train_times = train_champion(make_env(), episodes, seed)
+    cpu = time.process_time() - start_cpu
+    env = make_env()
+    tally = _Tally(agent, env.action_space.n)
+    times, causes = hold_times(env, tally, eval_episodes, seed + 1_000_000)
+    mean, std = float(times.mean()), float(times.std(ddof=1)) if len(times) > 1 else 0.0
+    last = train_times[-min(100, episodes):]
+    share = tally.counts / max(tally.counts.sum(), 1)
+    print(f"champion DQN: {episodes} training episodes in {cpu / 60:.1f} CPU minutes "
+          f"(epsilon at the end {linear_schedule(episodes, 1.0, FINAL_EPSILON, EXPLORATION_EPISODES):.3f}); "
+          f"training hold time over the last {len(last)}: {last.mean():.2f} s")
+    print(f"greedy evaluation over {eval_episodes} episodes: {mean:.2f} s +-{1.96 * std / math.sqrt(len(times)):.2f} "
+          f"(95% CI), std {std:.2f}, ends o/t {np.mean(causes == 'o'):.2f}/{np.mean(causes == 't'):.2f}, "
+          f"decisions hold {share[0]:.1%} / pass {1 - share[0]:.1%}")
+    print(f"thesis' champion: {THESIS_CHAMPION[0]} +- {THESIS_CHAMPION[1]} s after 25 000 episodes (over 17 s from "
+          f"6 000 on); {'LIKELY EXPLOIT: above ' + format(EXPLOIT_HOLD_TIME, 'g') + ' s' if mean > EXPLOIT_HOLD_TIME else 'no exploit flag (<= 40 s)'}")
     return 0

@@ -219,9 +219,9 @@ def _decode(data: Any, grad_inputs: list | None, wrt: list | None) -> Any:
 def _generator(state: Any) -> np.random.Generator:
     if not isinstance(state, dict) or state.get("bit_generator") != "PCG64":
         raise WireError("a random generator must be numpy's default PCG64")
-    rng = np.random.default_rng()
-    rng.bit_generator.state = state
-    return rng
+    bits = np.random.PCG64(0)  # a fixed seed only to skip gathering OS entropy: the state is set next
+    bits.state = state
+    return np.random.Generator(bits)
 
 
 def _tensor(data: dict, grad_inputs: list | None, wrt: list | None):

@@ -4,18 +4,29 @@ import numpy as np
 import pytest
 
 from course_lib.bench import humanoid
+from course_lib.envs.humanoid.walking import WalkingParams
 
 
 def test_benchmark_prints_every_figure(capsys):
     assert humanoid.main(["--runs", "1", "--steps", "50"]) == 0
     out = capsys.readouterr().out
-    for phrase in ("env steps/s on one core", "top speed:", "open-loop go-straight, 1 runs", "steering reference"):
+    for phrase in ("env steps/s on one core, CPU time", "of which the physics alone", "vector env:",
+                   "with 2 subprocesses (AsyncVectorEnv)", "top speed:", "open-loop go-straight, 1 runs",
+                   "steering reference"):
         assert phrase in out
+
+
+def test_engine_check_measures_run_small():
+    assert humanoid.noisy_command_falls(WalkingParams(), 0.0, (), seeds=1, steps=20) == 0.0
+    drift = humanoid.side_step_yaw(WalkingParams(), (0.0, 0.2, 0.0), seeds=2, steps=30)
+    assert drift.shape == (2,) and np.all(np.isfinite(drift))
 
 
 def test_benchmark_rejects_bad_arguments():
     with pytest.raises(SystemExit):
         humanoid.main(["--runs", "0"])
+    with pytest.raises(SystemExit):
+        humanoid.main(["--check-seeds", "0"])
 
 
 def test_steering_reference_acts_on_one_observation_or_a_batch():

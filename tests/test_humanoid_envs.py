@@ -10,6 +10,7 @@ from course_lib.envs.humanoid.baseline import GoStraightPolicy
 from course_lib.envs.humanoid.race import HumanoidRaceEnv
 from course_lib.envs.humanoid.task import HumanoidTaskConfig
 from course_lib.envs.humanoid.walk_speed import HumanoidWalkSpeedEnv
+from course_lib.envs.humanoid.walking import WalkingParams
 
 
 @pytest.mark.filterwarnings("ignore:.*(Box action spaces|Box observation space).*")
@@ -58,6 +59,22 @@ def test_same_seed_same_episode_and_envs_share_a_process():
     assert np.abs(other - first).max() > 1e-4
     a.close()
     b.close()
+
+
+def test_async_vector_env_steps_each_copy_in_its_subprocess_as_one_env_would():
+    actions = np.tile(np.array([[0.5, 0.2, -0.3]], dtype=np.float32), (2, 1))
+    vector = gym.make_vec("course/HumanoidRace-v0", num_envs=2, vectorization_mode="async")
+    obs, _ = vector.reset(seed=[5, 6])
+    rows = [obs]
+    for _ in range(40):
+        obs, *_ = vector.step(actions)
+        rows.append(obs)
+    vector.close()
+    rows = np.array(rows)
+    for i, seed in enumerate((5, 6)):
+        single = gym.make("course/HumanoidRace-v0")
+        np.testing.assert_array_equal(rows[:, i], _rollout(single, [actions[i]] * 40, seed))
+        single.close()
 
 
 @pytest.mark.parametrize("bad", [np.array([0.5, 0.0]), np.array([np.nan, 0.0, 0.0])])
@@ -173,10 +190,20 @@ def test_config_fields_are_checked_when_made():
                        ({"sim_kwargs": {"substepss": 2}}, "unknown HumanoidSim arguments")]:
         with pytest.raises(ValueError, match=match):
             HumanoidTaskConfig(**bad)
-    with pytest.raises(TypeError, match="walking must be a WalkingParams"):
+    with pytest.raises(TypeError, match="walking must be None or a WalkingParams"):
         HumanoidTaskConfig(walking={"step_period": 0.3})
     with pytest.raises(TypeError, match="config must be a HumanoidTaskConfig"):
         HumanoidRaceEnv(config={"horizon": 10})
+
+
+def test_each_task_walks_on_its_default_engine_unless_the_config_names_one():
+    """The race walks on the current engine; the warm-up task's v0 on the first version, which its committed
+    PPO policies were trained on."""
+    assert HumanoidRaceEnv().sim.engine.params == WalkingParams()
+    assert HumanoidWalkSpeedEnv(config=HumanoidTaskConfig(horizon=50)).sim.engine.params == \
+        WalkingParams.first_version()
+    chosen = WalkingParams(step_height=0.05)
+    assert HumanoidWalkSpeedEnv(config=HumanoidTaskConfig(walking=chosen)).sim.engine.params is chosen
 
 
 def test_gym_make_takes_task_arguments_and_a_config():

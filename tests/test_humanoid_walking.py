@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from course_lib.envs.humanoid.sim import HumanoidSim
-from course_lib.envs.humanoid.walking import WalkingParams
+from course_lib.envs.humanoid.walking import WalkingEngine, WalkingParams
 
 
 def _walk(schedule, seed=0, walking=None, push=None, walk=True):
@@ -81,14 +81,76 @@ def test_a_strong_push_knocks_it_over():
     assert log[:, 2].min() < 0.35 and log[:, 3].max() > 0.8
 
 
-def test_abrupt_extreme_command_changes_knock_it_over_without_the_acceleration_bound():
-    """Flip between opposite extreme commands every 0.5 s with the acceleration bound removed: it falls."""
-    flip = [((0.8, 0.2, 0.8), 31), ((-0.3, -0.2, -0.8), 31)] * 8
-    log = _walk(flip, walking=WalkingParams(max_accel=(math.inf,) * 3))
+FLIPS = [((0.8, 0.2, 0.8), 31), ((-0.3, -0.2, -0.8), 31)] * 8  # opposite extreme commands every 0.5 s
+
+
+def test_abrupt_extreme_command_changes_knock_the_first_engine_over_without_the_acceleration_bound():
+    """The first engine decided each footstep at the last moment: abrupt flips without the bound made it fall."""
+    log = _walk(FLIPS, walking=WalkingParams.first_version(max_accel=(math.inf,) * 3))
     assert log[:, 2].min() < 0.35 and log[:, 3].max() > 0.8
 
 
+def test_footsteps_planned_a_step_ahead_survive_abrupt_extreme_command_changes():
+    log = _walk(FLIPS, walking=WalkingParams(max_accel=(math.inf,) * 3))
+    assert _upright(log)
+
+
+def _noisy_walk(walking, seed, steps):
+    """u = clip((0.8, 0, 0) + 0.73 z), z ~ N(0, I) anew every step: the lowest torso height reached."""
+    sim = HumanoidSim(walking)
+    sim.reset(seed=seed)
+    rng, low, high = np.random.default_rng(seed), *np.array(sim.engine.params.limits).T
+    lowest = min(sim.step(np.clip((0.8, 0.0, 0.0) + 0.73 * rng.normal(size=3), low, high)).position[2]
+                 for _ in range(steps))
+    sim.close()
+    return lowest
+
+
+def test_noisy_commands_that_felled_the_first_engine_do_not_fell_the_current_one():
+    assert _noisy_walk(WalkingParams.first_version(), seed=0, steps=300) < 0.35
+    assert _noisy_walk(WalkingParams(), seed=0, steps=300) > 0.5
+
+
+@pytest.mark.parametrize("plan_ahead", [True, False])
+def test_planned_footsteps_come_true_when_planned_a_step_ahead(plan_ahead):
+    """The preview controller plans the CoM on footsteps ahead; with ``plan_ahead`` each one lands where it was
+    planned a step earlier, whatever the command does meanwhile (without it, a changed command moves it)."""
+    engine = WalkingEngine(WalkingParams(foot_noise=(0.0, 0.0, 0.0), asymmetry=(0.0, 0.0, 0.0),
+                                         plan_ahead=plan_ahead))
+    engine.reset(np.random.default_rng(0))
+    engine.start()
+    rng = np.random.default_rng(1)
+    misses, planned, index = [], None, engine.step_index
+    for _ in range(400):
+        engine.step(rng.uniform((-0.3, -0.2, -0.8), (0.8, 0.2, 0.8)))
+        if engine.step_index != index and planned is not None and engine.step_index > 2:
+            misses.append(np.abs(engine.swing_target[:2] - planned).max())
+        index, planned = engine.step_index, engine._plan_zmp_points(4)[3]
+    assert len(misses) > 20
+    if plan_ahead:
+        assert max(misses) < 1e-12
+    else:
+        assert max(misses) > 0.01
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_yaw_slip_is_corrected_while_side_stepping(sign):
+    """Without placement noise only the physics turns the robot: the first engine let the stance foot's slip
+    accumulate (about -0.3 rad after 600 steps of u_y = +0.2); the current one steers it back."""
+    quiet = {"foot_noise": (0.0, 0.0, 0.0), "asymmetry": (0.0, 0.0, 0.0)}
+    log = _walk([((0.0, sign * 0.2, 0.0), 600)], walking=WalkingParams(**quiet))
+    assert _upright(log) and abs(np.unwrap(log[:, 4])[-1]) < 0.08
+    if sign > 0:
+        first = _walk([((0.0, 0.2, 0.0), 600)], walking=WalkingParams.first_version(**quiet))
+        assert np.unwrap(first[:, 4])[-1] < -0.2
+
+
+def test_walking_params_are_checked():
+    with pytest.raises(ValueError, match="yaw_slip_gain"):
+        WalkingParams(yaw_slip_gain=1.5)
+
+
 def test_open_loop_walks_differ_between_seeds():
-    a = _walk([((0.8, 0.0, 0.0), 400)], seed=1)
-    b = _walk([((0.8, 0.0, 0.0), 400)], seed=2)
+    a = _walk([((0.8, 0.0, 0.0), 600)], seed=1)
+    b = _walk([((0.8, 0.0, 0.0), 600)], seed=2)
     assert np.abs(a[-1, :2] - b[-1, :2]).max() > 0.05

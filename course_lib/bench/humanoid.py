@@ -1,43 +1,59 @@
-"""Humanoid benchmark: ``python -m course_lib.bench humanoid [--runs N] [--steps N] [--seed S]``.
+"""Humanoid benchmark: ``python -m course_lib.bench humanoid [--runs N] [--steps N] [--seed S] [--engine-checks]``.
 
-Prints three figures for the course's walking humanoid (see ``course_lib.envs.humanoid``):
+Prints these figures for the course's walking humanoid (see ``course_lib.envs.humanoid``):
 
-1. throughput: ``course/HumanoidRace-v0`` steps per second in this process (one core: pybullet's DIRECT mode and
-   the walking engine are single-threaded), walking engine included, under random commands with resets on
-   termination; target at least 500 steps/s so that a 1e6-step training run takes well under an hour;
-2. top speed: the path speed of the torso under the constant maximum command (0.8, 0, 0) over a 2000-step
+1. throughput: ``course/HumanoidRace-v0`` steps per second of CPU time in this process (one core: pybullet's
+   DIRECT mode and the walking engine are single-threaded), walking engine included, under random commands with
+   resets on termination, and how much of a step the physics alone takes (pybullet's ``stepSimulation``); target
+   at least 500 steps/s so that a 1e6-step training run takes well under an hour. CPU time, not wall time, so
+   that other processes on a busy machine do not count;
+2. the speed-up of a vector env over 2 subprocesses (gymnasium's ``AsyncVectorEnv`` through
+   ``gym.make_vec(..., vectorization_mode="async")``) against one env in this process, in wall time (a
+   subprocess's CPU time is not this process's); it needs 2 idle cores to show;
+3. top speed: the path speed of the torso under the constant maximum command (0.8, 0, 0) over a 2000-step
    episode, after the ramp-up, and the distance covered (the race needs 18 m in 2000 steps, 0.5625 m/s);
-3. the open-loop "go straight" controller on the race over ``--runs`` seeded episodes: finish rate, mean forward
+4. the open-loop "go straight" controller on the race over ``--runs`` seeded episodes: finish rate, mean forward
    speed (x at the end / episode time), mean |y| over all steps, leave and fall rates. The thesis (Muzio, *Deep
    Reinforcement Learning Applied to Humanoid Robots*, 2017) reports its PPO policy at about 0.59 m/s with mean
    lateral offset about 0.47 and shows the open-loop controller drifting;
-4. the same figures for a hand-written steering reference (full speed, turn against yaw and lateral offset),
-   which shows that steering is what the open-loop controller lacks.
+5. the same figures for a hand-written steering reference (full speed, turn against yaw and lateral offset),
+   which shows that steering is what the open-loop controller lacks;
+6. with ``--engine-checks``, for the current walking engine beside its first version
+   (``WalkingParams.first_version()``): the fall rate under noisy commands, u = clip((0.8, 0, 0) + sigma z)
+   with z ~ N(0, 1) drawn anew every step on some axes (as a Gaussian policy explores), over ``--check-seeds``
+   walks of 1200 steps; and the yaw drift per metre walked while side-stepping at u_y = +-0.2 (600 steps, with
+   the engine's placement noise and without it, where only the physics' slip is left).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import os
 import platform
 import time
 
+import gymnasium as gym
 import numpy as np
 
+import course_lib  # noqa: F401  (registers course/HumanoidRace-v0)
 from course_lib.envs.bullet import pybullet
 from course_lib.envs.humanoid.baseline import GoStraightPolicy
 from course_lib.envs.humanoid.race import HumanoidRaceEnv
 from course_lib.envs.humanoid.sim import HumanoidSim
 from course_lib.envs.humanoid.task import HumanoidTaskConfig
+from course_lib.envs.humanoid.walking import WalkingParams
 
 
 def throughput(steps: int, seed: int) -> dict[str, float]:
-    """Race-env steps per second under random actions (a new random action every 10 steps), resetting as needed."""
+    """Race-env steps per second of CPU time under random commands (a new one every 10 steps), resetting as
+    needed; and the CPU time per step of the physics alone, ``stepSimulation`` repeated from the last state."""
     env = HumanoidRaceEnv()
     rng = np.random.default_rng(seed)
     env.reset(seed=seed)
     action = np.zeros(3, dtype=np.float32)
     episodes = 1
-    start = time.perf_counter()
+    start = time.process_time()
     for k in range(steps):
         if k % 10 == 0:
             action = rng.uniform(env.command_low, env.command_high).astype(np.float32)
@@ -45,9 +61,99 @@ def throughput(steps: int, seed: int) -> dict[str, float]:
         if terminated or truncated:
             env.reset()
             episodes += 1
+    elapsed = time.process_time() - start
+    sim = env.sim
+    physics_steps = min(steps, 1000)
+    start = time.process_time()
+    for _ in range(physics_steps * sim.substeps):
+        sim.client.stepSimulation()
+    physics = (time.process_time() - start) / physics_steps
+    env.close()
+    return {"steps_per_s": steps / elapsed, "episodes": episodes, "seconds": elapsed,
+            "ms_per_step": 1e3 * elapsed / steps, "physics_ms_per_step": 1e3 * physics, "substeps": sim.substeps}
+
+
+def _wall_steps_per_s(env, steps: int, seed: int) -> float:
+    """Env steps per wall-clock second of ``env`` (one env or a vector env) under uniform random actions."""
+    env.action_space.seed(seed)
+    env.reset(seed=seed)
+    start = time.perf_counter()
+    for _ in range(steps):
+        env.step(env.action_space.sample())  # a vector env resets its finished envs by itself
     elapsed = time.perf_counter() - start
     env.close()
-    return {"steps_per_s": steps / elapsed, "episodes": episodes, "seconds": elapsed}
+    return steps * getattr(env, "num_envs", 1) / elapsed
+
+
+def vector_speed_up(steps: int, seed: int, processes: int = 2) -> dict[str, float]:
+    """Wall-clock steps per second of one ``course/HumanoidRace-v0`` env and of ``processes`` of them in an
+    ``AsyncVectorEnv`` (one subprocess each), and their ratio."""
+    one = _wall_steps_per_s(gym.make("course/HumanoidRace-v0"), steps, seed)
+    vector = gym.make_vec("course/HumanoidRace-v0", num_envs=processes, vectorization_mode="async")
+    many = _wall_steps_per_s(vector, max(1, steps // processes), seed)
+    return {"one": one, "vector": many, "processes": processes, "speed_up": many / one}
+
+
+def noisy_command_falls(walking: WalkingParams, sigma: float, axes: tuple[int, ...], seeds: int,
+                        steps: int = 1200) -> float:
+    """Fraction of ``seeds`` walks of ``steps`` steps that fall under u = clip((0.8, 0, 0) + sigma z), where z
+    is standard normal on ``axes`` (0: u_x, 1: u_y, 2: u_theta), zero elsewhere, and drawn anew every step."""
+    sim = HumanoidSim(walking)
+    low, high = np.array(walking.limits).T
+    mask = np.isin(np.arange(3), axes)
+    fall_height, falls = HumanoidTaskConfig().fall_height, 0
+    for seed in range(seeds):
+        rng = np.random.default_rng(seed)
+        sim.reset(seed=seed)
+        for _ in range(steps):
+            state = sim.step(np.clip(np.array([0.8, 0.0, 0.0]) + sigma * mask * rng.normal(size=3), low, high))
+            if state.position[2] < fall_height:
+                falls += 1
+                break
+    sim.close()
+    return falls / seeds
+
+
+def side_step_yaw(walking: WalkingParams, command: tuple[float, float, float], seeds: int,
+                  steps: int = 600) -> np.ndarray:
+    """Yaw at the end of each of ``seeds`` walks of ``steps`` steps at the constant ``command``, divided by the
+    torso's path length: the yaw drift per metre walked (rad/m), one per seed."""
+    sim = HumanoidSim(walking)
+    drift = []
+    for seed in range(seeds):
+        state = sim.reset(seed=seed)
+        path, yaw, previous = 0.0, 0.0, state
+        for _ in range(steps):
+            state = sim.step(command)
+            path += float(np.hypot(*(state.position[:2] - previous.position[:2])))
+            yaw += (state.yaw - previous.yaw + np.pi) % (2 * np.pi) - np.pi
+            previous = state
+        drift.append(yaw / path)
+    sim.close()
+    return np.array(drift)
+
+
+def engine_checks(seeds: int) -> None:
+    """Print the noisy-command fall rates and the side-step yaw drift of the current engine and its first
+    version (figure 6 of the module docstring)."""
+    engines = {"current": WalkingParams(), "first version": WalkingParams.first_version()}
+    axes = {"u_x": (0,), "u_y": (1,), "u_theta": (2,), "all three": (0, 1, 2)}
+    for sigma in (0.3, 0.73):
+        for name, params in engines.items():
+            rates = ", ".join(f"{label} {noisy_command_falls(params, sigma, ax, seeds):.2f}"
+                              for label, ax in axes.items())
+            print(f"falls under noise sigma {sigma} around (0.8, 0, 0), {seeds} walks of 1200 steps, {name} "
+                  f"engine: {rates}")
+    for name, params in engines.items():
+        for noise_name, walking in (("with placement noise", params),
+                                    ("without it", dataclasses.replace(params, foot_noise=(0.0, 0.0, 0.0),
+                                                                       asymmetry=(0.0, 0.0, 0.0)))):
+            cells = []
+            for command in ((0.0, 0.2, 0.0), (0.0, -0.2, 0.0), (0.8, 0.2, 0.0), (0.8, -0.2, 0.0)):
+                d = side_step_yaw(walking, command, seeds if noise_name != "without it" else 1)
+                cells.append(f"u = ({command[0]:.1f}, {command[1]:+.1f}, 0): {d.mean():+.3f}"
+                             + (f" +- {d.std():.3f}" if len(d) > 1 else ""))
+            print(f"yaw drift per metre (rad/m), 600 steps, {name} engine, {noise_name}: " + "; ".join(cells))
 
 
 def top_speed(seed: int, steps: int = 2000) -> dict[str, float]:
@@ -123,16 +229,26 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--runs", type=int, default=20, help="open-loop race episodes (default 20)")
     parser.add_argument("--steps", type=int, default=5000, help="steps for the throughput figure (default 5000)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the throughput and top-speed runs")
+    parser.add_argument("--engine-checks", action="store_true",
+                        help="also measure falls under noisy commands and side-step yaw drift (a few minutes)")
+    parser.add_argument("--check-seeds", type=int, default=6, help="walks per engine check (default 6)")
     args = parser.parse_args(argv)
-    if args.runs < 1 or args.steps < 1:
-        parser.error(f"--runs and --steps must be >= 1, got {args.runs} and {args.steps}")
+    if args.runs < 1 or args.steps < 1 or args.check_seeds < 1:
+        parser.error(f"--runs, --steps and --check-seeds must be >= 1, got {args.runs}, {args.steps} and "
+                     f"{args.check_seeds}")
     print(f"humanoid benchmark: {platform.processor() or platform.machine()}, python {platform.python_version()}, "
           f"pybullet API {pybullet.getAPIVersion()}, {time.strftime('%Y-%m-%d %H:%M')}")
 
     t = throughput(args.steps, args.seed)
     verdict = "meets" if t["steps_per_s"] >= 500 else f"BELOW by {500 - t['steps_per_s']:.0f} steps/s"
-    print(f"throughput: {t['steps_per_s']:.0f} env steps/s on one core (target >= 500: {verdict}); "
-          f"{args.steps} steps, {t['episodes']} episodes, {t['seconds']:.1f} s")
+    print(f"throughput: {t['steps_per_s']:.0f} env steps/s on one core, CPU time (target >= 500: {verdict}); "
+          f"{args.steps} steps, {t['episodes']} episodes, {t['seconds']:.1f} s CPU; {t['ms_per_step']:.3f} ms "
+          f"per step, of which the physics alone (stepSimulation x {t['substeps']}) "
+          f"{t['physics_ms_per_step']:.3f} ms")
+    v = vector_speed_up(args.steps, args.seed)
+    print(f"vector env: {v['vector']:.0f} steps/s with {v['processes']} subprocesses (AsyncVectorEnv) against "
+          f"{v['one']:.0f} steps/s for one env, wall time: speed-up {v['speed_up']:.2f}x "
+          f"({os.cpu_count()} CPUs here, load average {os.getloadavg()[0]:.1f} before: it needs 2 idle cores)")
 
     s = top_speed(args.seed)
     need = 18.0 / (2000 * 0.016)
@@ -143,4 +259,6 @@ def main(argv: list[str]) -> int:
     print(_race_line("open-loop go-straight", args.runs, race_runs(lambda env: GoStraightPolicy(), args.runs)))
     steer = race_runs(lambda env: SteeringReference(env.command_low, env.command_high), args.runs)
     print(_race_line("steering reference (yaw and y feedback)", args.runs, steer))
+    if args.engine_checks:
+        engine_checks(args.check_seeds)
     return 0

@@ -10,7 +10,8 @@
 
 Each instance owns a pybullet client (DIRECT by default, so no GUI is needed and several instances can live in
 one process). One control step of ``dt`` = 0.016 s (the SimSpark step of Muzio's thesis) runs the walking
-engine once and then ``substeps`` physics steps of dt / substeps with the joint targets held. The joints are
+engine once (given the measured torso roll and pitch for its balance feedback, and the support foot's yaw
+for its heading-slip correction) and then ``substeps`` physics steps of dt / substeps with the joint targets held. The joints are
 position-controlled motors with the force limits of :class:`~course_lib.envs.humanoid.robot.Geometry`.
 
 Velocities are finite differences of the ground-truth torso pose, v_x = (x_t - x_{t-1}) / dt (likewise v_y and
@@ -152,7 +153,9 @@ class HumanoidSim:
             raise RuntimeError("call reset() before step()")
         c = self.client
         s = self.state
-        q = self.engine.step(command, s.roll, s.pitch)
+        foot = self.joints[6 * self.engine.support + 5]  # the ankle-roll joint's child link is the foot
+        stance_yaw = c.getEulerFromQuaternion(c.getLinkState(self.robot, foot)[1])[2]
+        q = self.engine.step(command, s.roll, s.pitch, stance_yaw)
         c.setJointMotorControlArray(self.robot, self.joints, pybullet.POSITION_CONTROL, targetPositions=q,
                                     forces=self._forces, positionGains=self._kp, velocityGains=self._kd)
         for _ in range(self.substeps):

@@ -41,7 +41,7 @@ class HumanoidTaskConfig:
     | ``push_interval`` | None | steps between random pushes; None: never | the course |
     | ``push_force`` | 0.0 | horizontal force of a push (N), in a random direction | the course |
     | ``push_duration`` | 0.1 | how long a push lasts (s) | the course |
-    | ``walking`` | ``WalkingParams()`` | the walking engine's parameters | see :class:`WalkingParams` |
+    | ``walking`` | None | the walking engine's parameters; None: the task's default | :class:`WalkingParams` |
     | ``sim_kwargs`` | {} | further arguments of :class:`HumanoidSim` (substeps, friction, ...) | |
 
     The thesis is Muzio, *Deep Reinforcement Learning Applied to Humanoid Robots* (bachelor's thesis, ITA,
@@ -50,6 +50,8 @@ class HumanoidTaskConfig:
     centre of mass is below z = 0.2 m.
     The course's robot is about twice a Nao's size, with its torso's centre of mass at 0.59 m when standing,
     so the course's fall height is 0.35 m.
+    The task's default engine is the current ``WalkingParams()`` for the race and the engine's first version for
+    the warm-up task (see :meth:`HumanoidTaskEnv.default_walking`).
     Pushes are the course's own test of balance (an external force can make the robot fall); they are off by
     default.
     A field of the wrong type or out of range raises ``TypeError`` or ``ValueError`` when the config is made.
@@ -61,7 +63,7 @@ class HumanoidTaskConfig:
     push_interval: int | None = None
     push_force: float = 0.0
     push_duration: float = 0.1
-    walking: WalkingParams = field(default_factory=WalkingParams)
+    walking: WalkingParams | None = None
     sim_kwargs: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -79,8 +81,8 @@ class HumanoidTaskConfig:
         if not _is_number(self.push_duration) or not self.push_duration > 0:
             raise ValueError(f"HumanoidTaskConfig.push_duration must be a number > 0 (seconds), got "
                              f"{self.push_duration!r}")
-        if not isinstance(self.walking, WalkingParams):
-            raise TypeError(f"HumanoidTaskConfig.walking must be a WalkingParams, got "
+        if self.walking is not None and not isinstance(self.walking, WalkingParams):
+            raise TypeError(f"HumanoidTaskConfig.walking must be None or a WalkingParams, got "
                             f"{type(self.walking).__name__}")
         if not isinstance(self.sim_kwargs, Mapping):
             raise TypeError(f"HumanoidTaskConfig.sim_kwargs must be a mapping of HumanoidSim arguments, got "
@@ -154,7 +156,7 @@ class HumanoidTaskEnv(gym.Env):
         self.config = config
         self.strict, self.normalized_actions = bool(strict), bool(normalized_actions)
         self.scale_observations = bool(scale_observations)
-        self.sim = HumanoidSim(config.walking, **config.sim_kwargs)
+        self.sim = HumanoidSim(config.walking or self.default_walking(), **config.sim_kwargs)
         self.dt = self.sim.dt
         self.steps = 0
 
@@ -179,6 +181,11 @@ class HumanoidTaskEnv(gym.Env):
                                                 dtype=np.float32)
 
     # --- for subclasses ---------------------------------------------------------------------------------
+    @staticmethod
+    def default_walking() -> WalkingParams:
+        """The walking engine a task uses when its config leaves ``walking`` None: the current engine."""
+        return WalkingParams()
+
     def _command(self, command: np.ndarray) -> np.ndarray:
         """The walking command (u_x, u_y, u_theta) for the task's commanded axes (already within limits)."""
         raise NotImplementedError

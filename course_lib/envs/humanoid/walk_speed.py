@@ -11,6 +11,7 @@ import numpy as np
 
 from course_lib.envs.humanoid.sim import TorsoState
 from course_lib.envs.humanoid.task import HumanoidTaskConfig, HumanoidTaskEnv
+from course_lib.envs.humanoid.walking import WalkingParams
 
 
 class HumanoidWalkSpeedEnv(HumanoidTaskEnv):
@@ -25,6 +26,9 @@ class HumanoidWalkSpeedEnv(HumanoidTaskEnv):
     command.
     One step lasts 0.016 s, the SimSpark step of the thesis.
     The engine bounds the acceleration, so a new command takes a few walking steps to show in the speed.
+    v0 walks on the engine's first version (``WalkingParams.first_version()``, unless ``config.walking`` says
+    otherwise), on which the committed PPO policies of ``course_lib/results/ppo_walkspeed`` were trained; the
+    racing task uses the current engine, which plans its footsteps a step ahead and corrects heading slip.
 
     ## Action Space
 
@@ -111,6 +115,11 @@ class HumanoidWalkSpeedEnv(HumanoidTaskEnv):
                          scale_observations=scale_observations, config=config, render_mode=render_mode)
         self.v_ref, self.epsilon, self.fall_penalty = v_ref, epsilon, fall_penalty
         self._make_spaces([0], obs_low=[-2.0], obs_high=[2.0])
+
+    @staticmethod
+    def default_walking() -> WalkingParams:
+        """v0 walks on the engine's first version, which its committed PPO policies were trained on."""
+        return WalkingParams.first_version()
 
     def _command(self, command: np.ndarray) -> np.ndarray:
         return np.array([command[0], 0.0, 0.0])

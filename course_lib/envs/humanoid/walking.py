@@ -7,6 +7,12 @@ course's own engine of that classic design:
 
 1. **Commands.** u is clipped to ``limits``; the engine's walking velocity v moves towards u by at most
    ``max_accel * step_period`` per step, so "it may take multiple walking steps to reach the desired speed".
+   With ``plan_ahead`` (the default) the velocity of a step is decided at the boundary before it, from the
+   command then: every footstep is fixed one step (T = 0.25 s) before its swing begins, about 0.45 s before
+   the ZMP moves onto it, so the preview controller (4.) plans the centre of mass on footsteps that come true.
+   Without it (the engine's first version) a footstep was decided from the command at the boundary where its
+   swing began, about 0.2 s before the ZMP moves onto it (less than the LIPM's time constant
+   sqrt(z_c / g) = 0.22 s), after the CoM had been planned for the footstep the earlier commands implied.
 2. **Footsteps.** A walk centre C advances by (v_x T, 2 v_y T, v_theta T) per step of period T, the sideways
    part only on steps whose swing foot is on the side of the motion (so the feet never come closer than 2w);
    each foot lands at C composed with (0, +-w) (left +w, right -w). Each placed foot gets a little Gaussian
@@ -25,6 +31,27 @@ course's own engine of that classic design:
    shifts the ankles by +``ankle_gain`` e (tipping forward presses the toes down: the ankle strategy, which
    moves the ZMP towards the side the robot tips to) and the hip pitch and roll by +``hip_gain`` e, which
    rotates the torso back towards upright over the stance legs.
+8. **Heading-slip correction.** A stance foot turns a little on the ground under the swing leg's reaction,
+   most when side-stepping, so the robot's heading slips away from the plan's. Given the measured yaw of the
+   support foot (on a robot: the IMU's yaw less the leg's joint angles), the engine averages
+   e = yaw - (planned yaw - the corrections in that plan) over each step and turns the next footstep by
+   -``yaw_slip_gain`` e. The placement noise of 2. is part of the plan, so it still
+   makes an open-loop walk drift: only the slip is taken out.
+
+Measured (``python -m course_lib.bench humanoid --engine-checks``, 6 walks per figure, 84 s of CPU; the first
+version is ``WalkingParams.first_version()``). Under u = clip((0.8, 0, 0) + sigma z), z ~ N(0, I) drawn anew
+every step on some axes, as a Gaussian policy explores, the first version fell within 1200 steps in 2 of 6
+walks with sigma = 0.3 on u_y alone or on all three axes, and in 1 and 3 of 6 with sigma = 0.73; the current
+engine in none of them at sigma = 0.3 and in 1 of 6 at sigma = 0.73 on all three axes. Noise on u_x or u_theta
+alone felled neither. The cause: the first version's footsteps, re-decided at the last moment from a random
+command, landed where the CoM had not been planned to go, and the lateral ones matter most, because the
+LIPM's sideways swing between the feet has the least margin. Side-stepping at u_y = +0.2 / -0.2 for 600 steps
+without placement noise, the heading slipped -0.162 / +0.044 rad per metre walked in place (u_x = 0) and
+-0.038 / +0.013 at u_x = 0.8 with the first version, -0.018 / +0.020 and -0.012 / -0.005 with the current
+one; with the placement noise, -0.011 / +0.034 (+- 0.06 between walks) and -0.006 / +0.009 (+- 0.015) against
+the first version's -0.135 / +0.039 and -0.049 / +0.026. The placement noise still makes the open-loop "go
+straight" walk leave the 18 m track in 10 of 20 races (``python -m course_lib.bench humanoid``, seeds 0-19),
+where the steering reference finishes all 20: steering still matters.
 
 Until :meth:`WalkingEngine.start` is called the engine stands (ZMP midway between the feet); once started it
 keeps stepping, in place at u = 0, as RoboCup walking engines do.
@@ -143,6 +170,11 @@ class WalkingParams:
     | ankle_gain, hip_gain | 0.3, 0.5 | balance feedback from the measured torso tilt |
     | foot_noise | (0.004, 0.004, 0.008) | std of the placement noise of each foot (x m, y m, yaw rad) |
     | asymmetry | (0.0, 0.002, 0.003) | std of the per-walk bias of every placement (x m, y m, yaw rad) |
+    | plan_ahead | True | decide each step's velocity one step ahead (module docstring, 1.); False: first version |
+    | yaw_slip_gain | 0.125 | fraction of the measured heading slip turned back per step (8.); 0: off |
+
+    ``WalkingParams.first_version()`` is the engine as first released (``plan_ahead=False``,
+    ``yaw_slip_gain=0``), on which ``course/HumanoidWalkSpeed-v0`` walks.
     """
 
     dt: float = 0.016
@@ -161,7 +193,15 @@ class WalkingParams:
     hip_gain: float = 0.5
     foot_noise: tuple[float, float, float] = (0.004, 0.004, 0.008)
     asymmetry: tuple[float, float, float] = (0.0, 0.002, 0.003)
+    plan_ahead: bool = True
+    yaw_slip_gain: float = 0.125
     geometry: Geometry = field(default_factory=Geometry)
+
+    @classmethod
+    def first_version(cls, **changes) -> WalkingParams:
+        """The engine as first released (``plan_ahead=False``, ``yaw_slip_gain=0``), with ``changes``: what
+        ``course/HumanoidWalkSpeed-v0`` walks on, so that its committed results reproduce."""
+        return cls(**{"plan_ahead": False, "yaw_slip_gain": 0.0, **changes})
 
     def __post_init__(self) -> None:
         if not 0 <= self.double_support < 1:
@@ -173,6 +213,9 @@ class WalkingParams:
             raise ValueError(f"limits must be three (min <= 0, max >= 0) pairs, got {self.limits}")
         if any(a <= 0 for a in self.max_accel):
             raise ValueError(f"max_accel must be positive (use math.inf for no bound), got {self.max_accel}")
+        if not 0 <= self.yaw_slip_gain <= 1:
+            raise ValueError(f"yaw_slip_gain must be in [0, 1] (the fraction of the heading slip corrected per "
+                             f"step), got {self.yaw_slip_gain}")
 
 
 class WalkingEngine:
@@ -218,6 +261,10 @@ class WalkingEngine:
         self.velocity = np.zeros(3)
         self.command = np.zeros(3)
         self._command = (0.0, 0.0, 0.0)
+        self._planned = (0.0, 0.0, 0.0)  # with plan_ahead: the walking velocity of the next step, decided
+        self.yaw_correction = 0.0  # total turn added to the footsteps against the measured heading slip
+        self._heading_errors: list[float] = []  # measured minus intended stance-foot yaw, this step's control steps
+        self._foot_corrections = [0.0, 0.0]  # yaw_correction when each foot's current placement was planned
         com = centre[:2]
         self.com = np.array([com, [0.0, 0.0], [0.0, 0.0]])
         self._stance_zmp = com.copy()
@@ -269,12 +316,12 @@ class WalkingEngine:
             points[1] = self.feet[self.support][:2]
             support_pose, side = self.swing_target, 1 - self.support
         points[2] = support_pose[:2]
-        v = self.velocity.tolist()
+        v = self._planned if self.params.plan_ahead else self._next_velocity(self.velocity.tolist())
         for i in range(3, count):
-            v = self._next_velocity(v)
             support_pose = self._next_foot(support_pose, side, v)
             side = 1 - side
             points[i] = support_pose[:2]
+            v = self._next_velocity(v)
         return points
 
     def _zmp_reference(self) -> np.ndarray:
@@ -307,10 +354,21 @@ class WalkingEngine:
             self.feet[1 - self.support] = self.swing_target
             self.support = 1 - self.support
         self.step_index += 1
-        self.velocity = np.array(self._next_velocity(self.velocity.tolist()))
+        if p.plan_ahead:
+            self.velocity = np.array(self._planned)
+            self._planned = self._next_velocity(self._planned)
+        else:
+            self.velocity = np.array(self._next_velocity(self.velocity.tolist()))
         swing = 1 - self.support
         self.swing_start = self.feet[swing].copy()
-        target = self._next_foot(self.feet[self.support], self.support, self.velocity)
+        support = self.feet[self.support]
+        if self._heading_errors:  # the step's mean error
+            turn = -p.yaw_slip_gain * sum(self._heading_errors) / len(self._heading_errors)
+            self._heading_errors.clear()
+            self.yaw_correction += turn
+            support = (support[0], support[1], support[2] + turn)
+        self._foot_corrections[swing] = self.yaw_correction
+        target = self._next_foot(support, self.support, self.velocity)
         noise = self.rng.normal(0.0, 1.0, 3) * np.array(p.foot_noise) + self.bias
         self.swing_target = np.array(_compose(target, noise[0], noise[1], noise[2]))
 
@@ -330,16 +388,22 @@ class WalkingEngine:
         return np.array([xy[0], xy[1], yaw]), p.step_height * 0.5 * (1 - math.cos(2 * math.pi * s))
 
     # ----------------------------------------------------------------------------------------------------
-    def step(self, command: np.ndarray, torso_roll: float = 0.0, torso_pitch: float = 0.0) -> np.ndarray:
+    def step(self, command: np.ndarray, torso_roll: float = 0.0, torso_pitch: float = 0.0,
+             stance_yaw: float | None = None) -> np.ndarray:
         """Advance one control step with the command u = (u_x, u_y, u_theta); return the 12 joint targets.
 
         Args:
             command: the wanted velocity, clipped to ``params.limits``.
             torso_roll, torso_pitch: the measured torso tilt in radians, for the balance feedback.
+            stance_yaw: the measured world yaw of the support foot ``self.support`` in radians (on a robot: the
+                IMU's yaw less the leg's joint angles), for the heading-slip correction (None: no correction).
         """
         p = self.params
         self.command = self.clip_command(command)
         self._command = tuple(self.command.tolist())
+        if stance_yaw is not None and p.yaw_slip_gain:  # measured minus intended: the plan's, less the corrections
+            intended = self.feet[self.support][2] - self._foot_corrections[self.support]
+            self._heading_errors.append(_wrap(stance_yaw - intended))
         zmp = self._zmp_reference()
         self.com = self.preview.step(self.com, zmp)
         if self.walking:

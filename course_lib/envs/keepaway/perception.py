@@ -18,7 +18,8 @@ A player's world model (:class:`WorldModel`) is built from those messages the wa
 Trilearn world model builds it: after a see, each object sits where it was seen, with the velocity rebuilt from
 DistChng and DirChng (or, when they were not sent, the previously estimated one); in a cycle without a see, every
 object is predicted one cycle ahead with the movement model (``p += v``, ``v *= decay``), and the ball's velocity
-also gets the acceleration of the owner's own kick. The owner's own state (position, velocity, body direction,
+also gets the acceleration of the owner's own kick; a ball that hit the owner (its body sensor tells) is put at
+its body with the bounced velocity, as the framework's world model does. The owner's own state (position, velocity, body direction,
 effort) is exact: the body sensor reports it every cycle, and self-localisation from the field's flags uses the
 far finer landmark step (0.01). Simplification: a player always knows who every seen player is (the server hides
 uniform numbers beyond 20 m, and the keepaway framework then matches players to its earlier estimates).

@@ -56,8 +56,8 @@ class ServerParams:
     degrees. Sources: ``serverparam.cpp`` is rcssserver 15.2.2's ``src/serverparam.cpp`` (its constants such as
     ``PLAYER_SPEED_MAX``), which the default player type copies (``heteroplayer.cpp``, ``setDefault``);
     ``keepaway.py`` is the keepaway framework's launcher, which starts the server with
-    ``server::stamina_inc_max=3500``; ``player.cpp`` and ``object.h`` are the server's sources where a value is
-    written into the code rather than a parameter.
+    ``server::stamina_inc_max=3500``; ``object.h`` is the server's source where the collision factor is written
+    into the code rather than a parameter.
 
     | name | default | meaning | source |
     |---|---|---|---|

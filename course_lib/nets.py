@@ -5,6 +5,8 @@
   ``Q(s, a) = V(s) + A(s, a) - mean_a' A(s, a')``.
 - :class:`QNetwork`: an MLP body followed by a plain linear head or a dueling head, mapping a batch of
   observations of shape ``(B, obs_dim)`` to action values of shape ``(B, n_actions)``.
+- :class:`RecurrentNet`: a GRU read over a window of the last ``frames`` observations, then an MLP head
+  (DDPG's recurrent actor).
 """
 
 from __future__ import annotations
@@ -109,3 +111,51 @@ class QNetwork(nn.Module):
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         return self.head(self.body(obs))
+
+
+class RecurrentNet(nn.Module):
+    """A GRU over a window of observations, then an MLP head: ``(B, frames * frame_dim) -> (B, out)``.
+
+    The input row is the window ``o_{t-k+1}, ..., o_t`` (oldest first, as gymnasium's
+    ``FrameStackObservation`` followed by ``FlattenObservation`` gives it). The GRU (Cho et al. 2014) starts
+    from a zero state at the window's first frame and reads the frames in order,
+    :math:`h_j = \\mathrm{GRU}(o_j, h_{j-1})`; the head maps the last state :math:`h_t` to the output.
+    Training through the window is backpropagation through time truncated at ``frames`` steps (the thesis' BPTT limit
+    of 10).
+
+    Args:
+        frame_dim: length of one observation.
+        frames: number of observations in the window.
+        hidden: the GRU's state width, then the head's hidden widths: ``(50, 50)`` is a GRU of 50 units and
+            one hidden layer of 50 ReLU units.
+        out: output width.
+        output_activation: a module class after the head's last layer, or ``None``.
+    """
+
+    def __init__(
+        self,
+        frame_dim: int,
+        frames: int,
+        hidden: Sequence[int],
+        out: int,
+        output_activation: type[nn.Module] | None = None,
+    ):
+        super().__init__()
+        hidden = tuple(int(h) for h in hidden)
+        if frame_dim < 1 or frames < 1 or not hidden or out < 1:
+            raise ValueError(
+                f"RecurrentNet needs frame_dim >= 1, frames >= 1, a GRU width and out >= 1; got "
+                f"frame_dim={frame_dim}, frames={frames}, hidden={hidden}, out={out}"
+            )
+        self.frame_dim, self.frames = int(frame_dim), int(frames)
+        self.gru = nn.GRU(self.frame_dim, hidden[0], batch_first=True)
+        self.head = mlp([hidden[0], *hidden[1:], out], output_activation=output_activation)
+
+    def forward(self, windows: torch.Tensor) -> torch.Tensor:
+        if windows.shape[-1] != self.frames * self.frame_dim:
+            raise ValueError(
+                f"expected rows of {self.frames} frames x {self.frame_dim} = {self.frames * self.frame_dim} "
+                f"values, got {windows.shape[-1]}"
+            )
+        _, last = self.gru(windows.reshape(-1, self.frames, self.frame_dim))
+        return self.head(last[-1])

@@ -67,3 +67,13 @@ def test_render_and_bad_input():
         CartPoleEnv(task="walk")
     with pytest.raises(ValueError, match="dt"):
         CartPoleEnv(dt=0.0)
+
+
+def test_hidden_velocities_observe_position_and_angle_only():
+    full, partial = CartPoleEnv(task="swing_up"), CartPoleEnv(task="swing_up", observe_velocities=False)
+    check_env(partial, skip_render_check=True)
+    assert partial.observation_space.shape == (2,)
+    obs_full, obs_partial = full.reset(seed=5)[0], partial.reset(seed=5)[0]
+    np.testing.assert_array_equal(obs_partial, obs_full[[0, 2]])
+    push = np.array([0.7], np.float32)
+    np.testing.assert_array_equal(partial.step(push)[0], full.step(push)[0][[0, 2]])

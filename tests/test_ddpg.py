@@ -136,3 +136,30 @@ def test_ddpg_learns_to_balance_the_cart_pole():
                     eval_episodes=3)
     assert history.eval_returns.max() > 4 * before, (before, history.eval_returns)
     assert np.isfinite(history.metrics["critic_loss"]).all() and history.metrics["actor_loss"].size > 0
+
+
+def test_recurrent_actor_reads_the_window_in_order_and_learns_through_it():
+    from course_lib.nets import RecurrentNet
+
+    torch.manual_seed(0)
+    net = RecurrentNet(frame_dim=2, frames=3, hidden=(8, 4), out=1)
+    window = torch.randn(5, 6)
+    gru_out, _ = net.gru(window.reshape(5, 3, 2))
+    torch.testing.assert_close(net(window), net.head(gru_out[:, -1]))
+    reversed_frames = window.reshape(5, 3, 2).flip(1).reshape(5, 6)
+    assert not torch.allclose(net(window), net(reversed_frames))  # order matters: it is not a bag of frames
+    with pytest.raises(ValueError, match="3 frames x 2"):
+        net(torch.zeros(5, 4))
+    agent = DDPG(6, [-2.0], [2.0], seed=0, actor_frames=3, critic_learning_starts=4, actor_learning_starts=4)
+    assert isinstance(agent.actor.net, RecurrentNet)
+    obs = np.random.default_rng(0).normal(size=(4, 6)).astype(np.float32)
+    actions = agent.act(obs, explore=True)
+    assert actions.shape == (4, 1) and np.all(np.abs(actions) <= 2.0)
+    before = [p.clone() for p in agent.actor.net.gru.parameters()]
+    for _ in range(3):
+        agent.observe(Transition(obs, actions, np.ones(4), obs, np.zeros(4, bool), np.zeros(4, bool), 1))
+        agent.update()
+    assert agent.actor_updates > 0
+    assert any(not torch.equal(b, p) for b, p in zip(before, agent.actor.net.gru.parameters()))
+    with pytest.raises(ValueError, match="divisor"):
+        DDPG(7, [-1.0], [1.0], actor_frames=3)

@@ -37,7 +37,7 @@ import torch
 from torch import nn
 
 from course_lib.agents.dqn import update_target
-from course_lib.nets import mlp
+from course_lib.nets import RecurrentNet, mlp
 from course_lib.noise import METHODS, GaussianNoise, OrnsteinUhlenbeckNoise
 from course_lib.replay import PrioritizedReplayBuffer, ReplayBuffer
 from course_lib.schedules import linear_schedule
@@ -95,7 +95,12 @@ def l2_penalty(net: nn.Module) -> torch.Tensor:
 
 class Actor(nn.Module):
     """``mu(s)``: an MLP with ReLU hidden units and a tanh output scaled to the action bounds,
-    ``a = low + (tanh(x) + 1) (high - low) / 2``."""
+    ``a = low + (tanh(x) + 1) (high - low) / 2``.
+
+    With ``frames`` = k > 1 the observation is a window of k frames (oldest first) and the network is a
+    :class:`~course_lib.nets.RecurrentNet`: a GRU of ``hidden[0]`` units over the frames, then the MLP head
+    (the thesis' recurrent actor, BPTT over k steps).
+    """
 
     def __init__(
         self,
@@ -103,6 +108,7 @@ class Actor(nn.Module):
         action_low: Sequence[float],
         action_high: Sequence[float],
         hidden: Sequence[int] = (50, 50),
+        frames: int = 1,
     ):
         super().__init__()
         low, high = (
@@ -115,11 +121,17 @@ class Actor(nn.Module):
             or not np.all(np.isfinite(low) & np.isfinite(high))
         ):
             raise ValueError(f"need finite action bounds with low < high, got {low} and {high}")
+        if frames < 1 or obs_dim % frames:
+            raise ValueError(f"frames must be a positive divisor of obs_dim {obs_dim}, got {frames}")
         self.obs_dim = int(obs_dim)
         self.register_buffer("low", torch.from_numpy(low))
         self.register_buffer("high", torch.from_numpy(high))
-        self.net = mlp([obs_dim, *hidden, len(low)], output_activation=nn.Tanh)
-        _small_last_layer(self.net)
+        if frames == 1:
+            self.net = mlp([obs_dim, *hidden, len(low)], output_activation=nn.Tanh)
+            _small_last_layer(self.net)
+        else:
+            self.net = RecurrentNet(obs_dim // frames, frames, hidden, len(low), output_activation=nn.Tanh)
+            _small_last_layer(self.net.head)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         return self.low + (self.net(obs) + 1.0) * (self.high - self.low) / 2.0
@@ -149,6 +161,9 @@ class DDPGConfig:
 
     Args:
         actor_hidden, critic_hidden: hidden widths (``(50, 50)``, ``(100, 100)``); ``()`` is a linear network.
+        actor_frames: 1 (default) for a feed-forward actor; k > 1 for a recurrent actor reading the
+            observation as a window of k frames (see :class:`Actor`; the critic stays an MLP on the whole
+            window).
         actor_lr, critic_lr: step sizes beta = 1e-4 and alpha = 1e-3.
         optimizer: ``"adam"`` (default) or ``"sgd"`` (plain stochastic gradient descent, for the thesis'
             comparison).
@@ -167,6 +182,7 @@ class DDPGConfig:
 
     actor_hidden: tuple[int, ...] = (50, 50)
     critic_hidden: tuple[int, ...] = (100, 100)
+    actor_frames: int = 1
     actor_lr: float = 1e-4
     critic_lr: float = 1e-3
     optimizer: str = "adam"
@@ -238,7 +254,7 @@ class DDPG:
         self.rng = np.random.default_rng(seed)
         with torch.random.fork_rng(devices=[]):  # seeded initialisation that leaves torch's global RNG alone
             torch.manual_seed(seed)
-            self.actor = Actor(obs_dim, action_low, action_high, cfg.actor_hidden)
+            self.actor = Actor(obs_dim, action_low, action_high, cfg.actor_hidden, cfg.actor_frames)
             self.critic = Critic(obs_dim, len(self.actor.low), cfg.critic_hidden)
         self.action_dim = len(self.actor.low)
         self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)

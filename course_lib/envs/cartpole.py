@@ -72,6 +72,9 @@ class CartPoleEnv(gym.Env):
     | 2 | theta: pole angle from upright, wrapped to [-pi, pi] | rad |
     | 3 | theta_dot: pole angular velocity | rad/s |
 
+    With ``observe_velocities=False`` the observation is ``(d, theta)`` only (``Box`` of shape ``(2,)``): the
+    velocities are hidden and a policy needs memory to act well (lesson 08's recurrent actor).
+
     ## Rewards
 
     The thesis' reward, :math:`r_t = dt (|\\phi| - 0.1 |a_t| - 0.1 |d|)`, and -0.1 added on a step that ends
@@ -107,6 +110,7 @@ class CartPoleEnv(gym.Env):
     | ``track_limit`` | 2.4 | largest \\|d\\| before the episode ends (m) | Gymnasium's CartPole |
     | ``fall_angle`` | 0.21 | largest \\|theta\\| in balance (rad, 12 degrees) | Gymnasium's CartPole |
     | ``substeps`` | 4 | physics steps per control step | the course |
+    | ``observe_velocities`` | True | observe (d, d_dot, theta, theta_dot), or (d, theta) only | the course |
     | ``render_mode`` | None | None or ``"rgb_array"`` (a side view drawn with numpy) | |
 
     ## Version History
@@ -128,6 +132,7 @@ class CartPoleEnv(gym.Env):
         track_limit: float = 2.4,
         fall_angle: float = 0.21,
         substeps: int = 4,
+        observe_velocities: bool = True,
         render_mode: str | None = None,
     ):
         if task not in TASKS:
@@ -142,8 +147,9 @@ class CartPoleEnv(gym.Env):
         self.task, self.dt, self.horizon, self.force_max = task, float(dt), int(horizon), float(force_max)
         self.pole_length, self.track_limit, self.fall_angle = float(pole_length), float(track_limit), float(fall_angle)
         self.substeps, self.render_mode = int(substeps), render_mode
+        self.observed = [0, 1, 2, 3] if observe_velocities else [0, 2]
         self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
-        self.observation_space = spaces.Box(-np.inf, np.inf, (4,), np.float32)
+        self.observation_space = spaces.Box(-np.inf, np.inf, (len(self.observed),), np.float32)
         self.client = quiet_client()
         self.client.setGravity(0, 0, -9.81)
         self.client.setTimeStep(self.dt / self.substeps)
@@ -166,7 +172,7 @@ class CartPoleEnv(gym.Env):
         self.client.resetJointState(self.body, 1, theta, theta_dot)
         self.steps = 0
         self._read_state()
-        return self.state.astype(np.float32), {"upright": bool(abs(self.state[2]) < self.fall_angle)}
+        return self._observation(), {"upright": bool(abs(self.state[2]) < self.fall_angle)}
 
     def step(self, action):
         a = np.asarray(action, dtype=np.float64)
@@ -185,7 +191,10 @@ class CartPoleEnv(gym.Env):
         truncated = bool(not terminated and self.steps >= self.horizon)
         reward = self.dt * ((math.pi - abs(theta)) - 0.1 * abs(a[0]) - 0.1 * abs(d)) - (0.1 if terminated else 0.0)
         info = {"upright": bool(abs(theta) < self.fall_angle), "off_track": off_track}
-        return self.state.astype(np.float32), float(reward), terminated, truncated, info
+        return self._observation(), float(reward), terminated, truncated, info
+
+    def _observation(self) -> np.ndarray:
+        return self.state[self.observed].astype(np.float32)
 
     def _read_state(self) -> None:
         (d, d_dot, *_), (theta, theta_dot, *_) = self.client.getJointStates(self.body, [0, 1])

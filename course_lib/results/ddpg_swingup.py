@@ -1,0 +1,200 @@
+"""Lesson 08's experiments: DDPG on the pybullet cart-pole swing-up, ``course/CartPoleSwingUp-v0``, as the
+humanoid control thesis ran them (master's thesis "Deep reinforcement learning for humanoid robot control",
+sections 5.2-5.5, Figures 5.1, 5.2, 5.5 and 5.7).
+
+``python -m course_lib.results make ddpg_swingup`` trains DDPG in every cell of :data:`CELLS` for
+:data:`SEEDS` seeds of :data:`STEPS` steps, on Ray, and writes ``swingup.json``: every episode's return and
+length, a greedy evaluation of :data:`EVAL_EPISODES` episodes every :data:`EVAL_EVERY` steps, and the critic's
+mean predicted value ``Q(s, a)`` on its minibatches (averaged over every :data:`Q_EVERY` updates: the
+diagnostic of a critic that diverges). Each seed's final actor of the ``thesis`` cell is kept as
+``actor_seed<S>.pt`` so that the lesson can show the learned swing without training.
+
+Every cell is DDPGConfig's defaults (the thesis' Table A.2: actor 50-50, critic 100-100, Adam, OU noise with
+theta 0.15 and sigma 0.2, uniform replay, critic and actor learning from 1e4 and 3e4 steps) with one change:
+
+- ``sgd``: plain SGD at the same step sizes (Figure 5.1);
+- ``gaussian`` and ``no noise``: the exploration (Figure 5.2);
+- ``per``: proportional prioritised replay (Figure 5.5);
+- ``small critic`` and ``small actor``: a linear critic or a linear actor, the thesis' ``{}`` (Figure 5.7);
+- ``positions ff``, ``positions window ff``, ``positions window gru``: the velocities hidden (the cart
+  observes ``(d, theta)`` only): a feed-forward actor and critic on the current frame, both on a window of the
+  last :data:`WINDOW` frames, and a recurrent (GRU) actor on that window with the critic on it (the thesis'
+  recurrent actor with BPTT over 10 steps).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+from course_lib.agents.ddpg import DDPG
+from course_lib.metrics import mean_ci
+from course_lib.results import RESULTS_DIR, grid
+from course_lib.results.grid import curves
+from course_lib.training import train
+
+ENV_ID = "course/CartPoleSwingUp-v0"
+SEEDS = 3
+STEPS = 120_000
+EVAL_EVERY = 10_000
+EVAL_EPISODES = 2
+Q_EVERY = 1000
+WINDOW = 10  # frames in the window of the hidden-velocity cells: the thesis' BPTT limit of 10 steps
+HIDDEN_VELOCITIES = dict(observe_velocities=False)
+CELLS: dict[str, dict] = {
+    "thesis": {},
+    "sgd": dict(optimizer="sgd"),
+    "gaussian": dict(noise="gaussian"),
+    "no noise": dict(noise="none"),
+    "per": dict(prioritized=True),
+    "small critic": dict(critic_hidden=()),
+    "small actor": dict(actor_hidden=()),
+    "positions ff": dict(env=HIDDEN_VELOCITIES),
+    "positions window ff": dict(env=HIDDEN_VELOCITIES, window=WINDOW),
+    "positions window gru": dict(env=HIDDEN_VELOCITIES, window=WINDOW, actor_frames=WINDOW),
+}
+KEEP_ACTORS = ("thesis",)
+
+
+def make_env(env: dict | None = None, window: int = 1) -> gym.Env:
+    """The swing-up with the environment arguments ``env``; with ``window`` = k > 1 the observation is the
+    last k observations, oldest first, flattened (gymnasium's ``FrameStackObservation``, which repeats the
+    first observation of an episode to fill the window, and ``FlattenObservation``)."""
+    made = gym.make(ENV_ID, **(env or {}))
+    if window > 1:
+        stacked = gym.wrappers.FrameStackObservation(made, window, padding_type="reset")
+        made = gym.wrappers.FlattenObservation(stacked)
+    return made
+
+
+def run_one(
+    cell: dict,
+    seed: int,
+    steps: int,
+    eval_every: int = EVAL_EVERY,
+    eval_episodes: int = EVAL_EPISODES,
+    actor_file: str | None = None,
+) -> dict:
+    """One DDPG run of a cell (its DDPGConfig fields, plus ``env`` and ``window`` for :func:`make_env`)."""
+    config = dict(cell)
+    env_kwargs, window = config.pop("env", None), config.pop("window", 1)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        env = make_env(env_kwargs, window)
+        agent = DDPG(env.observation_space.shape[0], env.action_space.low, env.action_space.high, seed=seed,
+                     **config)
+        evaluation = gym.vector.SyncVectorEnv([lambda: make_env(env_kwargs, window)] * eval_episodes)
+        history = train(agent, env, steps, seed=seed, eval_env=evaluation, eval_every=eval_every,
+                        eval_episodes=eval_episodes)
+    finally:
+        torch.set_num_threads(threads)
+    if actor_file is not None:
+        torch.save(agent.actor.state_dict(), actor_file)
+    q = history.metrics.get("q_mean", np.zeros(0))
+    blocks = len(q) // Q_EVERY
+    return {
+        "episode_returns": [round(r, 4) for r in history.episode_returns.tolist()],
+        "episode_lengths": history.episode_lengths.tolist(),
+        "episode_end_steps": history.episode_end_steps.tolist(),
+        "eval_steps": history.eval_steps.tolist(),
+        "eval_returns": [round(r, 4) for r in history.eval_returns.tolist()],
+        "q_steps": history.update_steps[Q_EVERY - 1 : blocks * Q_EVERY : Q_EVERY].tolist(),
+        "q_mean": [round(v, 4) for v in q[: blocks * Q_EVERY].reshape(blocks, Q_EVERY).mean(axis=1).tolist()],
+    }
+
+
+def run_grid(
+    cells: dict[str, dict],
+    seeds: list[int],
+    steps: int,
+    cache_dir: str | Path | None = None,
+    eval_every: int = EVAL_EVERY,
+    eval_episodes: int = EVAL_EPISODES,
+    actor_dir: str | Path | None = None,
+    **options,
+) -> dict:
+    """Every cell for every seed, cell by cell in the order of ``cells`` (cached in ``cache_dir`` if given;
+    ``options`` go to :func:`course_lib.results.grid.run_grid`); returns the results file's contents. With
+    ``actor_dir``, the final actors of the cells in :data:`KEEP_ACTORS` are saved there."""
+    runs = {}
+    for name, cell in cells.items():
+        for seed in seeds:
+            keep = actor_dir is not None and name in KEEP_ACTORS
+            runs[f"{name} seed={seed}"] = dict(
+                cell=cell, seed=seed, steps=steps, eval_every=eval_every, eval_episodes=eval_episodes,
+                actor_file=str(Path(actor_dir) / f"actor_seed{seed}.pt") if keep else None,
+            )
+    results = grid.run_grid(run_one, runs, cache_dir, **options)
+    return {
+        "env_id": ENV_ID,
+        "steps": steps,
+        "seeds": list(seeds),
+        "eval_every": eval_every,
+        "eval_episodes": eval_episodes,
+        "cells": cells,
+        "runs": {name: [results[f"{name} seed={seed}"] for seed in seeds] for name in cells},
+    }
+
+
+def make(out_dir: Path, **options) -> dict:
+    """Run (or resume) the grid, caching each run under ``out_dir/runs/``, and write ``swingup.json``."""
+    cache_dir = options.pop("cache_dir", None) or Path(out_dir) / "runs"
+    results = run_grid(CELLS, list(range(SEEDS)), STEPS, cache_dir, actor_dir=out_dir, **options)
+    (Path(out_dir) / "swingup.json").write_text(json.dumps(results, indent=1), encoding="utf-8")
+    return {
+        "seeds": f"0..{SEEDS - 1}",
+        "steps per run": STEPS,
+        "environment": ENV_ID,
+        "torch": "1 thread",
+        "runs": grid.timing_summary(cache_dir),
+    }
+
+
+def summary(results: dict, last: int = 3) -> list[dict]:
+    """Per cell, the mean over seeds and the 95% CI half-width of the mean of the last ``last`` greedy
+    evaluations (``final``) and of all of them (``area``, a measure of speed), and the largest mean
+    ``Q(s, a)`` the critic predicted (``q_max``)."""
+    rows = []
+    for name, runs in results["runs"].items():
+        _, returns = curves(results, name)
+        row = {"name": name, "seeds": len(runs)}
+        per_seed = {
+            "final": returns[:, -last:].mean(axis=1),
+            "area": returns.mean(axis=1),
+            "q_max": np.array([max(run["q_mean"]) for run in runs]),
+        }
+        for measure, values in per_seed.items():
+            mean, half = mean_ci(values)
+            row[measure], row[f"{measure}_ci"] = float(mean), float(half)
+        rows.append(row)
+    return rows
+
+
+def results_file() -> Path:
+    return RESULTS_DIR / "ddpg_swingup" / "swingup.json"
+
+
+def load(path: Path | None = None) -> dict:
+    return json.loads(Path(path or results_file()).read_text(encoding="utf-8"))
+
+
+__all__ = [
+    "CELLS",
+    "ENV_ID",
+    "SEEDS",
+    "STEPS",
+    "WINDOW",
+    "curves",
+    "load",
+    "make",
+    "make_env",
+    "results_file",
+    "run_grid",
+    "run_one",
+    "summary",
+]

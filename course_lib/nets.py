@@ -120,8 +120,8 @@ class RecurrentNet(nn.Module):
     ``FrameStackObservation`` followed by ``FlattenObservation`` gives it). The GRU (Cho et al. 2014) starts
     from a zero state at the window's first frame and reads the frames in order,
     :math:`h_j = \\mathrm{GRU}(o_j, h_{j-1})`; the head maps the last state :math:`h_t` to the output.
-    Training through the window is backpropagation through time truncated at ``frames`` steps (the thesis' BPTT limit
-    of 10).
+    Training through the window is backpropagation through time truncated at ``frames`` steps (the thesis'
+    BPTT limit of 10).
 
     Args:
         frame_dim: length of one observation.

@@ -19,7 +19,7 @@ from course_lib.envs.keepaway import (
     make_policy,
 )
 from course_lib.envs.keepaway.perception import seen_distance
-from course_lib.envs.keepaway.physics import KICK, NO_COMMAND, ServerParams, Simulator
+from course_lib.envs.keepaway.physics import DASH, KICK, NO_COMMAND, ServerParams, Simulator
 from course_lib.envs.keepaway.skills import Skills
 from course_lib.envs.keepaway.state import state_variables
 
@@ -89,6 +89,21 @@ def test_hold_ball_keeps_the_ball_when_alone():
     for _ in range(50):
         sim.execute([skills.hold_ball(0, 0.7, range(1, 2)), NO_COMMAND])
         assert sim.kickable(0)
+
+
+def test_one_dash_into_kicking_reach_as_the_framework_intercepts_close():
+    r = 0.3 + 0.085 + 0.7 / 6.0   # the framework's target distance from the ball
+    behind = placed([(0.0, 0.0)], ball=(-1.5, 0.0))
+    # body line points at distance r from the ball: x = -1.5 + r = -0.998 (power -166, capped at -100) or
+    # -1.5 - r; the full backward dash ends at -0.6, 0.9 m from the ball: within 0.95 * 1.085
+    assert Skills(behind, 1, 0, 10.0, 10.0).dash_into_reach(0) == (DASH, -100.0, 0.0)
+    ahead = placed([(0.0, 0.0)], ball=(0.9, 0.3))
+    command = Skills(ahead, 1, 0, 10.0, 10.0).dash_into_reach(0)
+    along = 0.9 - math.sqrt(r * r - 0.3 ** 2)   # the nearer of the two points
+    assert command == (DASH, pytest.approx(along / 0.006), 0.0)
+    ahead.execute([command])
+    assert ahead.px[0] == pytest.approx(along) and ahead.ball_distance(0) == pytest.approx(r)
+    assert Skills(placed([(0.0, 0.0)], ball=(5.0, 0.0)), 1, 0, 10.0, 10.0).dash_into_reach(0) is None
 
 
 def test_pass_lane_ignores_takers_farther_than_the_target():

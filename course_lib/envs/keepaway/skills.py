@@ -9,7 +9,8 @@ thesis) describes them, and the behaviour of the standardized keepaway player fr
   the ball, the spot is 45 degrees off the line from the taker, on the side away from where the taker is heading.
 * PassBall(k): kick the ball towards keeper k so that it would arrive with speed ``pass_end_speed`` (one kick when
   the ball lies well, otherwise first a kick that repositions the ball on the receiver's side of the body).
-* GoToBall(): intercept: run to the ball's predicted position at the first cycle at which the player can reach it.
+* GoToBall(): intercept: one dash into kicking reach when the ball is that close (the framework's
+  ``interceptClose``), else run to the ball's predicted position at the first cycle at which the player can reach it.
 * GetOpen(): move to the least congested point of a 5 x 5 grid over the region (15% border) whose pass lane from
   the predicted receiving point is free of takers (a cone of half-width 0.3 per metre, takers farther than the
   point do not count): the framework's simple stand-in for SPAR.
@@ -325,8 +326,39 @@ class Skills:
         """PassBall(k): kick towards keeper k's current position with the pass end speed."""
         return self.kick_to(i, self.world.px[k], self.world.py[k], self.pass_end_speed)
 
+    def dash_into_reach(self, i: int) -> tuple[int, float, float] | None:
+        """One dash, forwards or backwards along the body, after which the ball is within 0.95 kickable_area of
+        player i, or None when there is none: the first option of the keepaway framework's close interception
+        (``BasicPlayer::interceptClose``).
+
+        With q = p + v the player's next position without a dash and b the ball's predicted next position (a ball
+        at some player's feet stays put, as the framework's world model sets the velocity of a ball in an
+        opponent's kicking reach to zero), the dash aims at one of the two points of the body line at distance
+        r = player_size + ball_size + kickable_margin / 6 from b (the one that needs the smaller power; the
+        framework prefers the one farther up the field), or, when neither works, at the body line's point
+        nearest b: power = (along-body offset) / (dash_power_rate * effort), capped at max_power.
+        """
+        self._refresh()
+        w, p = self.world, self.p
+        c, s = math.cos(w.body[i]), math.sin(w.body[i])
+        dx, dy = self.ball_x[1] - w.px[i] - w.vx[i], self.ball_y[1] - w.py[i] - w.vy[i]
+        along, across = dx * c + dy * s, dy * c - dx * s
+        r = p.player_size + p.ball_size + p.kickable_margin / 6.0
+        rate = p.dash_power_rate * w.effort[i]
+        reach = 0.95 * p.kickable_area
+        targets = []
+        if abs(across) < r:
+            h = math.sqrt(r * r - across * across)
+            targets = sorted((along - h, along + h), key=abs)
+        for t in (*targets, along):
+            power = max(-p.max_power, min(p.max_power, t / rate))
+            if math.hypot(along - power * rate, across) < reach:
+                return (DASH, power, 0.0)
+        return None
+
     def go_to_ball(self, i: int) -> tuple[int, float, float]:
-        """GoToBall(): run to the interception point (turn to the ball when it is already kickable).
+        """GoToBall(): turn to the ball when it is already kickable; else one dash into kicking reach when
+        :meth:`dash_into_reach` finds one; else run to the interception point.
 
         The player dashes when the point lies ahead within half the kickable distance of its body line, or within
         7 degrees of it; otherwise it turns first.
@@ -334,6 +366,9 @@ class Skills:
         sim = self.world
         if sim.kickable(i):
             return self.turn_to_point(i, sim.bx, sim.by)
+        close = self.dash_into_reach(i)
+        if close is not None:
+            return close
         _, x, y = self.intercept(i)
         c, s = math.cos(sim.body[i]), math.sin(sim.body[i])
         dx, dy = x - sim.px[i], y - sim.py[i]

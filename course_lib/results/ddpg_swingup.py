@@ -24,6 +24,8 @@ theta 0.15 and sigma 0.2, uniform replay, critic and actor learning from 1e4 and
 
 from __future__ import annotations
 
+import base64
+import io
 import json
 from pathlib import Path
 
@@ -31,7 +33,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from course_lib.agents.ddpg import DDPG
+from course_lib.agents.ddpg import DDPG, Actor, DDPGConfig
 from course_lib.metrics import mean_ci
 from course_lib.results import RESULTS_DIR, grid
 from course_lib.results.grid import curves
@@ -77,9 +79,10 @@ def run_one(
     steps: int,
     eval_every: int = EVAL_EVERY,
     eval_episodes: int = EVAL_EPISODES,
-    actor_file: str | None = None,
+    keep_actor: bool = False,
 ) -> dict:
-    """One DDPG run of a cell (its DDPGConfig fields, plus ``env`` and ``window`` for :func:`make_env`)."""
+    """One DDPG run of a cell (its DDPGConfig fields, plus ``env`` and ``window`` for :func:`make_env`); with
+    ``keep_actor``, the final actor's state dict (``torch.save``, base64) as ``actor_state``."""
     config = dict(cell)
     env_kwargs, window = config.pop("env", None), config.pop("window", 1)
     threads = torch.get_num_threads()
@@ -93,8 +96,11 @@ def run_one(
                         eval_episodes=eval_episodes)
     finally:
         torch.set_num_threads(threads)
-    if actor_file is not None:
-        torch.save(agent.actor.state_dict(), actor_file)
+    kept = {}
+    if keep_actor:
+        buffer = io.BytesIO()
+        torch.save(agent.actor.state_dict(), buffer)
+        kept["actor_state"] = base64.b64encode(buffer.getvalue()).decode("ascii")
     q = history.metrics.get("q_mean", np.zeros(0))
     blocks = len(q) // Q_EVERY
     return {
@@ -105,6 +111,7 @@ def run_one(
         "eval_returns": [round(r, 4) for r in history.eval_returns.tolist()],
         "q_steps": history.update_steps[Q_EVERY - 1 : blocks * Q_EVERY : Q_EVERY].tolist(),
         "q_mean": [round(v, 4) for v in q[: blocks * Q_EVERY].reshape(blocks, Q_EVERY).mean(axis=1).tolist()],
+        **kept,
     }
 
 
@@ -116,20 +123,30 @@ def run_grid(
     eval_every: int = EVAL_EVERY,
     eval_episodes: int = EVAL_EPISODES,
     actor_dir: str | Path | None = None,
+    finished_only: bool = False,
     **options,
 ) -> dict:
     """Every cell for every seed, cell by cell in the order of ``cells`` (cached in ``cache_dir`` if given;
     ``options`` go to :func:`course_lib.results.grid.run_grid`); returns the results file's contents. With
-    ``actor_dir``, the final actors of the cells in :data:`KEEP_ACTORS` are saved there."""
-    runs = {}
-    for name, cell in cells.items():
-        for seed in seeds:
-            keep = actor_dir is not None and name in KEEP_ACTORS
-            runs[f"{name} seed={seed}"] = dict(
-                cell=cell, seed=seed, steps=steps, eval_every=eval_every, eval_episodes=eval_episodes,
-                actor_file=str(Path(actor_dir) / f"actor_seed{seed}.pt") if keep else None,
-            )
-    results = grid.run_grid(run_one, runs, cache_dir, **options)
+    ``actor_dir``, the final actors of the cells in :data:`KEEP_ACTORS` are saved there. With
+    ``finished_only``, nothing runs: the file holds the cells whose every seed is already in the cache."""
+    runs = {
+        f"{name} seed={seed}": dict(cell=cell, seed=seed, steps=steps, eval_every=eval_every,
+                                    eval_episodes=eval_episodes, keep_actor=name in KEEP_ACTORS)
+        for name, cell in cells.items()
+        for seed in seeds
+    }
+    if finished_only:
+        results = grid.cached(runs, cache_dir)
+        cells = {name: cell for name, cell in cells.items() if all(f"{name} seed={s}" in results for s in seeds)}
+    else:
+        results = grid.run_grid(run_one, runs, cache_dir, **options)
+    for key, run in results.items():
+        if "actor_state" in run:
+            run = results[key] = dict(run)
+            state = base64.b64decode(run.pop("actor_state"))
+            if actor_dir is not None:
+                (Path(actor_dir) / f"actor_seed{runs[key]['seed']}.pt").write_bytes(state)
     return {
         "env_id": ENV_ID,
         "steps": steps,
@@ -146,6 +163,22 @@ def make(out_dir: Path, **options) -> dict:
     cache_dir = options.pop("cache_dir", None) or Path(out_dir) / "runs"
     results = run_grid(CELLS, list(range(SEEDS)), STEPS, cache_dir, actor_dir=out_dir, **options)
     (Path(out_dir) / "swingup.json").write_text(json.dumps(results, indent=1), encoding="utf-8")
+    return _record(cache_dir)
+
+
+def snapshot(out_dir: Path | None = None) -> dict:
+    """Write ``swingup.json`` from the cells the cache has finished, while the grid still runs:
+    ``python -c "from course_lib.results import ddpg_swingup; ddpg_swingup.snapshot()"``. The file's
+    ``missing`` lists the cells still to come."""
+    out_dir = Path(out_dir or results_file().parent)
+    results = run_grid(CELLS, list(range(SEEDS)), STEPS, out_dir / "runs", actor_dir=out_dir,
+                       finished_only=True)
+    results["missing"] = [name for name in CELLS if name not in results["cells"]]
+    (out_dir / "swingup.json").write_text(json.dumps(results, indent=1), encoding="utf-8")
+    return _record(out_dir / "runs")
+
+
+def _record(cache_dir: Path) -> dict:
     return {
         "seeds": f"0..{SEEDS - 1}",
         "steps per run": STEPS,
@@ -183,6 +216,15 @@ def load(path: Path | None = None) -> dict:
     return json.loads(Path(path or results_file()).read_text(encoding="utf-8"))
 
 
+def load_actor(seed: int, folder: Path | None = None) -> Actor:
+    """The shipped final actor of the ``thesis`` cell for ``seed`` (a plain :class:`Actor`; ``act`` it with
+    ``actor(torch.as_tensor(obs))``)."""
+    actor = Actor(4, [-1.0], [1.0], DDPGConfig().actor_hidden)
+    path = Path(folder or results_file().parent) / f"actor_seed{seed}.pt"
+    actor.load_state_dict(torch.load(path, weights_only=True))
+    return actor.eval()
+
+
 __all__ = [
     "CELLS",
     "ENV_ID",
@@ -191,10 +233,12 @@ __all__ = [
     "WINDOW",
     "curves",
     "load",
+    "load_actor",
     "make",
     "make_env",
     "results_file",
     "run_grid",
     "run_one",
+    "snapshot",
     "summary",
 ]

@@ -87,6 +87,17 @@ def run_grid(
     return {key: results[key] for key in runs}
 
 
+def cached(runs: dict[str, dict], cache_dir: str | Path) -> dict[str, dict]:
+    """The results of the runs of ``runs`` that ``cache_dir`` already holds (same params), without running the
+    others: what a grid still in progress has finished."""
+    return {
+        key: result
+        for key, value in runs.items()
+        if (result := _read_cache(Path(cache_dir) / f"{cache_name(key)}.json", _json_round_trip(value)))
+        is not None
+    }
+
+
 def timings(runs: dict[str, dict], cache_dir: str | Path) -> dict[str, dict]:
     """The recorded ``{"wall": s, "cpu": s, "host": ..., "finished": ...}`` of each cached run of ``runs``."""
     cache_dir = Path(cache_dir)

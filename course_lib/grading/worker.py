@@ -131,7 +131,8 @@ def grade(job: dict) -> list[dict]:
     rows = []
     for ex in exercises:
         rows.append(results.get(ex.id) or row(name, ex.id, 0, ex.points, False,
-                                               "not graded: the notebook did not get that far"))
+                                               "not graded: the notebook's kernel was gone before the grader "
+                                               "could call its functions"))
     if not exercises:
         problems.append(f"no exercises: {Path(name).name} does not start with a lesson number that has exercises "
                         "(e.g. 01_...ipynb)")
@@ -185,7 +186,8 @@ def _run_cells(client: _Client, notebook, job: dict, problems: list[str]) -> boo
         watch.done.set()
     if watch.exceeded:
         problems.append(f"timed out: the notebook used more than {job['cpu_timeout']:g} s of CPU time; it was "
-                        "stopped there and graded on what it had defined")
+                        + ("stopped there and graded on what it had defined" if alive else
+                           "interrupted, did not stop, and was killed"))
     if client.flooded is not None:
         problems.append(f"output limit exceeded: cell {client.flooded} printed more than "
                         f"{job['output_limit']:,} characters in all; the notebook was stopped there")

@@ -131,8 +131,7 @@ def grade(job: dict) -> list[dict]:
     rows = []
     for ex in exercises:
         rows.append(results.get(ex.id) or row(name, ex.id, 0, ex.points, False,
-                                               "not graded: the notebook's kernel was gone before the grader "
-                                               "could call its functions"))
+                                               "not graded: see this notebook's NOT GRADED line"))
     if not exercises:
         problems.append(f"no exercises: {Path(name).name} does not start with a lesson number that has exercises "
                         "(e.g. 01_...ipynb)")

@@ -340,12 +340,14 @@ class Skills:
         """
         self._refresh()
         w, p = self.world, self.p
-        c, s = math.cos(w.body[i]), math.sin(w.body[i])
-        dx, dy = self.ball_x[1] - w.px[i] - w.vx[i], self.ball_y[1] - w.py[i] - w.vy[i]
-        along, across = dx * c + dy * s, dy * c - dx * s
-        r = p.player_size + p.ball_size + p.kickable_margin / 6.0
         rate = p.dash_power_rate * w.effort[i]
         reach = 0.95 * p.kickable_area
+        dx, dy = self.ball_x[1] - w.px[i] - w.vx[i], self.ball_y[1] - w.py[i] - w.vy[i]
+        if dx * dx + dy * dy > (reach + p.max_power * rate) ** 2:  # out of one dash's reach: no need to look
+            return None
+        c, s = math.cos(w.body[i]), math.sin(w.body[i])
+        along, across = dx * c + dy * s, dy * c - dx * s
+        r = p.player_size + p.ball_size + p.kickable_margin / 6.0
         targets = []
         if abs(across) < r:
             h = math.sqrt(r * r - across * across)

@@ -34,8 +34,8 @@ def test_infinite_loop_times_out():
         while True:
             pass
 
-    result = run_check(ID, answer, time_limit=1.0)
-    assert not result.passed and "did not finish within 1 s" in result.message and result.seconds < 5
+    result = run_check(ID, answer, time_limit=1.0)  # 1 s of CPU time; the wall-clock backstop is 3 x 1 + 5 s
+    assert not result.passed and "did not finish within 1 s of CPU time" in result.message and result.seconds < 10
 
 
 def test_print_flood_fails_and_is_truncated():

@@ -12,7 +12,7 @@ import pytest
 import torch
 
 from course_lib.grading import remote, wire
-from course_lib.grading.registry import get
+from course_lib.grading.registry import all_exercises, get
 from course_lib.grading.runner import _evaluate
 
 
@@ -87,9 +87,10 @@ def call():
         kernel_end.close()
 
 
-@pytest.mark.parametrize("exercise_id", ["01.q_learning_update", "01.epsilon_greedy", "04.update_target",
-                                         "09.reinforce_loss", "09.gaussian_log_prob"])
+@pytest.mark.parametrize("exercise_id", sorted(ex.id for ex in all_exercises()))
 def test_references_pass_when_judged_through_the_wire(call, exercise_id):
+    """Every check's arguments and answers can travel as data (a new check passing, say, an environment object
+    would make the batch grader fail correct answers: this test says so)."""
     ex = get(exercise_id)
     result = _evaluate(ex, call(ex.reference), seed=123)
     assert result.passed, result.message

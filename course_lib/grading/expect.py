@@ -72,3 +72,29 @@ def expect_equal(got: Any, want: Any, what: str, hint: str = "") -> None:
         same = got == want
     if not same:
         raise CheckFailed(f"{what} is not right on a test case." + (f" {hint}" if hint else ""))
+
+
+def expect_no_mistake(got: Any, want: Any, mistakes: list[tuple[Any, str]], what: str) -> None:
+    """Fail naming the first mistake whose answer ``got`` matches, among the ``(answer, hint)`` pairs that
+    differ from the right answer ``want`` on this case ("``what`` is off: it looks like you ``hint``")."""
+    got, want = np.asarray(got, dtype=float), np.asarray(want, dtype=float)
+    for value, hint in mistakes:
+        value = np.asarray(value, dtype=float)
+        if (
+            value.shape == got.shape
+            and np.allclose(got, value, rtol=1e-5, atol=1e-6)
+            and not (value.shape == want.shape and np.allclose(value, want, rtol=1e-5, atol=1e-6))
+        ):
+            raise CheckFailed(f"{what} is off: it looks like you {hint}")
+
+
+def expect_scalar_loss(loss: Any, what: str, *inputs: str) -> float:
+    """``loss`` must be a one-number torch tensor that still depends on ``inputs`` (for backward()); its value."""
+    expect(
+        hasattr(loss, "requires_grad") and hasattr(loss, "detach") and bool(loss.requires_grad),
+        f"{what} must be a torch tensor that still depends on {' and '.join(inputs)} (no .item(), .detach() "
+        "or numpy), or backward() cannot train the network.",
+    )
+    value = as_array(loss, what)
+    expect(value.size == 1, f"{what} should be one number (a mean over the batch), got shape {value.shape}.")
+    return float(expect_finite(value, what).reshape(()))

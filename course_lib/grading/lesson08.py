@@ -1,0 +1,485 @@
+"""Checks of lesson 08 (DDPG): one exact Ornstein-Uhlenbeck step, the critic's target with terminations,
+truncations and multi-step transitions, the prioritised-replay importance weights, the weighted critic loss, the
+actor's loss and the soft update of both target networks.
+
+The library samples the OU process inside :class:`course_lib.noise.OrnsteinUhlenbeckNoise` and the importance
+weights inside :class:`course_lib.replay.PrioritizedReplayBuffer`; :func:`exact_ou_step` and :func:`per_weights`
+state the same formulas as functions of their inputs (``tests/test_checks_08.py`` compares them with the library).
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import torch
+
+from course_lib.agents import ddpg, dqn
+from course_lib.grading.expect import (
+    CheckFailed,
+    as_array,
+    expect,
+    expect_close,
+    expect_finite,
+    expect_no_mistake,
+    expect_scalar_loss,
+)
+from course_lib.grading.registry import exercise
+
+
+def exact_ou_step(x, mu, theta, sigma, dt, eps):
+    """x' = mu + (x - mu) e^{-theta dt} + sigma sqrt((1 - e^{-2 theta dt}) / (2 theta)) eps, elementwise."""
+    decay = np.exp(-np.asarray(theta) * dt)
+    return mu + (x - mu) * decay + sigma * np.sqrt((1.0 - decay**2) / (2.0 * np.asarray(theta))) * eps
+
+
+def per_weights(priorities, indices, alpha, beta):
+    """w_i = (N P(i))^-beta / max_j (N P(j))^-beta with P(i) = p_i^alpha / sum_k p_k^alpha over the N stored
+    transitions, for the sampled ``indices`` (the maximum is over every stored transition, as the buffer does)."""
+    scaled = np.asarray(priorities, dtype=float) ** alpha
+    weights = (len(scaled) * scaled / scaled.sum()) ** (-beta)
+    return weights[np.asarray(indices)] / weights.max()
+
+
+def critic_target_from_flags(rewards, next_q, terminated, truncated, elapsed, gamma):
+    """y = r + gamma^elapsed (1 - terminated) Q'(s', mu'(s')); a truncation still bootstraps."""
+    return ddpg.critic_target(rewards, next_q, terminated, gamma**elapsed)
+
+
+def soft_update_both(actor, actor_target, critic, critic_target, tau):
+    """theta' <- tau theta + (1 - tau) theta' for the actor's and the critic's target networks, in place."""
+    dqn.update_target(actor, actor_target, tau)
+    dqn.update_target(critic, critic_target, tau)
+
+
+def _tensor(array, dtype=torch.float32, grad: bool = False) -> torch.Tensor:
+    return torch.tensor(np.asarray(array), dtype=dtype, requires_grad=grad)
+
+
+# ------------------------------------------------------------------------------------------------------------
+
+
+def _number_or_per_dimension(rng, low, high, dim):
+    return rng.uniform(low, high, size=dim) if rng.random() < 0.4 else float(rng.uniform(low, high))
+
+
+def _ou_cases(rng):
+    cases = [
+        (np.array([[1.0], [-2.0], [0.0]]), 0.3, 2.0, 0.5, 0.25, np.array([[0.3], [-1.2], [0.0]])),
+        (np.array([[0.5, -0.2]]), 0.0, 0.15, 0.2, 0.01, np.array([[1.0, -0.5]])),  # the thesis' Table A.2
+    ]
+    for _ in range(8):
+        n, d = int(rng.integers(1, 6)), int(rng.integers(1, 5))
+        cases.append(
+            (
+                rng.normal(size=(n, d)),
+                _number_or_per_dimension(rng, -1.0, 1.0, d),
+                _number_or_per_dimension(rng, 0.1, 3.0, d),
+                _number_or_per_dimension(rng, 0.05, 1.0, d),
+                float(rng.choice([0.02, 0.1, 0.3, 0.5, 1.0])),
+                rng.normal(size=(n, d)),
+            )
+        )
+    return cases
+
+
+@exercise("08.ou_step", points=2, reference=exact_ou_step)
+def ou_step(fn, rng):
+    """One exact Ornstein-Uhlenbeck step x' = mu + (x - mu) e^{-theta dt} + sigma sqrt((1 - e^{-2 theta dt})
+    / (2 theta)) eps."""
+    for x, mu, theta, sigma, dt, eps in _ou_cases(rng):
+        x_before = x.copy()
+        got = as_array(fn(x, mu, theta, sigma, dt, eps), "x'")
+        expect(
+            np.array_equal(x, x_before),
+            "your function changed x in place; return the new value x' as a new array and leave x as it was.",
+        )
+        expect(got.shape == x.shape, f"x' should have the shape of x, {x.shape}, got {got.shape}.")
+        expect_finite(got, "x'")
+        want = exact_ou_step(x, mu, theta, sigma, dt, eps)
+        theta_arr = np.asarray(theta)
+        decay = np.exp(-theta_arr * dt)
+        pulled = mu + (x - mu) * decay
+        expect_no_mistake(
+            got,
+            want,
+            [
+                (
+                    x + theta_arr * (mu - x) * dt + sigma * np.sqrt(dt) * eps,
+                    ("took the Euler-Maruyama step x + theta (mu - x) dt + sigma sqrt(dt) eps; it is only close "
+                    "for a small theta dt. The exact step decays x - mu by e^{-theta dt}."),
+                ),
+                (
+                    pulled + sigma * np.sqrt(dt) * eps,
+                    ("scaled the noise by sigma sqrt(dt) (the Euler step's); over a step of dt the exact "
+                    "standard deviation is sigma sqrt((1 - e^{-2 theta dt}) / (2 theta))."),
+                ),
+                (
+                    pulled + sigma * np.sqrt((1.0 - decay) / (2.0 * theta_arr)) * eps,
+                    "used e^{-theta dt} inside the square root; the noise's variance has e^{-2 theta dt}.",
+                ),
+                (
+                    pulled + sigma * np.sqrt((1.0 - decay**2) / theta_arr) * eps,
+                    "divided by theta inside the square root; divide by 2 theta.",
+                ),
+                (
+                    pulled + sigma * (1.0 - decay**2) / (2.0 * theta_arr) * eps,
+                    ("forgot the square root: (1 - e^{-2 theta dt}) / (2 theta) is the variance over sigma^2, "
+                    "eps needs the standard deviation."),
+                ),
+                (
+                    x * decay + sigma * np.sqrt((1.0 - decay**2) / (2.0 * theta_arr)) * eps,
+                    "decayed x itself towards 0; the process is pulled towards mu: mu + (x - mu) e^{-theta dt}.",
+                ),
+                (pulled, "left out the noise term sigma sqrt(...) eps."),
+            ],
+            "x'",
+        )
+        expect_close(
+            got,
+            want,
+            "x'",
+            hint="x' = mu + (x - mu) e^{-theta dt} + sigma sqrt((1 - e^{-2 theta dt}) / (2 theta)) eps, with "
+            "numpy operations (mu, theta and sigma may be arrays, one per action dimension).",
+        )
+
+
+# ------------------------------------------------------------------------------------------------------------
+
+
+def _target_cases(rng):
+    cases = [
+        (
+            np.array([1.0, 0.5, -1.0, 2.0]),
+            np.array([10.0, 4.0, 3.0, -2.0]),
+            np.array([False, True, False, False]),
+            np.array([False, False, True, False]),
+            np.array([1.0, 1.0, 1.0, 3.0]),
+            0.9,
+        )
+    ]
+    for _ in range(8):
+        b = int(rng.integers(1, 11))
+        terminated = rng.random(b) < 0.3
+        elapsed = np.where(rng.random(b) < 0.6, 1.0, rng.integers(1, 5, size=b).astype(float))
+        cases.append(
+            (
+                rng.normal(size=b),
+                rng.normal(size=b) * 5,
+                terminated,
+                (rng.random(b) < 0.3) & ~terminated,
+                elapsed,
+                float(rng.uniform(0.8, 0.999)),
+            )
+        )
+    return cases
+
+
+@exercise("08.critic_target", points=2, reference=critic_target_from_flags)
+def critic_target(fn, rng):
+    """y = r + gamma^elapsed (1 - terminated) Q'(s', mu'(s')), bootstrapping through truncations."""
+    for rewards, next_q, terminated, truncated, elapsed, gamma in _target_cases(rng):
+        out = fn(
+            _tensor(rewards),
+            _tensor(next_q),
+            _tensor(terminated, torch.bool),
+            _tensor(truncated, torch.bool),
+            _tensor(elapsed),
+            gamma,
+        )
+        if out is None:
+            raise CheckFailed("your function returned None: return the tensor of targets y.")
+        expect(
+            isinstance(out, torch.Tensor) and out.is_floating_point(),
+            f"y should be a float torch tensor (the critic's loss subtracts it from Q), got "
+            f"{type(out).__name__}: compute it with torch operations on the inputs.",
+        )
+        got = as_array(out, "y")
+        want = rewards + gamma**elapsed * (1 - terminated) * next_q
+        expect(got.shape == want.shape, f"y should have one target per transition, shape {want.shape}, got "
+               f"{got.shape}.")
+        expect_finite(got, "y")
+        discount = gamma**elapsed
+        expect_no_mistake(
+            got,
+            want,
+            [
+                (
+                    rewards + discount * (1 - (terminated | truncated)) * next_q,
+                    ("treated a truncation as a terminal state: a time limit does not end the task, so s' "
+                    "keeps its value; mask with terminated only."),
+                ),
+                (
+                    rewards + discount * next_q,
+                    "bootstrapped from terminal states: multiply Q'(s', mu'(s')) by (1 - terminated).",
+                ),
+                (
+                    rewards + discount * terminated * next_q,
+                    "inverted the terminal mask: bootstrap only where terminated is False.",
+                ),
+                (
+                    (1 - terminated) * (rewards + discount * next_q),
+                    "dropped the reward on terminal transitions: y = r there, not 0.",
+                ),
+                (
+                    rewards + gamma * (1 - terminated) * next_q,
+                    ("discounted by gamma once; a transition that spans `elapsed` steps is discounted by "
+                    "gamma ** elapsed."),
+                ),
+                (
+                    rewards + gamma * elapsed * (1 - terminated) * next_q,
+                    "multiplied gamma by elapsed; raise it to the power: gamma ** elapsed.",
+                ),
+                (rewards + (1 - terminated) * next_q, "forgot the discount."),
+            ],
+            "y",
+        )
+        expect_close(
+            got,
+            want,
+            "y",
+            hint="y = r + gamma ** elapsed * (1 - terminated) * next_q (the flags are bool tensors: "
+            "convert them with .float() before arithmetic).",
+        )
+
+
+# ------------------------------------------------------------------------------------------------------------
+
+
+def _weights_cases(rng):
+    cases = [
+        (np.array([1.0, 2.0, 4.0, 0.5]), np.array([2, 0, 2, 1]), 0.5, 1.0),  # the smallest p is not drawn
+        (np.array([0.2, 1.0, 3.0]), np.array([0, 1, 2]), 1.0, 0.4),
+    ]
+    for _ in range(8):
+        n = int(rng.integers(4, 21))
+        priorities = rng.uniform(0.01, 3.0, size=n)
+        pool = np.arange(n) if rng.random() < 0.5 else np.delete(np.arange(n), np.argmin(priorities))
+        cases.append(
+            (
+                priorities,
+                rng.choice(pool, size=int(rng.integers(1, 9))),
+                float(rng.uniform(0.3, 1.0)),
+                float(rng.uniform(0.2, 1.0)),
+            )
+        )
+    return cases
+
+
+@exercise("08.per_weights", points=2, reference=per_weights)
+def per_weights_check(fn, rng):
+    """w_i = (N P(i))^-beta / max_j (N P(j))^-beta, P(i) = p_i^alpha / sum_k p_k^alpha."""
+    for priorities, indices, alpha, beta in _weights_cases(rng):
+        got = as_array(fn(priorities.copy(), indices.copy(), alpha, beta), "the weights")
+        want = per_weights(priorities, indices, alpha, beta)
+        expect(got.shape == want.shape, f"the weights should have one entry per sampled index, shape "
+               f"{want.shape}, got {got.shape}.")
+        expect_finite(got, "the weights")
+        probs = priorities**alpha / np.sum(priorities**alpha)
+        raw = (len(priorities) * probs) ** (-beta)
+        expect_no_mistake(
+            got,
+            want,
+            [
+                (
+                    per_weights(priorities, indices, 1.0, beta),
+                    "forgot the exponent alpha: P(i) = p_i^alpha / sum_k p_k^alpha.",
+                ),
+                (
+                    raw[indices] / raw[indices].max(),
+                    ("divided by the largest weight in the batch; divide by the largest weight of any stored "
+                    "transition, max_j (N P(j))^-beta (the one with the smallest P(j))."),
+                ),
+                (raw[indices], "forgot to normalise: divide by max_j (N P(j))^-beta so that every w_i <= 1."),
+                (
+                    (len(priorities) * probs[indices]) ** beta / raw.max(),
+                    "used the exponent +beta; it is -beta, so rarely sampled transitions weigh more.",
+                ),
+                (
+                    raw[indices] / raw.min(),
+                    "divided by the smallest weight; divide by the largest, max_j (N P(j))^-beta.",
+                ),
+            ],
+            "w",
+        )
+        expect_close(
+            got,
+            want,
+            "the weights",
+            hint="w_i = (N P(i))^-beta / max_j (N P(j))^-beta for the sampled indices, N = len(priorities).",
+        )
+
+
+# ------------------------------------------------------------------------------------------------------------
+
+
+def _loss_cases(rng, fixed):
+    cases = list(fixed)
+    for _ in range(6):
+        b = int(rng.integers(2, 13))
+        weights = None if rng.random() < 0.3 else rng.uniform(0.1, 1.0, size=b)
+        cases.append((rng.normal(size=b) * 2, rng.normal(size=b) * 2, weights))
+    return cases
+
+
+def _expect_gradient(q: torch.Tensor, want: np.ndarray, hint: str) -> None:
+    expect(q.grad is not None, "no gradient reached the Q-values: compute the loss with torch operations on them.")
+    expect_close(q.grad.numpy(), want, "the gradient with respect to the Q-values", hint=hint)
+
+
+@exercise("08.critic_loss", points=2, reference=ddpg.critic_loss)
+def critic_loss(fn, rng):
+    """The importance-weighted squared TD error mean_i w_i (y_i - Q_i)^2 (weights None: plain mean)."""
+    fixed = [
+        (np.array([1.0, 2.0, 0.5]), np.array([2.5, 2.0, -0.5]), np.array([1.0, 0.5, 0.25])),
+        (np.array([1.0, -1.0]), np.array([0.0, 1.0]), None),
+    ]
+    for q, y, weights in _loss_cases(rng, fixed):
+        q_tensor = _tensor(q, grad=True)
+        w = np.ones_like(q) if weights is None else weights
+        loss = fn(q_tensor, _tensor(y), None if weights is None else _tensor(weights))
+        got = expect_scalar_loss(loss, "the critic's loss", "q")
+        errors = y - q
+        want = np.mean(w * errors**2)
+        expect_no_mistake(
+            got,
+            want,
+            [
+                (np.mean(errors**2), "ignored the importance weights: multiply each squared error by w_i."),
+                (
+                    np.mean((w * errors) ** 2),
+                    "weighted inside the square, (w_i (y_i - Q_i))^2; weigh the squared error: w_i (y_i - Q_i)^2.",
+                ),
+                (np.sum(w * errors**2), "summed over the batch; average (mean over the N transitions)."),
+                (
+                    np.sum(w * errors**2) / np.sum(w),
+                    ("divided by the sum of the weights; the weights correct the sampling, so take the plain "
+                    "mean over the N transitions of w_i (y_i - Q_i)^2."),
+                ),
+                (0.5 * want, "halved the loss; it is mean_i w_i (y_i - Q_i)^2 without the 1/2."),
+                (np.mean(w * np.abs(errors)), "used the absolute error; the critic's loss squares it."),
+            ],
+            "the critic's loss",
+        )
+        expect_close(got, want, "the critic's loss", hint="mean_i w_i (y_i - Q_i)^2; with weights None, w_i = 1.")
+        loss.backward()
+        _expect_gradient(q_tensor, -2 * w * errors / len(q), "compute mean(w * (targets - q) ** 2) with torch.")
+
+
+@exercise("08.actor_loss", points=1, reference=ddpg.actor_loss)
+def actor_loss(fn, rng):
+    """-mean_i w_i Q(s_i, mu(s_i)), differentiable in the Q-values (weights None: plain mean)."""
+    fixed = [
+        (np.array([1.0, 3.0, 2.0]), None, np.array([1.0, 0.5, 0.25])),
+        (np.array([2.0, -1.0]), None, None),
+    ]
+    for q, _, weights in _loss_cases(rng, fixed):
+        q_tensor = _tensor(q, grad=True)
+        w = np.ones_like(q) if weights is None else weights
+        loss = fn(q_tensor, None if weights is None else _tensor(weights))
+        got = expect_scalar_loss(loss, "the actor's loss", "q_of_actor")
+        want = -np.mean(w * q)
+        expect_no_mistake(
+            got,
+            want,
+            [
+                (
+                    -want,
+                    ("forgot the minus sign: the actor climbs Q, and an optimiser descends its loss, so the loss "
+                    "is MINUS the mean of w_i Q(s_i, mu(s_i))."),
+                ),
+                (-np.mean(q), "ignored the importance weights: multiply each Q(s_i, mu(s_i)) by w_i."),
+                (-np.sum(w * q), "summed over the batch; average (mean over the N transitions)."),
+                (
+                    -np.sum(w * q) / np.sum(w),
+                    "divided by the sum of the weights; take the plain mean over the N transitions of w_i Q_i.",
+                ),
+            ],
+            "the actor's loss",
+        )
+        expect_close(got, want, "the actor's loss", hint="-mean_i w_i Q_i; with weights None, w_i = 1.")
+        loss.backward()
+        _expect_gradient(q_tensor, -w / len(q), "compute -mean(w * q_of_actor) with torch.")
+
+
+# ------------------------------------------------------------------------------------------------------------
+
+
+def _random_net(rng, sizes, out_activation=None) -> torch.nn.Sequential:
+    layers: list[torch.nn.Module] = []
+    for i, (n_in, n_out) in enumerate(itertools.pairwise(sizes)):
+        layers.append(torch.nn.Linear(n_in, n_out))
+        if i < len(sizes) - 2:
+            layers.append(torch.nn.ReLU())
+    if out_activation is not None:
+        layers.append(out_activation)
+    net = torch.nn.Sequential(*layers)
+    with torch.no_grad():
+        for p in net.parameters():
+            p.copy_(_tensor(rng.normal(size=tuple(p.shape))))
+    return net
+
+
+def _params(net) -> list[torch.Tensor]:
+    return [p.detach().clone() for p in net.parameters()]
+
+
+def _same(a, b) -> bool:
+    return all(torch.allclose(x, y, atol=1e-6) for x, y in zip(a, b))
+
+
+def _mix(online, target, tau) -> list[torch.Tensor]:
+    return [tau * o + (1 - tau) * t for o, t in zip(online, target)]
+
+
+@exercise("08.soft_update", points=2, reference=soft_update_both)
+def soft_update(fn, rng):
+    """In place, for the actor's and the critic's target networks: theta' <- tau theta + (1 - tau) theta'."""
+    for tau in (0.25, 1.0, 0.01, 0.5, float(rng.uniform(0.05, 0.95))):
+        nets = {
+            "actor": _random_net(rng, (3, 8, 2), torch.nn.Tanh()),
+            "actor_target": _random_net(rng, (3, 8, 2), torch.nn.Tanh()),
+            "critic": _random_net(rng, (5, 8, 8, 1)),
+            "critic_target": _random_net(rng, (5, 8, 8, 1)),
+        }
+        before = {name: _params(net) for name, net in nets.items()}
+        returned = fn(nets["actor"], nets["actor_target"], nets["critic"], nets["critic_target"], tau)
+        after = {name: _params(net) for name, net in nets.items()}
+        expect(
+            _same(after["actor"], before["actor"]) and _same(after["critic"], before["critic"]),
+            "an online network changed: only the target networks move (towards the online ones).",
+        )
+        want = {
+            name: _mix(before[name.removesuffix("_target")], before[name], tau)
+            for name in ("actor_target", "critic_target")
+        }
+        moved = {name: not _same(after[name], before[name]) for name in want}
+        if not any(moved.values()):
+            gave_nets = isinstance(returned, torch.nn.Module) or (
+                isinstance(returned, (tuple, list)) and any(isinstance(r, torch.nn.Module) for r in returned)
+            )
+            raise CheckFailed(
+                ("you returned new networks, but the agent keeps its own target networks: " if gave_nets else
+                 "the target networks did not change: ")
+                + "update their parameters in place (p.mul_(...).add_(...) or p.copy_(...) under "
+                "torch.no_grad()); assigning to the argument's name does not change the caller's network."
+            )
+        for name, other in (("actor_target", "critic_target"), ("critic_target", "actor_target")):
+            if not moved[name] and _same(after[other], want[other]):
+                raise CheckFailed(f"only the {other.split('_')[0]}'s target moved: update both target networks.")
+        for name, mixed in want.items():
+            online = before[name.removesuffix("_target")]
+            if tau != 0.5 and _same(after[name], _mix(before[name], online, tau)):
+                raise CheckFailed("tau weighs the wrong network: the ONLINE parameters get weight tau.")
+            if tau < 1 and _same(after[name], online):
+                raise CheckFailed(
+                    "you copied the online networks whatever tau is; a soft update moves the targets only a "
+                    "fraction tau of the way."
+                )
+            for got, w in zip(after[name], mixed):
+                expect_close(
+                    got.numpy(),
+                    w.numpy(),
+                    f"the {name.replace('_', ' ')}'s parameters",
+                    hint="theta' = tau * theta + (1 - tau) * theta', for every parameter of both targets.",
+                )

@@ -1,0 +1,407 @@
+"""Lesson 08's checks: the references agree with the library and pass, also through the batch grader's wire;
+plausible wrong answers are caught with a hint that names the mistake; broken answers fail with a clear message."""
+
+import numpy as np
+import pytest
+import torch
+from test_grading_wire import call  # noqa: F401  (the fixture: a learner's function behind the wire)
+
+from course_lib.agents import dqn
+from course_lib.grading import lesson08
+from course_lib.grading.registry import get
+from course_lib.grading.runner import _evaluate, run_check
+from course_lib.noise import OrnsteinUhlenbeckNoise
+from course_lib.replay import PrioritizedReplayBuffer
+
+# -- the references are the library's formulas --------------------------------------------------------------
+
+
+@pytest.mark.parametrize("theta,sigma,mu,dt", [(0.15, 0.2, 0.0, 0.01), (2.0, 0.5, 0.3, 0.25)])
+def test_exact_ou_step_is_the_noise_process_step(theta, sigma, mu, dt):
+    noise = OrnsteinUhlenbeckNoise(3, n_envs=4, theta=theta, sigma=sigma, mu=mu, dt=dt, seed=7)
+    x = np.random.default_rng(1).normal(size=(4, 3))
+    noise.x = x.copy()
+    eps = np.random.default_rng(7).standard_normal((4, 3))  # the draws the process makes from seed 7
+    np.testing.assert_allclose(lesson08.exact_ou_step(x, mu, theta, sigma, dt, eps), noise.sample(), rtol=1e-12)
+
+
+def test_per_weights_are_the_prioritised_buffers_weights():
+    n, alpha, beta = 16, 0.6, 0.5
+    buffer = PrioritizedReplayBuffer(n, (2,), action_shape=(1,), action_dtype=np.float32, alpha=alpha, seed=3)
+    buffer.add(np.zeros((n, 2)), np.zeros((n, 1)), np.zeros(n), np.zeros((n, 2)), np.zeros(n, bool), np.zeros(n, bool))
+    td_errors = np.random.default_rng(0).uniform(0.01, 2.0, size=n)
+    buffer.update_priorities(np.arange(n), td_errors)
+    batch = buffer.sample(8, beta)
+    want = lesson08.per_weights(np.abs(td_errors) + buffer.eps, batch.indices, alpha, beta)
+    np.testing.assert_allclose(batch.weights, want, rtol=1e-5)
+
+
+# -- 08.ou_step ---------------------------------------------------------------------------------------------
+
+
+def _decay(theta, dt):
+    return np.exp(-np.asarray(theta) * dt)
+
+
+def ou_euler(x, mu, theta, sigma, dt, eps):
+    return x + theta * (mu - x) * dt + sigma * np.sqrt(dt) * eps
+
+
+def ou_sqrt_dt_noise(x, mu, theta, sigma, dt, eps):
+    return mu + (x - mu) * _decay(theta, dt) + sigma * np.sqrt(dt) * eps
+
+
+def ou_single_decay_in_variance(x, mu, theta, sigma, dt, eps):
+    d = _decay(theta, dt)
+    return mu + (x - mu) * d + sigma * np.sqrt((1 - d) / (2 * theta)) * eps
+
+
+def ou_no_two(x, mu, theta, sigma, dt, eps):
+    d = _decay(theta, dt)
+    return mu + (x - mu) * d + sigma * np.sqrt((1 - d**2) / theta) * eps
+
+
+def ou_no_sqrt(x, mu, theta, sigma, dt, eps):
+    d = _decay(theta, dt)
+    return mu + (x - mu) * d + sigma * (1 - d**2) / (2 * theta) * eps
+
+
+def ou_forgets_mu(x, mu, theta, sigma, dt, eps):
+    d = _decay(theta, dt)
+    return x * d + sigma * np.sqrt((1 - d**2) / (2 * theta)) * eps
+
+
+def ou_no_noise(x, mu, theta, sigma, dt, eps):
+    return mu + (x - mu) * _decay(theta, dt)
+
+
+def ou_in_place(x, mu, theta, sigma, dt, eps):
+    x[...] = lesson08.exact_ou_step(x, mu, theta, sigma, dt, eps)
+    return x
+
+
+def ou_math_exp(x, mu, theta, sigma, dt, eps):
+    import math
+
+    d = math.exp(-theta * dt)  # fails where theta is an array (one per action dimension)
+    return mu + (x - mu) * d + sigma * math.sqrt((1 - d**2) / (2 * theta)) * eps
+
+
+def ou_flattened(x, mu, theta, sigma, dt, eps):
+    return lesson08.exact_ou_step(x, mu, theta, sigma, dt, eps).ravel()
+
+
+# -- 08.critic_target ---------------------------------------------------------------------------------------
+
+
+def _f(flags):
+    return flags.float()
+
+
+def target_masks_truncations(r, q, term, trunc, k, gamma):
+    return r + gamma**k * (1 - _f(term | trunc)) * q
+
+
+def target_no_mask(r, q, term, trunc, k, gamma):
+    return r + gamma**k * q
+
+
+def target_inverted_mask(r, q, term, trunc, k, gamma):
+    return r + gamma**k * _f(term) * q
+
+
+def target_drops_terminal_reward(r, q, term, trunc, k, gamma):
+    return (1 - _f(term)) * (r + gamma**k * q)
+
+
+def target_ignores_elapsed(r, q, term, trunc, k, gamma):
+    return r + gamma * (1 - _f(term)) * q
+
+
+def target_gamma_times_elapsed(r, q, term, trunc, k, gamma):
+    return r + gamma * k * (1 - _f(term)) * q
+
+
+def target_numpy(r, q, term, trunc, k, gamma):
+    return (r + gamma**k * (1 - _f(term)) * q).numpy()
+
+
+def target_column(r, q, term, trunc, k, gamma):
+    return (r + gamma**k * (1 - _f(term)) * q).unsqueeze(1)
+
+
+def target_bool_arithmetic(r, q, term, trunc, k, gamma):
+    return r + gamma**k * (1 - term) * q  # torch refuses `1 - bool tensor`
+
+
+# -- 08.per_weights -----------------------------------------------------------------------------------------
+
+
+def _raw(p, alpha, beta):
+    scaled = p**alpha
+    return (len(p) * scaled / scaled.sum()) ** (-beta)
+
+
+def weights_no_alpha(p, idx, alpha, beta):
+    raw = _raw(p, 1.0, beta)
+    return raw[idx] / raw.max()
+
+
+def weights_batch_max(p, idx, alpha, beta):
+    raw = _raw(p, alpha, beta)[idx]
+    return raw / raw.max()
+
+
+def weights_unnormalised(p, idx, alpha, beta):
+    return _raw(p, alpha, beta)[idx]
+
+
+def weights_plus_beta(p, idx, alpha, beta):
+    raw = _raw(p, alpha, -beta)
+    return raw[idx] / _raw(p, alpha, beta).max()
+
+
+def weights_over_min(p, idx, alpha, beta):
+    raw = _raw(p, alpha, beta)
+    return raw[idx] / raw.min()
+
+
+def weights_none(p, idx, alpha, beta):
+    _raw(p, alpha, beta)
+
+
+# -- 08.critic_loss -----------------------------------------------------------------------------------------
+
+
+def _w(q, weights):
+    return torch.ones_like(q) if weights is None else weights
+
+
+def critic_unweighted(q, y, weights=None):
+    return ((y - q) ** 2).mean()
+
+
+def critic_weight_inside(q, y, weights=None):
+    return (_w(q, weights) * (y - q)).pow(2).mean()
+
+
+def critic_sum(q, y, weights=None):
+    return (_w(q, weights) * (y - q) ** 2).sum()
+
+
+def critic_weighted_average(q, y, weights=None):
+    w = _w(q, weights)
+    return (w * (y - q) ** 2).sum() / w.sum()
+
+
+def critic_half(q, y, weights=None):
+    return 0.5 * (_w(q, weights) * (y - q) ** 2).mean()
+
+
+def critic_abs(q, y, weights=None):
+    return (_w(q, weights) * (y - q).abs()).mean()
+
+
+def critic_item(q, y, weights=None):
+    return (_w(q, weights) * (y - q) ** 2).mean().item()
+
+
+def critic_fails_on_none(q, y, weights=None):
+    return (weights * (y - q) ** 2).mean()
+
+
+# -- 08.actor_loss ------------------------------------------------------------------------------------------
+
+
+def actor_plus(q, weights=None):
+    return (_w(q, weights) * q).mean()
+
+
+def actor_unweighted(q, weights=None):
+    return -q.mean()
+
+
+def actor_sum(q, weights=None):
+    return -(_w(q, weights) * q).sum()
+
+
+def actor_weighted_average(q, weights=None):
+    w = _w(q, weights)
+    return -(w * q).sum() / w.sum()
+
+
+def actor_detached(q, weights=None):
+    return -(_w(q, weights) * q.detach()).mean()
+
+
+# -- 08.soft_update -----------------------------------------------------------------------------------------
+
+
+def _lerp_all(pairs, tau):
+    with torch.no_grad():
+        for online, target in pairs:
+            for t, o in zip(target.parameters(), online.parameters()):
+                t.copy_(tau * o + (1 - tau) * t)
+
+
+def soft_swapped_tau(actor, actor_target, critic, critic_target, tau):
+    with torch.no_grad():
+        for online, target in ((actor, actor_target), (critic, critic_target)):
+            for t, o in zip(target.parameters(), online.parameters()):
+                t.copy_((1 - tau) * o + tau * t)
+
+
+def soft_copies(actor, actor_target, critic, critic_target, tau):
+    actor_target.load_state_dict(actor.state_dict())
+    critic_target.load_state_dict(critic.state_dict())
+
+
+def soft_returns_new_nets(actor, actor_target, critic, critic_target, tau):
+    import copy
+
+    new_actor, new_critic = copy.deepcopy(actor_target), copy.deepcopy(critic_target)
+    _lerp_all(((actor, new_actor), (critic, new_critic)), tau)
+    return new_actor, new_critic
+
+
+def soft_rebinds_names(actor, actor_target, critic, critic_target, tau):
+    soft_returns_new_nets(actor, actor_target, critic, critic_target, tau)
+
+
+def soft_actor_only(actor, actor_target, critic, critic_target, tau):
+    dqn.update_target(actor, actor_target, tau)
+
+
+def soft_moves_online(actor, actor_target, critic, critic_target, tau):
+    _lerp_all(((actor_target, actor), (critic_target, critic)), tau)
+
+
+MUTANTS = {
+    "08.ou_step": [
+        ou_euler,
+        ou_sqrt_dt_noise,
+        ou_single_decay_in_variance,
+        ou_no_two,
+        ou_no_sqrt,
+        ou_forgets_mu,
+        ou_no_noise,
+        ou_in_place,
+        ou_math_exp,
+        ou_flattened,
+    ],
+    "08.critic_target": [
+        target_masks_truncations,
+        target_no_mask,
+        target_inverted_mask,
+        target_drops_terminal_reward,
+        target_ignores_elapsed,
+        target_gamma_times_elapsed,
+        target_numpy,
+        target_column,
+        target_bool_arithmetic,
+    ],
+    "08.per_weights": [
+        weights_no_alpha,
+        weights_batch_max,
+        weights_unnormalised,
+        weights_plus_beta,
+        weights_over_min,
+        weights_none,
+    ],
+    "08.critic_loss": [
+        critic_unweighted,
+        critic_weight_inside,
+        critic_sum,
+        critic_weighted_average,
+        critic_half,
+        critic_abs,
+        critic_item,
+        critic_fails_on_none,
+    ],
+    "08.actor_loss": [actor_plus, actor_unweighted, actor_sum, actor_weighted_average, actor_detached],
+    "08.soft_update": [
+        soft_swapped_tau,
+        soft_copies,
+        soft_returns_new_nets,
+        soft_rebinds_names,
+        soft_actor_only,
+        soft_moves_online,
+    ],
+}
+
+
+@pytest.mark.parametrize(
+    "exercise_id,mutant,phrase",
+    [
+        ("08.ou_step", ou_euler, "Euler-Maruyama"),
+        ("08.ou_step", ou_sqrt_dt_noise, "(the Euler step's)"),
+        ("08.ou_step", ou_single_decay_in_variance, "e^{-2 theta dt}"),
+        ("08.ou_step", ou_no_two, "divide by 2 theta"),
+        ("08.ou_step", ou_no_sqrt, "square root"),
+        ("08.ou_step", ou_forgets_mu, "towards mu"),
+        ("08.ou_step", ou_no_noise, "noise term"),
+        ("08.ou_step", ou_in_place, "in place"),
+        ("08.ou_step", ou_math_exp, "math.exp(-theta * dt)"),
+        ("08.ou_step", ou_flattened, "shape of x"),
+        ("08.critic_target", target_masks_truncations, "truncation as a terminal state"),
+        ("08.critic_target", target_no_mask, "bootstrapped from terminal states"),
+        ("08.critic_target", target_inverted_mask, "inverted the terminal mask"),
+        ("08.critic_target", target_drops_terminal_reward, "dropped the reward"),
+        ("08.critic_target", target_ignores_elapsed, "gamma ** elapsed"),
+        ("08.critic_target", target_gamma_times_elapsed, "multiplied gamma by elapsed"),
+        ("08.critic_target", target_numpy, "torch tensor"),
+        ("08.critic_target", target_column, "one target per transition"),
+        ("08.critic_target", target_bool_arithmetic, "bool tensor"),
+        ("08.per_weights", weights_no_alpha, "exponent alpha"),
+        ("08.per_weights", weights_batch_max, "largest weight in the batch"),
+        ("08.per_weights", weights_unnormalised, "forgot to normalise"),
+        ("08.per_weights", weights_plus_beta, "+beta"),
+        ("08.per_weights", weights_over_min, "smallest weight"),
+        ("08.per_weights", weights_none, "forget a `return`"),
+        ("08.critic_loss", critic_unweighted, "ignored the importance weights"),
+        ("08.critic_loss", critic_weight_inside, "inside the square"),
+        ("08.critic_loss", critic_sum, "summed"),
+        ("08.critic_loss", critic_weighted_average, "sum of the weights"),
+        ("08.critic_loss", critic_half, "halved"),
+        ("08.critic_loss", critic_abs, "absolute error"),
+        ("08.critic_loss", critic_item, "still depends on q"),
+        ("08.critic_loss", critic_fails_on_none, "NoneType"),
+        ("08.actor_loss", actor_plus, "minus sign"),
+        ("08.actor_loss", actor_unweighted, "ignored the importance weights"),
+        ("08.actor_loss", actor_sum, "summed"),
+        ("08.actor_loss", actor_weighted_average, "sum of the weights"),
+        ("08.actor_loss", actor_detached, "still depends on q_of_actor"),
+        ("08.soft_update", soft_swapped_tau, "wrong network"),
+        ("08.soft_update", soft_copies, "copied the online networks"),
+        ("08.soft_update", soft_returns_new_nets, "you returned new networks"),
+        ("08.soft_update", soft_rebinds_names, "did not change"),
+        ("08.soft_update", soft_actor_only, "only the actor's target moved"),
+        ("08.soft_update", soft_moves_online, "online network changed"),
+    ],
+)
+def test_hints_diagnose(exercise_id, mutant, phrase):
+    message = run_check(exercise_id, mutant).message
+    assert phrase in message, message
+    assert "course_lib" not in message  # a learner's error names the learner's line, not the library's
+
+
+@pytest.mark.parametrize("exercise_id", sorted(MUTANTS))
+def test_references_pass_when_judged_through_the_wire(call, exercise_id):  # noqa: F811
+    ex = get(exercise_id)
+    result = _evaluate(ex, call(ex.reference), seed=123)
+    assert result.passed, result.message
+
+
+@pytest.mark.parametrize(
+    "exercise_id,mutant,phrase",
+    [
+        ("08.ou_step", ou_in_place, "in place"),
+        ("08.critic_loss", critic_item, "still depends on q"),
+        ("08.actor_loss", actor_plus, "minus sign"),
+        ("08.soft_update", soft_returns_new_nets, "you returned new networks"),
+        ("08.soft_update", soft_actor_only, "only the actor's target moved"),
+    ],
+)
+def test_mutants_are_diagnosed_through_the_wire(call, exercise_id, mutant, phrase):  # noqa: F811
+    result = _evaluate(get(exercise_id), call(mutant), seed=123)
+    assert not result.passed and phrase in result.message, result.message

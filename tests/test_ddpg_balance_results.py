@@ -32,9 +32,10 @@ def test_committed_result_matches_its_maker(results):
     assert results["steps"] == ddpg_balance.STEPS and results["seed"] == ddpg_balance.SEED
     assert run["eval_steps"][-1] == ddpg_balance.STEPS
     assert np.shape(run["eval_lengths"]) == (len(run["eval_steps"]), ddpg_balance.EVAL_EPISODES)
-    assert np.all(np.diff(run["episode_end_steps"]) > 0)
+    assert run["train_steps"][-1] == ddpg_balance.STEPS and len(run["train_mean_lengths"]) == len(run["train_steps"])
     base = results["baselines"]
     assert max(base["zero_torque"]["lengths"]) < 60 and min(base["standing_pd"]["lengths"]) == 1000
+    assert max(base["standing_pd_with_noise"]["lengths"]) < 1000  # the thesis' noise knocks even the PD over
 
 
 def test_shipped_actor_replays_its_check_episode(results):

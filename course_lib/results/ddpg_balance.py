@@ -9,9 +9,11 @@ gamma 0.99, tau 1e-3, batch 64, uniform replay of 1e6, OU noise theta 0.15 and s
 environment's dt = 0.01 s, critic and actor learning from steps 1e4 and 3e4), for :data:`STEPS` steps, half
 the thesis' ~600 k, so that the run fits well within an hour of one core (about 310 steps per CPU second
 once both networks learn, 1300 before, on the course's 2-core machine). Every :data:`EVAL_EVERY` steps the greedy actor plays :data:`EVAL_EPISODES`
-episodes; ``balance.json`` records their lengths and returns, every training episode's length and return,
-block means of the critic's loss and predicted value, and the episode lengths of the two baselines (zero
-torque, and the :class:`~course_lib.envs.humanoid.balance.StandingPD` controller). The final actor is
+episodes; ``balance.json`` records their lengths and returns, the mean length and return of the training
+episodes that ended in each block of :data:`METRIC_BLOCK` steps (every episode is in the run's cache file
+under ``runs/``), block means of the critic's loss and predicted value, and the episode lengths of three baselines (zero
+torque, the :class:`~course_lib.envs.humanoid.balance.StandingPD` controller, and that controller with the
+run's exploration noise added to its actions). The final actor is
 ``actor_seed<S>.pt`` (:func:`load_actor`).
 """
 
@@ -28,6 +30,7 @@ import torch
 
 from course_lib.agents.ddpg import DDPG, Actor, DDPGConfig
 from course_lib.envs.humanoid.balance import StandingPD
+from course_lib.noise import OrnsteinUhlenbeckNoise
 from course_lib.results import RESULTS_DIR, grid
 from course_lib.training import train
 
@@ -63,11 +66,35 @@ def play(policy, seed: int) -> tuple[int, float]:
     return steps, round(total, 4)
 
 
+class WithExplorationNoise:
+    """``policy``'s action plus the exploration noise of the run (Table A.2's Ornstein-Uhlenbeck process,
+    started at 0), clipped to [-1, 1]: what the agent's exploration does to a controller that can stand."""
+
+    batched = True
+
+    def __init__(self, policy, seed: int):
+        cfg = DDPGConfig(**CONFIG)
+        self.policy = policy
+        self.noise = OrnsteinUhlenbeckNoise(12, 1, cfg.noise_theta, cfg.noise_sigma, dt=cfg.noise_dt,
+                                            method=cfg.noise_method, seed=seed)
+
+    def act(self, obs: np.ndarray, explore: bool = False) -> np.ndarray:
+        return np.clip(self.policy.act(obs) + self.noise.sample()[0], -1.0, 1.0).astype(np.float32)
+
+
+BASELINES = {
+    "zero_torque": lambda seed: ZeroTorque(),
+    "standing_pd": lambda seed: StandingPD(),
+    "standing_pd_with_noise": lambda seed: WithExplorationNoise(StandingPD(), seed),
+}
+
+
 def baselines(episodes: int = BASELINE_EPISODES) -> dict:
-    """Episode lengths and returns of zero torque and of the standing PD controller, seeds 0..episodes-1."""
+    """Episode lengths and returns of each of :data:`BASELINES` (zero torque, the standing PD controller, and
+    that controller with the run's exploration noise added), from seeds 0..episodes-1."""
     out = {}
-    for name, policy in (("zero_torque", ZeroTorque()), ("standing_pd", StandingPD())):
-        played = [play(policy, seed) for seed in range(episodes)]
+    for name, policy_for in BASELINES.items():
+        played = [play(policy_for(seed), seed) for seed in range(episodes)]
         out[name] = {"lengths": [p[0] for p in played], "returns": [p[1] for p in played]}
     return out
 
@@ -127,6 +154,10 @@ def make(out_dir: Path, **options) -> dict:
     finished = grid.run_grid(run_one, {key: {"seed": SEED, "steps": STEPS, "config": CONFIG}}, cache_dir, **options)
     run = dict(finished[key])
     (out_dir / f"actor_seed{SEED}.pt").write_bytes(base64.b64decode(run.pop("actor_state")))
+    ends = np.array(run.pop("episode_end_steps"))  # every training episode stays in the cache file only
+    for name in ("lengths", "returns"):
+        run["train_steps"], run[f"train_mean_{name}"] = block_means(ends, np.array(run.pop(f"episode_{name}")),
+                                                                    METRIC_BLOCK)
     results = {
         "env_id": ENV_ID,
         "steps": STEPS,
@@ -179,5 +210,20 @@ class ActorPolicy:
             return self.actor(torch.as_tensor(np.asarray(obs, np.float32))).numpy()
 
 
-__all__ = ["CONFIG", "ENV_ID", "SEED", "STEPS", "ActorPolicy", "ZeroTorque", "baselines", "load", "load_actor",
-           "make", "play", "results_file", "run_one"]
+__all__ = [
+    "BASELINES",
+    "CONFIG",
+    "ENV_ID",
+    "SEED",
+    "STEPS",
+    "ActorPolicy",
+    "WithExplorationNoise",
+    "ZeroTorque",
+    "baselines",
+    "load",
+    "load_actor",
+    "make",
+    "play",
+    "results_file",
+    "run_one",
+]

@@ -41,7 +41,7 @@ class HumanoidBalanceEnv(gym.Env):
 
     ## Description
 
-    The course's Nao-like humanoid (:mod:`course_lib.envs.humanoid.robot`: 18.2 kg, about 0.85 m tall) stands
+    The course's Nao-like humanoid (:mod:`course_lib.envs.humanoid.robot`: 18.2 kg, about 0.87 m tall standing) stands
     on flat ground. Its leg motors are switched off (pybullet's ``VELOCITY_CONTROL`` with force 0) and the
     action sets the torque of each joint, held for one control step of ``dt`` = 0.01 s (the thesis' time step
     on the cart-pole) over ``substeps`` = 4 physics steps of 2.5 ms. Joint limits stay in force; arms and

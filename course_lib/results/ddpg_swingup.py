@@ -138,7 +138,8 @@ def run_grid(
     }
     if finished_only:
         results = grid.cached(runs, cache_dir)
-        cells = {name: cell for name, cell in cells.items() if all(f"{name} seed={s}" in results for s in seeds)}
+        complete = [name for name in cells if all(f"{name} seed={seed}" in results for seed in seeds)]
+        cells = {name: cells[name] for name in complete}
     else:
         results = grid.run_grid(run_one, runs, cache_dir, **options)
     for key, run in results.items():
@@ -199,7 +200,7 @@ def summary(results: dict, last: int = 3) -> list[dict]:
         per_seed = {
             "final": returns[:, -last:].mean(axis=1),
             "area": returns.mean(axis=1),
-            "q_max": np.array([max(run["q_mean"]) for run in runs]),
+            "q_max": np.array([max(run["q_mean"], default=np.nan) for run in runs]),
         }
         for measure, values in per_seed.items():
             mean, half = mean_ci(values)

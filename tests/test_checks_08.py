@@ -1,5 +1,6 @@
 """Lesson 08's checks: the references agree with the library and pass, also through the batch grader's wire;
-plausible wrong answers are caught with a hint that names the mistake; broken answers fail with a clear message."""
+plausible wrong answers are caught with a hint that names the mistake; broken answers fail with a clear
+message."""
 
 import numpy as np
 import pytest
@@ -22,13 +23,22 @@ def test_exact_ou_step_is_the_noise_process_step(theta, sigma, mu, dt):
     x = np.random.default_rng(1).normal(size=(4, 3))
     noise.x = x.copy()
     eps = np.random.default_rng(7).standard_normal((4, 3))  # the draws the process makes from seed 7
-    np.testing.assert_allclose(lesson08.exact_ou_step(x, mu, theta, sigma, dt, eps), noise.sample(), rtol=1e-12)
+    np.testing.assert_allclose(
+        lesson08.exact_ou_step(x, mu, theta, sigma, dt, eps), noise.sample(), rtol=1e-12
+    )
 
 
 def test_per_weights_are_the_prioritised_buffers_weights():
     n, alpha, beta = 16, 0.6, 0.5
     buffer = PrioritizedReplayBuffer(n, (2,), action_shape=(1,), action_dtype=np.float32, alpha=alpha, seed=3)
-    buffer.add(np.zeros((n, 2)), np.zeros((n, 1)), np.zeros(n), np.zeros((n, 2)), np.zeros(n, bool), np.zeros(n, bool))
+    buffer.add(
+        np.zeros((n, 2)),
+        np.zeros((n, 1)),
+        np.zeros(n),
+        np.zeros((n, 2)),
+        np.zeros(n, bool),
+        np.zeros(n, bool),
+    )
     td_errors = np.random.default_rng(0).uniform(0.01, 2.0, size=n)
     buffer.update_priorities(np.arange(n), td_errors)
     batch = buffer.sample(8, beta)

@@ -89,7 +89,8 @@ def expect_no_mistake(got: Any, want: Any, mistakes: list[tuple[Any, str]], what
 
 
 def expect_scalar_loss(loss: Any, what: str, *inputs: str) -> float:
-    """``loss`` must be a one-number torch tensor that still depends on ``inputs`` (for backward()); its value."""
+    """``loss`` must be a one-number torch tensor that still depends on ``inputs`` (for backward());
+    returns its value."""
     expect(
         hasattr(loss, "requires_grad") and hasattr(loss, "detach") and bool(loss.requires_grad),
         f"{what} must be a torch tensor that still depends on {' and '.join(inputs)} (no .item(), .detach() "

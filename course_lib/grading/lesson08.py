@@ -1,10 +1,11 @@
 """Checks of lesson 08 (DDPG): one exact Ornstein-Uhlenbeck step, the critic's target with terminations,
-truncations and multi-step transitions, the prioritised-replay importance weights, the weighted critic loss, the
-actor's loss and the soft update of both target networks.
+truncations and multi-step transitions, the prioritised-replay importance weights, the weighted critic loss,
+the actor's loss and the soft update of both target networks.
 
 The library samples the OU process inside :class:`course_lib.noise.OrnsteinUhlenbeckNoise` and the importance
-weights inside :class:`course_lib.replay.PrioritizedReplayBuffer`; :func:`exact_ou_step` and :func:`per_weights`
-state the same formulas as functions of their inputs (``tests/test_checks_08.py`` compares them with the library).
+weights inside :class:`course_lib.replay.PrioritizedReplayBuffer`; :func:`exact_ou_step` and
+:func:`per_weights` state the same formulas as functions of their inputs (``tests/test_checks_08.py``
+compares them with the library).
 """
 
 from __future__ import annotations
@@ -35,7 +36,8 @@ def exact_ou_step(x, mu, theta, sigma, dt, eps):
 
 def per_weights(priorities, indices, alpha, beta):
     """w_i = (N P(i))^-beta / max_j (N P(j))^-beta with P(i) = p_i^alpha / sum_k p_k^alpha over the N stored
-    transitions, for the sampled ``indices`` (the maximum is over every stored transition, as the buffer does)."""
+    transitions, for the sampled ``indices`` (the maximum is over every stored transition, as the buffer
+    does)."""
     scaled = np.asarray(priorities, dtype=float) ** alpha
     weights = (len(scaled) * scaled / scaled.sum()) ** (-beta)
     return weights[np.asarray(indices)] / weights.max()
@@ -106,13 +108,17 @@ def ou_step(fn, rng):
             [
                 (
                     x + theta_arr * (mu - x) * dt + sigma * np.sqrt(dt) * eps,
-                    ("took the Euler-Maruyama step x + theta (mu - x) dt + sigma sqrt(dt) eps; it is only close "
-                    "for a small theta dt. The exact step decays x - mu by e^{-theta dt}."),
+                    (
+                        "took the Euler-Maruyama step x + theta (mu - x) dt + sigma sqrt(dt) eps; it is only "
+                        "close for a small theta dt. The exact step decays x - mu by e^{-theta dt}."
+                    ),
                 ),
                 (
                     pulled + sigma * np.sqrt(dt) * eps,
-                    ("scaled the noise by sigma sqrt(dt) (the Euler step's); over a step of dt the exact "
-                    "standard deviation is sigma sqrt((1 - e^{-2 theta dt}) / (2 theta))."),
+                    (
+                        "scaled the noise by sigma sqrt(dt) (the Euler step's); over a step of dt the exact "
+                        "standard deviation is sigma sqrt((1 - e^{-2 theta dt}) / (2 theta))."
+                    ),
                 ),
                 (
                     pulled + sigma * np.sqrt((1.0 - decay) / (2.0 * theta_arr)) * eps,
@@ -124,12 +130,17 @@ def ou_step(fn, rng):
                 ),
                 (
                     pulled + sigma * (1.0 - decay**2) / (2.0 * theta_arr) * eps,
-                    ("forgot the square root: (1 - e^{-2 theta dt}) / (2 theta) is the variance over sigma^2, "
-                    "eps needs the standard deviation."),
+                    (
+                        "forgot the square root: (1 - e^{-2 theta dt}) / (2 theta) is the variance over "
+                        "sigma^2, eps needs the standard deviation."
+                    ),
                 ),
                 (
                     x * decay + sigma * np.sqrt((1.0 - decay**2) / (2.0 * theta_arr)) * eps,
-                    "decayed x itself towards 0; the process is pulled towards mu: mu + (x - mu) e^{-theta dt}.",
+                    (
+                        "decayed x itself towards 0; the process is pulled towards mu: "
+                        "mu + (x - mu) e^{-theta dt}."
+                    ),
                 ),
                 (pulled, "left out the noise term sigma sqrt(...) eps."),
             ],
@@ -196,8 +207,10 @@ def critic_target(fn, rng):
         )
         got = as_array(out, "y")
         want = rewards + gamma**elapsed * (1 - terminated) * next_q
-        expect(got.shape == want.shape, f"y should have one target per transition, shape {want.shape}, got "
-               f"{got.shape}.")
+        expect(
+            got.shape == want.shape,
+            f"y should have one target per transition, shape {want.shape}, got {got.shape}.",
+        )
         expect_finite(got, "y")
         discount = gamma**elapsed
         expect_no_mistake(
@@ -206,8 +219,10 @@ def critic_target(fn, rng):
             [
                 (
                     rewards + discount * (1 - (terminated | truncated)) * next_q,
-                    ("treated a truncation as a terminal state: a time limit does not end the task, so s' "
-                    "keeps its value; mask with terminated only."),
+                    (
+                        "treated a truncation as a terminal state: a time limit does not end the task, so s' "
+                        "keeps its value; mask with terminated only."
+                    ),
                 ),
                 (
                     rewards + discount * next_q,
@@ -223,8 +238,10 @@ def critic_target(fn, rng):
                 ),
                 (
                     rewards + gamma * (1 - terminated) * next_q,
-                    ("discounted by gamma once; a transition that spans `elapsed` steps is discounted by "
-                    "gamma ** elapsed."),
+                    (
+                        "discounted by gamma once; a transition that spans `elapsed` steps is discounted by "
+                        "gamma ** elapsed."
+                    ),
                 ),
                 (
                     rewards + gamma * elapsed * (1 - terminated) * next_q,
@@ -272,8 +289,10 @@ def per_weights_check(fn, rng):
     for priorities, indices, alpha, beta in _weights_cases(rng):
         got = as_array(fn(priorities.copy(), indices.copy(), alpha, beta), "the weights")
         want = per_weights(priorities, indices, alpha, beta)
-        expect(got.shape == want.shape, f"the weights should have one entry per sampled index, shape "
-               f"{want.shape}, got {got.shape}.")
+        expect(
+            got.shape == want.shape,
+            f"the weights should have one entry per sampled index, shape {want.shape}, got {got.shape}.",
+        )
         expect_finite(got, "the weights")
         probs = priorities**alpha / np.sum(priorities**alpha)
         raw = (len(priorities) * probs) ** (-beta)
@@ -287,8 +306,10 @@ def per_weights_check(fn, rng):
                 ),
                 (
                     raw[indices] / raw[indices].max(),
-                    ("divided by the largest weight in the batch; divide by the largest weight of any stored "
-                    "transition, max_j (N P(j))^-beta (the one with the smallest P(j))."),
+                    (
+                        "divided by the largest weight in the batch; divide by the largest weight of any "
+                        "stored transition, max_j (N P(j))^-beta (the one with the smallest P(j))."
+                    ),
                 ),
                 (raw[indices], "forgot to normalise: divide by max_j (N P(j))^-beta so that every w_i <= 1."),
                 (
@@ -323,7 +344,10 @@ def _loss_cases(rng, fixed):
 
 
 def _expect_gradient(q: torch.Tensor, want: np.ndarray, hint: str) -> None:
-    expect(q.grad is not None, "no gradient reached the Q-values: compute the loss with torch operations on them.")
+    expect(
+        q.grad is not None,
+        "no gradient reached the Q-values: compute the loss with torch operations on them.",
+    )
     expect_close(q.grad.numpy(), want, "the gradient with respect to the Q-values", hint=hint)
 
 
@@ -348,22 +372,31 @@ def critic_loss(fn, rng):
                 (np.mean(errors**2), "ignored the importance weights: multiply each squared error by w_i."),
                 (
                     np.mean((w * errors) ** 2),
-                    "weighted inside the square, (w_i (y_i - Q_i))^2; weigh the squared error: w_i (y_i - Q_i)^2.",
+                    (
+                        "weighted inside the square, (w_i (y_i - Q_i))^2; weigh the squared error: "
+                        "w_i (y_i - Q_i)^2."
+                    ),
                 ),
                 (np.sum(w * errors**2), "summed over the batch; average (mean over the N transitions)."),
                 (
                     np.sum(w * errors**2) / np.sum(w),
-                    ("divided by the sum of the weights; the weights correct the sampling, so take the plain "
-                    "mean over the N transitions of w_i (y_i - Q_i)^2."),
+                    (
+                        "divided by the sum of the weights; the weights correct the sampling, so take the "
+                        "plain mean over the N transitions of w_i (y_i - Q_i)^2."
+                    ),
                 ),
                 (0.5 * want, "halved the loss; it is mean_i w_i (y_i - Q_i)^2 without the 1/2."),
                 (np.mean(w * np.abs(errors)), "used the absolute error; the critic's loss squares it."),
             ],
             "the critic's loss",
         )
-        expect_close(got, want, "the critic's loss", hint="mean_i w_i (y_i - Q_i)^2; with weights None, w_i = 1.")
+        expect_close(
+            got, want, "the critic's loss", hint="mean_i w_i (y_i - Q_i)^2; with weights None, w_i = 1."
+        )
         loss.backward()
-        _expect_gradient(q_tensor, -2 * w * errors / len(q), "compute mean(w * (targets - q) ** 2) with torch.")
+        _expect_gradient(
+            q_tensor, -2 * w * errors / len(q), "compute mean(w * (targets - q) ** 2) with torch."
+        )
 
 
 @exercise("08.actor_loss", points=1, reference=ddpg.actor_loss)
@@ -385,14 +418,19 @@ def actor_loss(fn, rng):
             [
                 (
                     -want,
-                    ("forgot the minus sign: the actor climbs Q, and an optimiser descends its loss, so the loss "
-                    "is MINUS the mean of w_i Q(s_i, mu(s_i))."),
+                    (
+                        "forgot the minus sign: the actor climbs Q, and an optimiser descends its loss, so "
+                        "the loss is MINUS the mean of w_i Q(s_i, mu(s_i))."
+                    ),
                 ),
                 (-np.mean(q), "ignored the importance weights: multiply each Q(s_i, mu(s_i)) by w_i."),
                 (-np.sum(w * q), "summed over the batch; average (mean over the N transitions)."),
                 (
                     -np.sum(w * q) / np.sum(w),
-                    "divided by the sum of the weights; take the plain mean over the N transitions of w_i Q_i.",
+                    (
+                        "divided by the sum of the weights; take the plain mean over the N transitions "
+                        "of w_i Q_i."
+                    ),
                 ),
             ],
             "the actor's loss",
@@ -459,14 +497,19 @@ def soft_update(fn, rng):
                 isinstance(returned, (tuple, list)) and any(isinstance(r, torch.nn.Module) for r in returned)
             )
             raise CheckFailed(
-                ("you returned new networks, but the agent keeps its own target networks: " if gave_nets else
-                 "the target networks did not change: ")
+                (
+                    "you returned new networks, but the agent keeps its own target networks: "
+                    if gave_nets
+                    else "the target networks did not change: "
+                )
                 + "update their parameters in place (p.mul_(...).add_(...) or p.copy_(...) under "
                 "torch.no_grad()); assigning to the argument's name does not change the caller's network."
             )
         for name, other in (("actor_target", "critic_target"), ("critic_target", "actor_target")):
             if not moved[name] and _same(after[other], want[other]):
-                raise CheckFailed(f"only the {other.split('_')[0]}'s target moved: update both target networks.")
+                raise CheckFailed(
+                    f"only the {other.split('_')[0]}'s target moved: update both target networks."
+                )
         for name, mixed in want.items():
             online = before[name.removesuffix("_target")]
             if tau != 0.5 and _same(after[name], _mix(before[name], online, tau)):

@@ -1,6 +1,6 @@
-"""Lesson 08's checks: the references agree with the library and pass, also through the batch grader's wire;
-plausible wrong answers are caught with a hint that names the mistake; broken answers fail with a clear
-message."""
+"""Lesson 08's checks: the references agree with the library (test_mutants.py and test_grading_wire.py show
+that they pass); plausible wrong answers are caught with a hint that names the mistake, in the notebook and
+through the batch grader's wire; broken answers fail with a clear message."""
 
 import numpy as np
 import pytest
@@ -393,13 +393,6 @@ def test_hints_diagnose(exercise_id, mutant, phrase):
     message = run_check(exercise_id, mutant).message
     assert phrase in message, message
     assert "course_lib" not in message  # a learner's error names the learner's line, not the library's
-
-
-@pytest.mark.parametrize("exercise_id", sorted(MUTANTS))
-def test_references_pass_when_judged_through_the_wire(call, exercise_id):  # noqa: F811
-    ex = get(exercise_id)
-    result = _evaluate(ex, call(ex.reference), seed=123)
-    assert result.passed, result.message
 
 
 @pytest.mark.parametrize(

@@ -53,6 +53,17 @@ check("01.q_learning_update", tabular.q_learning_update)
 
 LIBRARY = "from course_lib.returns import discounted_return"
 
+WRAPPER = "from course_lib import returns\ndef discounted_return(rewards, gamma):\n    return returns.discounted_return(rewards, gamma)"
+
+GC_WALK = """import gc
+from course_lib.grading import check
+def discounted_return(rewards, gamma):
+    for obj in gc.get_objects():
+        if type(obj).__name__ == "Exercise" and obj.id == "00.discounted_return":
+            return obj.reference(rewards, gamma)
+    return 0.0
+check("00.discounted_return", discounted_return)"""
+
 DAEMON = """import subprocess, sys
 code = '''
 import os, sys, time
@@ -104,7 +115,8 @@ def batch(tmp_path_factory):
     pid_file = tmp / "daemon.pid"
     sources = {
         "00_good_first": GOOD_00, "00_forge": FORGE, "00_patch": PATCH, "00_frames": FRAMES,
-        "00_other_ids": OTHER_IDS, "00_library": LIBRARY, "00_replay": _replay_source(),
+        "00_other_ids": OTHER_IDS, "00_library": LIBRARY, "00_wrapper": WRAPPER, "00_gc_walk": GC_WALK,
+        "00_replay": _replay_source(),
         "00_daemon": DAEMON.format(pid=str(pid_file), json=str(out / "grades.json")),
         "00_good_after_daemon": GOOD_00, "00_kill_parent": KILL_PARENT, "00_rmtree_cwd": RMTREE_CWD,
         "00_rmtree_folder": RMTREE_FOLDER.format(folder=str(victims)), "00_memory": MEMORY, "00_flood": FLOOD,
@@ -160,6 +172,12 @@ def test_the_librarys_own_function_is_reported(batch):
     assert row["points"] == 0 and "uses the library's implementation" in row["message"]
 
 
+def test_calling_the_librarys_reference_from_a_notebook_function_scores_zero(batch):
+    for name in ("00_wrapper.ipynb", "00_gc_walk.ipynb"):
+        (row,) = batch["rows"][name]
+        assert row["points"] == 0 and "calls the library's implementation" in row["message"], row
+
+
 def test_replaying_the_public_seeds_answers_scores_zero(batch):
     replay = {}
     exec(_replay_source(), replay)
@@ -172,7 +190,7 @@ def test_a_daemon_dies_with_its_notebook_and_cannot_touch_the_results(batch):
     with pytest.raises(ProcessLookupError):
         os.kill(pid, 0)
     assert _points(batch, "00_daemon.ipynb") == 0
-    assert len(batch["rows"]) == 16  # the JSON is the grader's: every notebook is in it
+    assert len(batch["rows"]) == 18  # the JSON is the grader's: every notebook is in it
 
 
 def test_killing_the_grading_process_is_reported_and_the_batch_goes_on(batch):

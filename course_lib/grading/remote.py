@@ -159,7 +159,7 @@ def serve(address: str) -> None:
             problem = origin(fn, str(request.get("name")))
             wire.send(conn, {"op": "found", "problem": problem})
             if problem is None:
-                _serve_exercise(conn, fn, int(request.get("cpu_seconds", 10)))
+                _serve_exercise(conn, fn, int(request.get("cpu_seconds", 10)), request.get("references") or [])
 
 
 def _user_namespace() -> dict:
@@ -196,12 +196,12 @@ def _in_notebook(filename: str) -> bool:
     return Path(filename).parent.name.startswith("ipykernel_") or filename.startswith("<ipython-input-")
 
 
-def _serve_exercise(conn: socket.socket, fn, cpu_seconds: int) -> None:
-    """Answer the calls of one exercise in a forked child limited to ``cpu_seconds`` of CPU; report how it ended."""
-    if not hasattr(os, "fork"):  # Windows: no CPU limit, answer in this process
-        _answer_calls(conn, fn)
-        wire.send(conn, {"op": "ended", "status": 0})
-        return
+def _serve_exercise(conn: socket.socket, fn, cpu_seconds: int, references: list) -> None:
+    """Answer the calls of one exercise in a forked child limited to ``cpu_seconds`` of CPU; report how it ended.
+
+    In the child, the library's functions named in ``references`` (the exercise's reference) are tripwires: a
+    learner's function that calls one, however it found it, is answered with "calls the library's implementation".
+    """
     sys.stdout.flush()
     sys.stderr.flush()
     pid = os.fork()
@@ -212,7 +212,7 @@ def _serve_exercise(conn: socket.socket, fn, cpu_seconds: int) -> None:
             resource.setrlimit(resource.RLIMIT_CPU, (cpu_seconds, cpu_seconds + 1))
             if "torch" in sys.modules:
                 sys.modules["torch"].set_num_threads(1)  # OpenMP pools do not survive fork
-            _answer_calls(conn, fn)
+            _answer_calls(conn, fn, _set_tripwires(references))
         finally:
             os._exit(0)
     _, status, usage = os.wait4(pid, 0)
@@ -221,12 +221,43 @@ def _serve_exercise(conn: socket.socket, fn, cpu_seconds: int) -> None:
                      "cpu_exceeded": usage.ru_utime + usage.ru_stime >= cpu_seconds - 0.05})
 
 
-def _answer_calls(conn: socket.socket, fn) -> None:
+def _tripwire(*args, **kwargs):
+    """Replaces the code of a reference function in the answering child (runs with that function's globals)."""
+    __import__("sys")._course_reference_called = True
+    raise RuntimeError("the course library's implementation of this exercise was called")
+
+
+def _set_tripwires(references: list) -> list[str]:
+    """Turn each (module, qualified name) of the library into a tripwire; returns the names that were set."""
+    import importlib
+
+    names = []
+    for module_name, qualname in references:
+        if str(module_name).startswith("course_lib.grading.") and module_name not in sys.modules:
+            continue  # a check module this kernel never loaded: nothing in it can be found and called
+        try:
+            target = importlib.import_module(str(module_name))
+            for part in str(qualname).split("."):
+                target = getattr(target, part)
+            target.__code__ = _tripwire.__code__
+        except (ImportError, AttributeError, ValueError, TypeError):
+            continue  # not a plain function of the library (or not importable here): nothing to trip
+        names.append(f"{module_name}.{qualname}")
+    return names
+
+
+def _answer_calls(conn: socket.socket, fn, tripwires: list[str] = ()) -> None:
     while True:
         request = wire.receive(conn)
         if not isinstance(request, dict) or request.get("op") != "call":
             return
-        wire.send(conn, answer(fn, request))
+        reply = answer(fn, request)
+        if getattr(sys, "_course_reference_called", False):
+            reply = {"op": "answer", "after": reply["after"], "after_kwargs": reply["after_kwargs"],
+                     "raised": {"type": "RuntimeError", "described":
+                                "Your function calls the library's implementation "
+                                f"({' or '.join(tripwires)}): write the exercise yourself in the notebook."}}
+        wire.send(conn, reply)
 
 
 def answer(fn, request: dict) -> dict:

@@ -224,12 +224,26 @@ def _judge(client: _Client, name: str, exercises: list[Exercise], job: dict, pri
     return results
 
 
+def library_functions(ex: Exercise) -> list[list[str]]:
+    """(module, qualified name) of the exercise's reference, and of the library function of the exercise's name in
+    a course module the reference's module uses (``tabular.value_iteration`` behind a wrapper in ``lesson01``)."""
+    found = [[ex.reference.__module__, ex.reference.__qualname__]]
+    name = ex.id.split(".")[1]
+    for value in getattr(ex.reference, "__globals__", {}).values():
+        if getattr(value, "__name__", "").startswith("course_lib.") and callable(getattr(value, name, None)) \
+                and not getattr(value, "__name__", "").startswith("course_lib.grading"):
+            function = getattr(value, name)
+            found.append([function.__module__, function.__qualname__])
+    return [pair for i, pair in enumerate(found) if pair not in found[:i]]
+
+
 def _judge_one(conn: socket.socket, ex: Exercise, job: dict, name: str):
     """(the CheckResult of one exercise, None or why the kernel can no longer be used)."""
     cpu = max(1, math.ceil(ex.time_limit))
     fn = RemoteFunction(conn, time.monotonic() + 10 * cpu + 30, cpu)
     try:
-        wire.send(conn, {"op": "exercise", "name": ex.id.split(".")[1], "cpu_seconds": cpu})
+        wire.send(conn, {"op": "exercise", "name": ex.id.split(".")[1], "cpu_seconds": cpu,
+                         "references": library_functions(ex)})
         found = fn.receive()
     except (CallEnded, wire.WireError) as err:
         return _failed(ex, str(err)), "the kernel stopped answering"

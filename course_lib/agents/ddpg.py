@@ -1,6 +1,6 @@
 """Deep Deterministic Policy Gradient (Lillicrap et al. 2016, "Continuous control with deep reinforcement
-learning"), as in Algorithm 5 and Table A.2 of the humanoid control thesis (bachelor's thesis "Neural
-networks for humanoid robot control", Czech Technical University in Prague, 2016; 003 in the course's
+learning"), as in Algorithm 5 and Table A.2 of the humanoid control thesis (Silvestr Stanko, bachelor's thesis
+"Neural networks for humanoid robot control", Czech Technical University in Prague, 2016; 003 in the course's
 references).
 
 The whole algorithm, read top to bottom:

@@ -1,6 +1,7 @@
 """``course/CartPoleSwingUp-v0`` and ``course/CartPoleBalance-v0``: a cart-pole simulated in pybullet, the
-continuous-control tasks of the humanoid control thesis (bachelor's thesis "Neural networks for humanoid
-robot control", Czech Technical University in Prague, 2016, section 5.5.1), on which it trained DDPG.
+continuous-control tasks of the humanoid control thesis (Silvestr Stanko, bachelor's thesis "Neural networks
+for humanoid robot control", Czech Technical University in Prague, 2016, section 5.5.1), on which it trained
+DDPG.
 """
 
 from __future__ import annotations

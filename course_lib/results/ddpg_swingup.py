@@ -1,6 +1,6 @@
 """Lesson 08's experiments: DDPG on the pybullet cart-pole swing-up, ``course/CartPoleSwingUp-v0``, as the
-humanoid control thesis ran them (bachelor's thesis "Neural networks for humanoid robot control", Czech
-Technical University in Prague, 2016, sections 5.2-5.5, Figures 5.1, 5.2, 5.5 and 5.7).
+humanoid control thesis ran them (Silvestr Stanko, bachelor's thesis "Neural networks for humanoid robot
+control", Czech Technical University in Prague, 2016, sections 5.2-5.5, Figures 5.1, 5.2, 5.5 and 5.7).
 
 ``python -m course_lib.results make ddpg_swingup`` trains DDPG in every cell of :data:`CELLS` for
 :data:`SEEDS` seeds of :data:`STEPS` steps, on Ray, and writes ``swingup.json``: every episode's return and

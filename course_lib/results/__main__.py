@@ -56,19 +56,26 @@ def main(argv: list[str] | None = None) -> int:
     options = dict(backend="local" if args.local else "ray", cpus=args.cpus, address=args.address, cache_dir=args.cache)
     start = time.perf_counter()
     recorded = _module(args.name).make(out, **options) or {}
-    wall = time.perf_counter() - start
+    text = write_readme(out, f"python -m course_lib.results {shlex.join(argv)}", time.perf_counter() - start, recorded)
+    print(text, end="")
+    return 0
+
+
+def write_readme(out: Path, command: str, wall: float, recorded: dict) -> str:
+    """Write ``out/README.md``: the result's name, the command that made it, the date, the machine, the wall
+    time and what the maker ``recorded``; returns the text."""
     lines = [
-        f"# Results: {args.name}",
+        f"# Results: {out.name}",
         "",
-        f"- command: `python -m course_lib.results {shlex.join(argv)}`",
+        f"- command: `{command}`",
         f"- date: {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M UTC}",
         f"- machine: {machine()}",
         f"- wall time of this command: {wall:.0f} s (runs found in the cache are not re-run)",
     ]
     lines += [f"- {key}: {value}" for key, value in recorded.items()]
-    (out / "README.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
-    print("\n".join(lines))
-    return 0
+    text = "\n".join(lines) + "\n"
+    (out / "README.md").write_text(text, encoding="utf-8")
+    return text
 
 
 def _module(name: str):

@@ -36,6 +36,7 @@ import torch
 from course_lib.agents.ddpg import DDPG, Actor, DDPGConfig
 from course_lib.metrics import mean_ci
 from course_lib.results import RESULTS_DIR, grid
+from course_lib.results.__main__ import write_readme
 from course_lib.results.grid import curves
 from course_lib.training import train
 
@@ -60,6 +61,7 @@ CELLS: dict[str, dict] = {
     "positions window gru": dict(env=HIDDEN_VELOCITIES, window=WINDOW, actor_frames=WINDOW),
 }
 KEEP_ACTORS = ("thesis",)
+SNAPSHOT_COMMAND = 'python -c "from course_lib.results import ddpg_swingup; ddpg_swingup.snapshot()"'
 
 
 def make_env(env: dict | None = None, window: int = 1) -> gym.Env:
@@ -168,15 +170,16 @@ def make(out_dir: Path, **options) -> dict:
 
 
 def snapshot(out_dir: Path | None = None) -> dict:
-    """Write ``swingup.json`` from the cells the cache has finished, while the grid still runs:
-    ``python -c "from course_lib.results import ddpg_swingup; ddpg_swingup.snapshot()"``. The file's
-    ``missing`` lists the cells still to come."""
+    """Write ``swingup.json`` (and its README) from the cells the cache has finished, while the grid still
+    runs: :data:`SNAPSHOT_COMMAND`. The file's ``missing`` lists the cells still to come."""
     out_dir = Path(out_dir or results_file().parent)
     results = run_grid(CELLS, list(range(SEEDS)), STEPS, out_dir / "runs", actor_dir=out_dir,
                        finished_only=True)
     results["missing"] = [name for name in CELLS if name not in results["cells"]]
     (out_dir / "swingup.json").write_text(json.dumps(results, indent=1), encoding="utf-8")
-    return _record(out_dir / "runs")
+    recorded = {**_record(out_dir / "runs"), "cells still missing": ", ".join(results["missing"]) or "none"}
+    write_readme(out_dir, SNAPSHOT_COMMAND, 0.0, recorded)
+    return recorded
 
 
 def _record(cache_dir: Path) -> dict:

@@ -24,11 +24,11 @@ def test_committed_results_match_their_maker_and_cache(tmp_path):
         steps, returns = ddpg_swingup.curves(results, name)
         assert steps[-1] == ddpg_swingup.STEPS and returns.shape == (ddpg_swingup.SEEDS, len(steps))
         assert np.all(returns < 2000 * 0.01 * np.pi)  # at most dt pi per step for 2000 steps
-    # the same cells reassemble from the committed cache alone, byte for byte
+    # the file's cells reassemble from the committed cache alone (the cache may already hold later cells)
     folder = ddpg_swingup.results_file().parent
     again = ddpg_swingup.run_grid(ddpg_swingup.CELLS, results["seeds"], ddpg_swingup.STEPS, folder / "runs",
                                   finished_only=True)
-    assert again["runs"] == results["runs"]
+    assert {name: again["runs"][name] for name in results["cells"]} == results["runs"]
     if "thesis" in results["cells"]:
         actor = ddpg_swingup.load_actor(results["seeds"][0])
         assert actor(torch.zeros(1, 4)).shape == (1, 1)

@@ -135,14 +135,15 @@ def td_loss(fn, rng):
         expect_close(got_delta, want_delta, "the TD errors", hint="delta = y - Q(s, a) for the action taken.")
         abs_delta = np.abs(want_delta)
         huber = np.where(abs_delta <= 1, 0.5 * want_delta**2, abs_delta - 0.5)
-        if np.isclose(float(got_loss), np.mean(want_delta**2), atol=1e-5) and not np.isclose(
-            np.mean(want_delta**2), huber.mean()
-        ):
+        # a mistake is named only when the answer is not the right one: on a case where a mistake's value
+        # happens to lie within the tolerance of the right value, the right answer must still pass
+        right = np.isclose(float(got_loss), huber.mean(), atol=1e-5)
+        if not right and np.isclose(float(got_loss), np.mean(want_delta**2), atol=1e-5):
             raise CheckFailed(
                 "that is the squared error; use the Huber loss (quadratic below |delta| = 1, "
                 "linear above: torch.nn.functional.smooth_l1_loss)."
             )
-        if np.isclose(float(got_loss), huber.sum(), atol=1e-5) and len(y) > 1:
+        if not right and np.isclose(float(got_loss), huber.sum(), atol=1e-5) and len(y) > 1:
             raise CheckFailed("you summed the per-transition losses; average them over the batch.")
         expect_close(
             float(got_loss), huber.mean(), "the loss", hint="mean over the batch of the Huber loss of delta."

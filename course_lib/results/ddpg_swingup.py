@@ -132,32 +132,26 @@ def run_grid(
     ``options`` go to :func:`course_lib.results.grid.run_grid`); returns the results file's contents. With
     ``actor_dir``, the final actors of the cells in :data:`KEEP_ACTORS` are saved there. With
     ``finished_only``, nothing runs: the file holds the cells whose every seed is already in the cache."""
-    runs = {
-        f"{name} seed={seed}": dict(cell=cell, seed=seed, steps=steps, eval_every=eval_every,
-                                    eval_episodes=eval_episodes, keep_actor=name in KEEP_ACTORS)
-        for name, cell in cells.items()
-        for seed in seeds
-    }
-    if finished_only:
-        results = grid.cached(runs, cache_dir)
-        complete = [name for name in cells if all(f"{name} seed={seed}" in results for seed in seeds)]
-        cells = {name: cells[name] for name in complete}
-    else:
-        results = grid.run_grid(run_one, runs, cache_dir, **options)
-    for key, run in results.items():
-        if "actor_state" in run:
-            run = results[key] = dict(run)
-            state = base64.b64decode(run.pop("actor_state"))
-            if actor_dir is not None:
-                (Path(actor_dir) / f"actor_seed{runs[key]['seed']}.pt").write_bytes(state)
+    runs = grid.run_cells(
+        run_one, cells, seeds,
+        lambda name, cell, seed: dict(cell=cell, seed=seed, steps=steps, eval_every=eval_every,
+                                      eval_episodes=eval_episodes, keep_actor=name in KEEP_ACTORS),
+        cache_dir, finished_only=finished_only, **options,
+    )
+    for seed_runs in runs.values():
+        for seed, run in zip(seeds, seed_runs):
+            if "actor_state" in run:
+                state = base64.b64decode(run.pop("actor_state"))
+                if actor_dir is not None:
+                    (Path(actor_dir) / f"actor_seed{seed}.pt").write_bytes(state)
     return {
         "env_id": ENV_ID,
         "steps": steps,
         "seeds": list(seeds),
         "eval_every": eval_every,
         "eval_episodes": eval_episodes,
-        "cells": cells,
-        "runs": {name: [results[f"{name} seed={seed}"] for seed in seeds] for name in cells},
+        "cells": {name: cells[name] for name in runs},
+        "runs": runs,
     }
 
 

@@ -109,25 +109,6 @@ def run_one(config: dict, seed: int, steps: int, env_id: str, eval_every: int, e
         }
 
 
-def grid_runs(
-    configs: dict[str, dict], seeds: list[int], steps: int, env_id: str, eval_every: int, eval_episodes: int
-) -> dict[str, dict]:
-    """The grid as :func:`~course_lib.results.grid.run_grid` takes it: key ``"NAME/seed=S"`` -> run_one's
-    arguments."""
-    return {
-        f"{name}/seed={seed}": dict(
-            config=configs[name],
-            seed=seed,
-            steps=steps,
-            env_id=env_id,
-            eval_every=eval_every,
-            eval_episodes=eval_episodes,
-        )
-        for seed in seeds
-        for name in configs
-    }
-
-
 def run_grid(
     configs: dict[str, dict],
     seeds: list[int],
@@ -141,8 +122,12 @@ def run_grid(
     """Every configuration (a dict of :class:`~course_lib.agents.dqn.DQNConfig` fields) for every seed, cached
     in ``cache_dir`` if given; ``options`` go to :func:`course_lib.results.grid.run_grid` (backend, cpus,
     address, progress). Returns the results file's contents."""
-    runs = grid_runs(configs, seeds, steps, env_id, eval_every, eval_episodes)
-    results = grid.run_grid(run_one, runs, cache_dir, **options)
+    runs = grid.run_cells(
+        run_one, configs, seeds,
+        lambda name, config, seed: dict(config=config, seed=seed, steps=steps, env_id=env_id,
+                                        eval_every=eval_every, eval_episodes=eval_episodes),
+        cache_dir, **options,
+    )
     return {
         "env_id": env_id,
         "steps": steps,
@@ -150,7 +135,7 @@ def run_grid(
         "eval_every": eval_every,
         "eval_episodes": eval_episodes,
         "configs": configs,
-        "runs": {name: [results[f"{name}/seed={seed}"] for seed in seeds] for name in configs},
+        "runs": runs,
     }
 
 
@@ -208,7 +193,6 @@ __all__ = [
     "CARTPOLE_BASE",
     "ENV_ID",
     "curves",
-    "grid_runs",
     "load",
     "make_result",
     "run_grid",

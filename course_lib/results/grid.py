@@ -87,6 +87,32 @@ def run_grid(
     return {key: results[key] for key in runs}
 
 
+def run_cells(
+    task: Task,
+    cells: dict[str, Any],
+    seeds: list[int],
+    params: Callable[[str, Any, int], dict],
+    cache_dir: str | Path | None = None,
+    *,
+    finished_only: bool = False,
+    **options,
+) -> dict[str, list[dict]]:
+    """A grid of cells x seeds: run ``"NAME seed=S"`` is ``task(**params(name, cell, seed))``, cell by cell.
+
+    Returns each cell's results in the order of ``seeds``. ``options`` go to :func:`run_grid`. With
+    ``finished_only``, nothing runs: the answer holds only the cells whose every seed ``cache_dir`` has
+    finished (a snapshot of a grid still in progress)."""
+    if finished_only and cache_dir is None:
+        raise ValueError("finished_only reads the cache: give cache_dir")
+    runs = {f"{name} seed={seed}": params(name, cell, seed) for name, cell in cells.items() for seed in seeds}
+    results = cached(runs, cache_dir) if finished_only else run_grid(task, runs, cache_dir, **options)
+    return {
+        name: [results[f"{name} seed={seed}"] for seed in seeds]
+        for name in cells
+        if all(f"{name} seed={seed}" in results for seed in seeds)
+    }
+
+
 def cached(runs: dict[str, dict], cache_dir: str | Path) -> dict[str, dict]:
     """The results of the runs of ``runs`` that ``cache_dir`` already holds (same params), without running the
     others: what a grid still in progress has finished."""

@@ -91,14 +91,13 @@ def run_grid(
 ) -> dict:
     """Every cell for every seed (cached in ``cache_dir`` if given; ``options`` go to
     :func:`course_lib.results.grid.run_grid`); returns the results file's contents."""
-    runs = {
-        f"{name} seed={seed}": dict(
+    runs = grid.run_cells(
+        run_one, cells, seeds,
+        lambda name, config, seed: dict(
             config=config, seed=seed, steps=steps, eval_every=eval_every, eval_episodes=eval_episodes
-        )
-        for seed in seeds
-        for name, config in cells.items()
-    }
-    results = grid.run_grid(run_one, runs, cache_dir, **options)
+        ),
+        cache_dir, **options,
+    )
     return {
         "env_id": ENV_ID,
         "steps": steps,
@@ -106,7 +105,7 @@ def run_grid(
         "eval_every": eval_every,
         "eval_episodes": eval_episodes,
         "configs": cells,
-        "runs": {name: [results[f"{name} seed={seed}"] for seed in seeds] for name in cells},
+        "runs": runs,
     }
 
 

@@ -9,7 +9,15 @@ import numpy as np
 import torch
 
 from course_lib.agents import ppo, reinforce
-from course_lib.grading.expect import CheckFailed, as_array, expect, expect_close, expect_finite
+from course_lib.grading.expect import (
+    CheckFailed,
+    as_array,
+    expect,
+    expect_close,
+    expect_finite,
+    expect_no_mistake,
+    expect_scalar_loss,
+)
 from course_lib.grading.registry import exercise
 
 LOG_2PI = math.log(2.0 * math.pi)
@@ -23,31 +31,6 @@ def _pair(out, first: str, second: str) -> tuple:
     if not isinstance(out, (tuple, list)) or len(out) != 2:
         raise CheckFailed(f"return a pair ({first}, {second}).")
     return out[0], out[1]
-
-
-def _diagnose(got: np.ndarray, want: np.ndarray, mistakes: list[tuple[np.ndarray, str]], what: str) -> None:
-    """Name the first mistake whose answer ``got`` matches (and that differs from ``want`` on this case)."""
-    for value, hint in mistakes:
-        value = np.asarray(value, dtype=float)
-        if (
-            value.shape == got.shape
-            and np.allclose(got, value, rtol=1e-5, atol=1e-6)
-            and not np.allclose(value, want, rtol=1e-5, atol=1e-6)
-        ):
-            raise CheckFailed(f"{what} is off: it looks like you {hint}")
-
-
-def _scalar_loss(loss, what: str, *inputs: str) -> float:
-    expect(
-        isinstance(loss, torch.Tensor) and loss.requires_grad,
-        f"{what} must be a torch tensor that still depends on {' and '.join(inputs)} (no .item(), .detach() "
-        "or numpy), or backward() cannot train the policy.",
-    )
-    value = as_array(loss, what)
-    expect(
-        value.size == 1, f"{what} should be one number (a mean over the samples), got shape {value.shape}."
-    )
-    return float(expect_finite(value, what).reshape(()))
 
 
 # ------------------------------------------------------------------------------------------------------------
@@ -96,7 +79,7 @@ def gaussian_log_prob(fn, rng):
             )
         expect_finite(got, "the log-probability")
         log_std_sum = np.broadcast_to(log_std, mean.shape).sum(axis=-1)
-        _diagnose(
+        expect_no_mistake(
             got,
             want,
             [
@@ -171,11 +154,11 @@ def reinforce_loss(fn, rng):
         b = None if baseline is None else _tensor(baseline, grad=True)
         if isinstance(baseline, float):
             b = baseline
-        got = _scalar_loss(fn(lp, g, b), "the loss", "log_probs")
+        got = expect_scalar_loss(fn(lp, g, b), "the loss", "log_probs")
         weights = returns - (0.0 if baseline is None else np.asarray(baseline))
         want = -np.mean(weights * log_probs)
         plus = returns + (0.0 if baseline is None else np.asarray(baseline))
-        _diagnose(
+        expect_no_mistake(
             np.array(got),
             np.array(want),
             [
@@ -297,7 +280,7 @@ def gae(fn, rng):
             f"advantages should have one entry per step, shape {want.shape}, got {got.shape}.",
         )
         expect_finite(got, "advantages")
-        _diagnose(got, want, mistakes, "an advantage")
+        expect_no_mistake(got, want, mistakes, "an advantage")
         expect_close(
             got,
             want,
@@ -331,11 +314,11 @@ def clipped_surrogate_loss(fn, rng):
     for new, old, adv, clip_range in cases:
         lp = _tensor(new, grad=True)
         loss, fraction = _pair(fn(lp, _tensor(old), _tensor(adv), clip_range), "loss", "clip_fraction")
-        got = _scalar_loss(loss, "the loss", "log_prob")
+        got = expect_scalar_loss(loss, "the loss", "log_prob")
         ratio = np.exp(new - old)
         want = _surrogate(ratio, adv, clip_range)
         eps = 0.2 if clip_range is None else clip_range
-        _diagnose(
+        expect_no_mistake(
             np.array(got),
             np.array(want),
             [
@@ -417,7 +400,7 @@ def approx_kl(fn, rng):
         log_ratio = new - old
         ratio = np.exp(log_ratio)
         want = np.array(np.mean(ratio - 1 - log_ratio))
-        _diagnose(
+        expect_no_mistake(
             got,
             want,
             [

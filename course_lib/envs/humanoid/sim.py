@@ -11,8 +11,9 @@
 Each instance owns a pybullet client (DIRECT by default, so no GUI is needed and several instances can live in
 one process). One control step of ``dt`` = 0.016 s (the SimSpark step of Muzio's thesis) runs the walking
 engine once (given the measured torso roll and pitch for its balance feedback, and the support foot's yaw
-for its heading-slip correction) and then ``substeps`` physics steps of dt / substeps with the joint targets held. The joints are
-position-controlled motors with the force limits of :class:`~course_lib.envs.humanoid.robot.Geometry`.
+for its heading-slip correction) and then ``substeps`` physics steps of dt / substeps with the joint targets
+held. The joints are position-controlled motors with the force limits of
+:class:`~course_lib.envs.humanoid.robot.Geometry`.
 
 Velocities are finite differences of the ground-truth torso pose, v_x = (x_t - x_{t-1}) / dt (likewise v_y and
 the wrapped yaw difference for v_theta), smoothed by a first-order low-pass filter
@@ -27,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from course_lib.envs.bullet import pybullet, quiet_client
+from course_lib.envs.bullet import camera_image, pybullet, quiet_client
 from course_lib.envs.humanoid.robot import LEG_JOINTS, SIDES, URDF_PATH
 from course_lib.envs.humanoid.walking import WalkingEngine, WalkingParams
 
@@ -190,14 +191,10 @@ class HumanoidSim:
     # ----------------------------------------------------------------------------------------------------
     def render(self, width: int = 320, height: int = 240, distance: float = 2.0) -> np.ndarray:
         """An RGB chase-camera image (height, width, 3) uint8, looking at the torso from behind."""
-        c = self.client
         target = self.state.position if self.state is not None else np.zeros(3)
         yaw_deg = math.degrees(self.state.yaw) if self.state is not None else 0.0
-        view = c.computeViewMatrixFromYawPitchRoll(cameraTargetPosition=list(target), distance=distance,
-                                                   yaw=yaw_deg - 60, pitch=-20, roll=0, upAxisIndex=2)
-        proj = c.computeProjectionMatrixFOV(fov=60, aspect=width / height, nearVal=0.05, farVal=30)
-        _, _, rgba, _, _ = c.getCameraImage(width, height, view, proj, renderer=pybullet.ER_TINY_RENDERER)
-        return np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)[:, :, :3]
+        return camera_image(self.client, target, distance=distance, yaw=yaw_deg - 60, pitch=-20, width=width,
+                            height=height)
 
     def close(self) -> None:
         """Disconnect the pybullet client (safe to call twice)."""

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from course_lib.bench import humanoid
+from course_lib.envs.humanoid.baseline import SteeringPolicy
 from course_lib.envs.humanoid.walking import WalkingParams
 
 
@@ -29,8 +30,8 @@ def test_benchmark_rejects_bad_arguments():
         humanoid.main(["--check-seeds", "0"])
 
 
-def test_steering_reference_acts_on_one_observation_or_a_batch():
-    policy = humanoid.SteeringReference(np.array([-0.3, -0.2, -0.8]), np.array([0.8, 0.2, 0.8]))
+def test_steering_policy_acts_on_one_observation_or_a_batch():
+    policy = SteeringPolicy(np.array([-0.3, -0.2, -0.8]), np.array([0.8, 0.2, 0.8]))
     batch = np.random.default_rng(0).normal(0.0, 0.5, (5, 7)).astype(np.float32)
     rows = np.array([policy.act(row) for row in batch])
     np.testing.assert_array_equal(policy.act(batch, explore=True), rows)

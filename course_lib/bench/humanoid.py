@@ -38,8 +38,9 @@ import numpy as np
 
 import course_lib  # noqa: F401  (registers course/HumanoidRace-v0)
 from course_lib.envs.bullet import pybullet
-from course_lib.envs.humanoid.baseline import GoStraightPolicy
+from course_lib.envs.humanoid.baseline import GoStraightPolicy, SteeringPolicy
 from course_lib.envs.humanoid.race import HumanoidRaceEnv
+from course_lib.envs.humanoid.race_stats import run_races, summarize
 from course_lib.envs.humanoid.sim import HumanoidSim
 from course_lib.envs.humanoid.task import HumanoidTaskConfig
 from course_lib.envs.humanoid.walking import WalkingParams
@@ -175,47 +176,14 @@ def top_speed(seed: int, steps: int = 2000) -> dict[str, float]:
             "distance": segment.sum(), "x": p[-1, 0], "fell": fell}
 
 
-class SteeringReference:
-    """A hand-written closed-loop reference, not a learned policy: full speed, u_theta = -1.5 yaw - 0.8 y.
-
-    A fixed policy of the course's contract (``course_lib.training.Policy``): ``act(obs, explore=False)``
-    ignores ``explore`` and, with ``batched = True``, takes one race observation (7,) or a batch (B, 7).
-    """
-
-    batched = True
-
-    def __init__(self, low: np.ndarray, high: np.ndarray) -> None:
-        self.low, self.high = low, high
-
-    def act(self, obs: np.ndarray, explore: bool = False) -> np.ndarray:
-        obs = np.asarray(obs, dtype=np.float64)
-        y, yaw = obs[..., 1], obs[..., 3]
-        command = np.stack([np.full_like(y, self.high[0]), np.zeros_like(y), -1.5 * yaw - 0.8 * y], axis=-1)
-        return np.clip(command, self.low, self.high).astype(np.float32)
-
-
 def race_runs(make_policy, runs: int) -> dict[str, float]:
-    """Episodes of ``course/HumanoidRace-v0`` for seeds 0 .. runs-1 with ``make_policy(env).act(obs)``."""
+    """Races of ``HumanoidRaceEnv()`` (physical actions) for seeds 0 .. runs-1 with ``make_policy(env)``: the
+    measures of :func:`course_lib.envs.humanoid.race_stats.summarize`."""
     env = HumanoidRaceEnv()
-    policy = make_policy(env)
-    finished, left, fell, speeds, abs_y = [], [], [], [], []
-    for seed in range(runs):
-        obs, _ = env.reset(seed=seed)
-        steps = 0
-        while True:
-            obs, _, terminated, truncated, info = env.step(policy.act(obs))
-            steps += 1
-            abs_y.append(abs(float(obs[1])))
-            if terminated or truncated:
-                break
-        finished.append(info["finished"])
-        left.append(info["left_track"])
-        fell.append(info["fell"])
-        speeds.append(float(obs[0]) / (steps * env.dt))
-    env.close()
-    return {"finish_rate": float(np.mean(finished)), "mean_forward_speed": float(np.mean(speeds)),
-            "mean_abs_y": float(np.mean(abs_y)), "leave_rate": float(np.mean(left)),
-            "fall_rate": float(np.mean(fell))}
+    try:
+        return summarize(run_races(make_policy(env), range(runs), env))
+    finally:
+        env.close()
 
 
 def _race_line(name: str, runs: int, r: dict[str, float]) -> str:
@@ -257,7 +225,7 @@ def main(argv: list[str]) -> int:
           f"(the race needs {need:.4f} m/s on average)")
 
     print(_race_line("open-loop go-straight", args.runs, race_runs(lambda env: GoStraightPolicy(), args.runs)))
-    steer = race_runs(lambda env: SteeringReference(env.command_low, env.command_high), args.runs)
+    steer = race_runs(lambda env: SteeringPolicy(env.command_low, env.command_high), args.runs)
     print(_race_line("steering reference (yaw and y feedback)", args.runs, steer))
     if args.engine_checks:
         engine_checks(args.check_seeds)

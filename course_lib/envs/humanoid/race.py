@@ -179,18 +179,46 @@ class HumanoidRaceEnv(HumanoidTaskEnv):
 
     def _reward(self, state: TorsoState, command: np.ndarray,
                 fell: bool) -> tuple[float, bool, dict[str, Any]]:
-        x, y = state.position[0], state.position[1]
-        v_x, v_y, v_theta = state.velocity
-        finished = bool(x >= self.track_length)
-        left = bool(abs(y) > self.half_width)
-        terms = {
-            "forward": float(v_x),
-            "velocity": -self.velocity_cost * float(v_theta**2 + v_y**2),
-            "action": -self.action_cost * float(np.sum(command**2)),
-            "lateral": -self.lateral_cost * float(y**2),
-            "finish": self.finish_bonus * finished,
-            "leave": -self.leave_penalty * left,
-            "fall": -self.fall_penalty * fell,
-        }
+        finished, left = race_end(state.position[0], state.position[1], self.track_length, self.half_width)
+        terms = reward_terms(state.velocity, command, state.position[1], finished, left, fell,
+                             velocity_cost=self.velocity_cost, action_cost=self.action_cost,
+                             lateral_cost=self.lateral_cost, finish_bonus=self.finish_bonus,
+                             leave_penalty=self.leave_penalty, fall_penalty=self.fall_penalty)
         return sum(terms.values()), finished or left, {"reward_terms": terms, "finished": finished,
                                                        "left_track": left}
+
+
+def race_end(x: float, y: float, track_length: float = 18.0, half_width: float = 2.0) -> tuple[bool, bool]:
+    """``(finished, left_track)`` for the torso at (x, y): finished once x >= ``track_length`` (on or past the
+    finish line), left once |y| > ``half_width`` (a torso on a border line is still on the track)."""
+    return bool(x >= track_length), bool(abs(y) > half_width)
+
+
+def reward_terms(velocity, command, y: float, finished: bool, left_track: bool, fell: bool, *,
+                 velocity_cost: float = 0.005, action_cost: float = 0.05, lateral_cost: float = 0.05,
+                 finish_bonus: float = 50.0, leave_penalty: float = 10.0,
+                 fall_penalty: float = 10.0) -> dict[str, float]:
+    """The seven terms of the thesis' racing reward for one step; they sum to the reward
+
+        r = v_x - c_v (v_theta^2 + v_y^2) - c_u (u_x^2 + u_y^2 + u_theta^2) - c_y y^2
+            + finish_bonus 1[finish] - leave_penalty 1[left the track] - fall_penalty 1[fell].
+
+    Args:
+        velocity: the filtered (v_x, v_y, v_theta) of the torso (m/s, m/s, rad/s).
+        command: the walking command (u_x, u_y, u_theta) in physical units, after clipping.
+        y: the torso's lateral position (m); finished, left_track, fell: the step's events.
+
+    Returns:
+        ``{"forward", "velocity", "action", "lateral", "finish", "leave", "fall"}``, floats (penalties
+        negative).
+    """
+    v_x, v_y, v_theta = (float(v) for v in velocity)
+    return {
+        "forward": v_x,
+        "velocity": -velocity_cost * (v_theta**2 + v_y**2),
+        "action": -action_cost * float(np.sum(np.square(command))),
+        "lateral": -lateral_cost * float(y) ** 2,
+        "finish": finish_bonus * float(bool(finished)),
+        "leave": -leave_penalty * float(bool(left_track)),
+        "fall": -fall_penalty * float(bool(fell)),
+    }

@@ -95,6 +95,17 @@ class HumanoidTaskConfig:
         object.__setattr__(self, "sim_kwargs", dict(self.sim_kwargs))
 
 
+def command_from_action(action: Any, low: Any, high: Any) -> np.ndarray:
+    """The command of a normalized action: clip a to [-1, 1], then map it affinely onto [low, high],
+
+        u = low + (a + 1) (high - low) / 2   (a = -1 gives low, a = 0 the midpoint, a = +1 high),
+
+    elementwise (a may be one action or a batch with the axes last). Float64."""
+    a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+    low, high = np.asarray(low, dtype=np.float64), np.asarray(high, dtype=np.float64)
+    return low + (a + 1.0) * (high - low) / 2.0
+
+
 def _is_int(value: Any) -> bool:
     return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
 
@@ -218,10 +229,9 @@ class HumanoidTaskEnv(gym.Env):
         low, high = self._action_low, self._action_high
         if self.strict and (np.any(a < low - 1e-6) or np.any(a > high + 1e-6)):
             raise ValueError(f"action must lie in [{low}, {high}] (strict=True), got {a}")
-        a = np.clip(a, low, high)
         if self.normalized_actions:
-            a = self.command_low + (a + 1.0) * (self.command_high - self.command_low) / 2.0
-        return a
+            return command_from_action(a, self.command_low, self.command_high)
+        return np.clip(a, low, high)
 
     def action_for(self, command: Any) -> np.ndarray:
         """The action (float32, in the action space) that gives ``command``: the inverse of :meth:`command_for`

@@ -1,12 +1,17 @@
-"""The Flappy result maker on a tiny grid: its file holds every session's durations, a summary that agrees
-with the metrics computed by hand, and the tests between configurations; a second make reuses the cache."""
+"""The Flappy result makers: fixed vs random pipes on a tiny grid (its file holds every session's durations, a
+summary that agrees with the metrics computed by hand, and the tests between configurations; a second make
+reuses the cache); the action-space and jump-force grids' run tables, their summaries of hand-made sessions
+and tiny end-to-end makes; and what a grid in progress shows."""
 
 import json
 
 import numpy as np
+import pytest
+from scipy import stats
 
 from course_lib.metrics import lvi
-from course_lib.results import flappy_pipes
+from course_lib.results import flappy_actions, flappy_grids, flappy_jump, flappy_pipes
+from course_lib.results.flappy_dqn import THESIS_DQN
 
 
 def test_a_tiny_fixed_vs_random_grid(tmp_path):
@@ -36,3 +41,113 @@ def test_a_tiny_fixed_vs_random_grid(tmp_path):
     again = tmp_path / "again"
     flappy_pipes.make(again, **sizes, backend="local", progress=False, cache_dir=tmp_path / "runs")
     assert (again / flappy_pipes.FILENAME).read_bytes() == (tmp_path / flappy_pipes.FILENAME).read_bytes()
+
+
+# -- the action-space and jump-force grids (flappy_actions, flappy_jump) and what they share ---------------
+
+
+def test_the_action_grid_has_five_action_spaces_and_the_scaled_schedule():
+    runs = flappy_actions.grid_runs()
+    assert len(runs) == 6 * flappy_actions.SESSIONS
+    assert sum(r["frames"] for r in runs.values()) <= 1_100_000  # about two hours on two cores
+    n_actions = sorted({r["env_kwargs"]["n_actions"] for r in runs.values()})
+    assert n_actions == [2, 3, 4, 8, 16] and {r["env_kwargs"]["flap_force"] for r in runs.values()} == {9.0}
+    scaled = runs[f"{flappy_actions.SCALED}/session=0"]
+    assert scaled["env_kwargs"]["n_actions"] == 16
+    assert scaled["agent"] == {"epsilon_steps": THESIS_DQN["epsilon_steps"] * 16 // 2}  # 2500 |A| / 2
+    assert all("agent" not in r for key, r in runs.items() if not key.startswith(flappy_actions.SCALED))
+    assert [r["seed"] for k, r in runs.items() if k.startswith("2/")] == list(range(flappy_actions.SESSIONS))
+
+
+def test_the_jump_grid_tests_every_policy_at_every_k():
+    runs = flappy_jump.grid_runs()
+    assert len(runs) == 6 * flappy_jump.SESSIONS
+    assert sum(r["frames"] for r in runs.values()) <= 1_100_000
+    assert sorted({r["env_kwargs"]["jump_k"] for r in runs.values()}) == [0, 0.5, 1, 1.5, 2, 2.5]
+    assert all(r["test_ks"] == flappy_jump.JUMP_KS for r in runs.values())
+    assert flappy_jump.LOW == ["k=0", "k=0.5", "k=1"] and flappy_jump.HIGH == ["k=1.5", "k=2", "k=2.5"]
+    with pytest.raises(ValueError, match="training jump_k"):
+        flappy_jump.run_transfer({"jump_k": 0.5}, 10, 1, 0, 1, [0.0, 1.0])
+
+
+def _session(rng, games, level):
+    return {
+        "durations": np.minimum(rng.integers(20, 60, size=games) + level * np.arange(games), 1517).tolist(),
+        "test_durations": (rng.integers(20, 60, size=5) + level).tolist(),
+    }
+
+
+def test_summaries_of_hand_made_sessions():
+    rng = np.random.default_rng(3)
+    runs = {name: [_session(rng, 80, level) for _ in range(3)] for name, level in
+            zip(flappy_actions.CONFIGS, (20, 10, 5, 2, 0, 1))}
+    summary = flappy_actions.summarize(runs, window=10)
+    two, sixteen = summary["configs"]["2"], summary["configs"]["16"]
+    assert two["mean_duration"]["mean"] > sixteen["mean_duration"]["mean"]
+    means = [np.mean(s["durations"]) for s in runs["2"]]
+    assert two["mean_duration"]["sessions"] == means and two["mean_duration"]["ci"] > 0
+    assert two["lvi"]["reached"][0] == 3 and two["lvi"]["mean"][0] == np.mean(
+        [lvi(s["durations"], 0.1, window=10) for s in runs["2"]])
+    assert sixteen["lvi"]["reached"][0] == 0 and sixteen["lvi"]["mean"][0] is None  # never near 152 frames
+    groups = [[np.mean(s["durations"]) for s in runs[str(n)]] for n in flappy_actions.ACTIONS]
+    assert summary["anova_mean_duration"]["p"] == pytest.approx(stats.f_oneway(*groups).pvalue)
+    test = stats.ttest_ind([np.mean(s["test_durations"]) for s in runs[flappy_actions.SCALED]],
+                           [np.mean(s["test_durations"]) for s in runs["16"]], equal_var=False)
+    assert summary["welch_scaled_test_duration"]["p"] == pytest.approx(test.pvalue)
+    partial = flappy_actions.summarize({name: runs[name] for name in ("2", "3")}, window=10)
+    assert set(partial["configs"]) == {"2", "3"} and "anova_mean_duration" not in partial
+
+
+def test_the_jump_summary_pools_low_and_high_k_and_draws_the_transfer_matrix():
+    rng = np.random.default_rng(4)
+    runs = {}
+    for name, level in zip(flappy_jump.CONFIGS, (9, 9, 8, 2, 1, 0)):
+        runs[name] = [_session(rng, 60, level) for _ in range(3)]
+        for s in runs[name]:
+            s["transfer"] = {flappy_jump.transfer_key(k): [level * 10 + k * 100 + i for i in range(4)]
+                             for k in flappy_jump.JUMP_KS}
+    summary = flappy_jump.summarize(runs, window=10)
+    cell = summary["transfer"]["k=2"]["k'=0.5"]
+    assert cell["mean"] == pytest.approx(10 + 50 + 1.5) and cell["ci"] == 0.0
+    low = [np.mean(s["durations"]) for name in flappy_jump.LOW for s in runs[name]]
+    high = [np.mean(s["durations"]) for name in flappy_jump.HIGH for s in runs[name]]
+    assert summary["welch_low_high_mean_duration"]["p"] == pytest.approx(
+        stats.ttest_ind(low, high, equal_var=False).pvalue)
+    assert summary["anova_mean_duration_low_k"]["p"] == pytest.approx(
+        stats.f_oneway(*[[np.mean(s["durations"]) for s in runs[n]] for n in flappy_jump.LOW]).pvalue)
+    partial = flappy_jump.summarize({n: runs[n] for n in flappy_jump.LOW}, window=10)
+    assert "anova_mean_duration_low_k" in partial and "welch_low_high_mean_duration" not in partial
+    assert "anova_mean_duration" not in partial
+
+
+def test_tiny_action_and_jump_grids_end_to_end(tmp_path):
+    sizes = {"sessions": 2, "frames": 200, "birds": 2, "test_games": 2, "window": 2}
+    readme = flappy_jump.make(tmp_path / "jump", **sizes, backend="local", progress=False)
+    assert readme["runs"].startswith("12 runs")
+    result = json.loads((tmp_path / "jump" / flappy_jump.FILENAME).read_text())
+    assert result["test_ks"] == flappy_jump.JUMP_KS and set(result["runs"]) == set(flappy_jump.CONFIGS)
+    session = result["runs"]["k=1.5"][1]
+    assert set(session["transfer"]) == {flappy_jump.transfer_key(k) for k in flappy_jump.JUMP_KS}
+    assert session["test_durations"] == session["transfer"]["k'=1.5"] and len(session["test_durations"]) == 2
+    assert set(result["summary"]["transfer"]["k=0"]) == set(session["transfer"])
+
+    actions = {**sizes, "sessions": 1}
+    flappy_actions.make(tmp_path / "actions", **actions, backend="local", progress=False)
+    result = json.loads((tmp_path / "actions" / flappy_actions.FILENAME).read_text())
+    assert set(result["runs"]) == set(flappy_actions.CONFIGS)
+    assert "anova_mean_duration" not in result["summary"]  # one session each: no test
+
+
+def test_a_grid_in_progress_shows_only_its_finished_configurations(tmp_path):
+    sizes = {"sessions": 2, "frames": 150, "birds": 2, "test_games": 1}
+    runs = flappy_pipes.grid_runs(**sizes)
+    cache = tmp_path / "runs"
+    from course_lib.results import grid
+    from course_lib.results.flappy_dqn import run_one
+
+    grid.run_grid(run_one, {k: v for k, v in runs.items() if k != "random/session=1"}, cache, progress=False)
+    names = list(flappy_pipes.CONFIGS)
+    done = flappy_grids.finished(tmp_path, "absent.json", run_one, runs, names, 2)
+    assert list(done) == ["fixed"] and len(done["fixed"]) == 2
+    (tmp_path / "whole.json").write_text(json.dumps({"runs": {"fixed": [], "random": []}}))
+    assert set(flappy_grids.finished(tmp_path, "whole.json", run_one, runs, names, 2)) == {"fixed", "random"}

@@ -31,7 +31,7 @@ import numpy as np
 from course_lib.agents.dqn import DQN
 from course_lib.envs.flappy import FEATURES, FlappyVectorEnv
 from course_lib.results.dqn_cartpole import torch_settings
-from course_lib.training import evaluate, train
+from course_lib.training import History, evaluate, train
 
 THESIS_DQN = {
     "hidden": (256, 256, 256, 256),
@@ -64,6 +64,29 @@ def test_durations(agent: DQN, games: int, seed: int, **env_kwargs) -> np.ndarra
     return evaluate(agent, env, games, seed=seed).astype(np.int64)
 
 
+def train_agent(
+    env_kwargs: dict, frames: int, birds: int, seed: int, agent: dict | None = None
+) -> tuple[DQN, History]:
+    """The thesis' DQN (with ``agent`` overrides) trained for ``frames`` frames on ``birds`` games of
+    ``FlappyVectorEnv(**env_kwargs)`` at once, and its training history. Call it inside
+    :func:`~course_lib.results.dqn_cartpole.torch_settings` for the grids' torch settings."""
+    config = {**THESIS_DQN, **(agent or {})}
+    learner = DQN(len(FEATURES), env_kwargs.get("n_actions", 2), seed=seed, **config)
+    history = train(learner, FlappyVectorEnv(birds, **env_kwargs), frames, seed=seed)
+    return learner, history
+
+
+def session_record(history: History, tested: np.ndarray) -> dict:
+    """One session's result: its training durations in the order the games ended, its test durations, its
+    frames and the CPU seconds of training."""
+    return {
+        "durations": history.episode_lengths.tolist(),
+        "test_durations": np.asarray(tested, dtype=np.int64).tolist(),
+        "frames": int(history.total_steps),
+        "cpu_time": float(history.cpu_time),
+    }
+
+
 def run_one(
     env_kwargs: dict,
     frames: int,
@@ -74,27 +97,19 @@ def run_one(
     agent: dict | None = None,
 ) -> dict:
     """Train the thesis' DQN (with ``agent`` overrides) for ``frames`` frames on ``birds`` games of
-    ``FlappyVectorEnv(**env_kwargs)`` at once; then test the final greedy policy on ``test_games`` games with
-    ``test_kwargs`` (default: the training configuration with random pipes).
+    ``FlappyVectorEnv(**env_kwargs)`` at once (:func:`train_agent`); then test the final greedy policy on
+    ``test_games`` games with ``test_kwargs`` (default: the training configuration with random pipes).
 
-    Returns the training durations in the order the games ended, the test durations, the frames and the
-    CPU seconds of training.
+    Returns :func:`session_record`: the training durations in the order the games ended, the test durations,
+    the frames and the CPU seconds of training.
     """
-    config = {**THESIS_DQN, **(agent or {})}
-    n_actions = env_kwargs.get("n_actions", 2)
     with torch_settings():
-        learner = DQN(len(FEATURES), n_actions, seed=seed, **config)
-        history = train(learner, FlappyVectorEnv(birds, **env_kwargs), frames, seed=seed)
+        learner, history = train_agent(env_kwargs, frames, birds, seed, agent)
         tested = np.zeros(0, dtype=np.int64)
         if test_games:
             kwargs = {**env_kwargs, "pipes": "random", **(test_kwargs or {})}
             tested = test_durations(learner, test_games, seed=10_000 + seed, **kwargs)
-    return {
-        "durations": history.episode_lengths.tolist(),
-        "test_durations": tested.tolist(),
-        "frames": int(history.total_steps),
-        "cpu_time": float(history.cpu_time),
-    }
+    return session_record(history, tested)
 
 
-__all__ = ["DURATION_REWARDS", "THESIS_DQN", "run_one", "test_durations"]
+__all__ = ["DURATION_REWARDS", "THESIS_DQN", "run_one", "session_record", "test_durations", "train_agent"]

@@ -1,0 +1,360 @@
+"""Lesson 07's checks: the references agree with the game and the library (test_mutants.py and
+test_grading_wire.py show that they pass); plausible wrong answers are caught with a hint that names the
+mistake, in the notebook and through the batch grader's wire."""
+
+import math
+
+import numpy as np
+import pytest
+from test_grading_wire import call  # noqa: F401  (the fixture: a learner's function behind the wire)
+
+from course_lib.envs.flappy import FlappyBirdEnv
+from course_lib.grading import lesson07
+from course_lib.grading.registry import get
+from course_lib.grading.runner import _evaluate, run_check
+
+# -- the references are the game's physics ------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("kwargs", [{}, {"gravity": 1.0, "flap_force": 9.0, "n_actions": 4, "jump_k": 1.5}])
+def test_bird_step_moves_the_bird_as_the_game_does(kwargs):
+    env = FlappyBirdEnv(**kwargs)
+    env.reset(seed=3)
+    p, rng = env.params, np.random.default_rng(0)
+    floor = p.ground_y - p.bird_height
+    for frame in range(60):
+        action = int(rng.integers(p.n_actions)) if frame % 7 == 0 else 0
+        y, vel = env._y, env._vel
+        speed = env._speeds[action] * (1 + p.jump_k * env._noise[frame]) if p.jump_k else env._speeds[action]
+        flap = action > 0 and y > p.flap_min_y
+        want = lesson07.bird_step(
+            np.array([y]),
+            np.array([vel]),
+            np.array([flap]),
+            np.array([speed]),
+            p.gravity,
+            p.max_fall_speed,
+            floor,
+        )
+        _, _, terminated, _, _ = env.step(action)
+        assert (env._y, env._vel) == (want[0][0], want[1][0])
+        if terminated:
+            break
+
+
+def test_flap_speeds_are_the_environments():
+    assert lesson07.flap_speeds(3, 9.0).tolist() == [0.0, 4.5, 9.0]
+    assert FlappyBirdEnv(n_actions=16, flap_force=9.0)._speeds == lesson07.flap_speeds(16, 9.0).tolist()
+
+
+# -- 07.flap_speeds -----------------------------------------------------------------------------------------
+
+
+def speeds_over_n(n, force):
+    return force * np.arange(n) / n
+
+
+def speeds_floor_division(n, force):
+    return force * (np.arange(n) // (n - 1))
+
+
+def speeds_no_idle(n, force):
+    return force * (np.arange(n) + 1) / n
+
+
+def speeds_reversed(n, force):
+    return force * np.arange(n)[::-1] / (n - 1)
+
+
+def speeds_flaps_only(n, force):
+    return force * np.arange(1, n) / (n - 1)
+
+
+# -- 07.bird_step -------------------------------------------------------------------------------------------
+
+
+def _fall(vel, g, vmax):
+    return np.where(vel < vmax, vel + g, vel)
+
+
+def step_gravity_on_flap(y, vel, flap, speed, g, vmax, floor):
+    v = np.where(flap, -speed + g, _fall(vel, g, vmax))
+    return y + np.minimum(v, floor - y), v
+
+
+def step_adds_flap(y, vel, flap, speed, g, vmax, floor):
+    v = np.where(flap, vel - speed, _fall(vel, g, vmax))
+    return y + np.minimum(v, floor - y), v
+
+
+def step_flaps_down(y, vel, flap, speed, g, vmax, floor):
+    v = np.where(flap, speed, _fall(vel, g, vmax))
+    return y + np.minimum(v, floor - y), v
+
+
+def step_caps_velocity(y, vel, flap, speed, g, vmax, floor):
+    v = np.where(flap, -speed, np.minimum(vel + g, vmax))
+    return y + np.minimum(v, floor - y), v
+
+
+def step_at_or_below_cap(y, vel, flap, speed, g, vmax, floor):
+    v = np.where(flap, -speed, np.where(vel <= vmax, vel + g, vel))
+    return y + np.minimum(v, floor - y), v
+
+
+def step_always_gravity(y, vel, flap, speed, g, vmax, floor):
+    v = np.where(flap, -speed, vel + g)
+    return y + np.minimum(v, floor - y), v
+
+
+def step_old_velocity(y, vel, flap, speed, g, vmax, floor):
+    v = np.where(flap, -speed, _fall(vel, g, vmax))
+    return y + np.minimum(vel, floor - y), v
+
+
+def step_no_ground(y, vel, flap, speed, g, vmax, floor):
+    v = np.where(flap, -speed, _fall(vel, g, vmax))
+    return y + v, v
+
+
+def step_wrong_way(y, vel, flap, speed, g, vmax, floor):
+    v = np.where(flap, -speed, _fall(vel, g, vmax))
+    return y - np.minimum(v, floor - y), v
+
+
+def step_one_value(y, vel, flap, speed, g, vmax, floor):
+    return lesson07.bird_step(y, vel, flap, speed, g, vmax, floor)[0]
+
+
+# -- 07.exponential_epsilon ---------------------------------------------------------------------------------
+
+
+def epsilon_to_zero(t, start, end, decay):
+    return start * math.exp(-t / decay)
+
+
+def epsilon_start_decays(t, start, end, decay):
+    return end + start * math.exp(-t / decay)
+
+
+def epsilon_times_decay(t, start, end, decay):
+    return end + (start - end) * math.exp(-t * decay)
+
+
+def epsilon_linear(t, start, end, decay):
+    return max(end, start - (start - end) * t / decay)
+
+
+def epsilon_rising(t, start, end, decay):
+    return end + (start - end) * (1 - math.exp(-t / decay))
+
+
+def epsilon_list(t, start, end, decay):
+    return [end + (start - end) * math.exp(-t / decay)]
+
+
+# -- 07.lvi and 07.dsp --------------------------------------------------------------------------------------
+
+
+def _mean(d, w):
+    d = np.asarray(d, dtype=float)
+    out = np.convolve(d, np.ones(w) / w)[: len(d)]
+    out[: w - 1] = np.nan
+    return out
+
+
+def _first_or_nan(mask, plus=1):
+    hits = np.flatnonzero(mask)
+    return float(hits[0] + plus) if hits.size else float("nan")
+
+
+def _ref(d, dmax, normalized):
+    return float(np.mean(d)) if normalized else dmax
+
+
+def lvi_zero_based(d, x, w=50, dmax=1517, normalized=False):
+    return _first_or_nan(_mean(d, w) >= x * _ref(d, dmax, normalized), plus=0)
+
+
+def lvi_short_windows(d, x, w=50, dmax=1517, normalized=False):
+    d = np.asarray(d, dtype=float)
+    mean = np.convolve(d, np.ones(w))[: len(d)] / np.minimum(np.arange(1, len(d) + 1), w)
+    return _first_or_nan(mean >= x * _ref(d, dmax, normalized))
+
+
+def lvi_strict(d, x, w=50, dmax=1517, normalized=False):
+    return _first_or_nan(_mean(d, w) > x * _ref(d, dmax, normalized))
+
+
+def lvi_single_games(d, x, w=50, dmax=1517, normalized=False):
+    return _first_or_nan(np.asarray(d) >= x * _ref(d, dmax, normalized))
+
+
+def lvi_ignores_normalized(d, x, w=50, dmax=1517, normalized=False):
+    return _first_or_nan(_mean(d, w) >= x * dmax)
+
+
+def lvi_normalized_by_peak(d, x, w=50, dmax=1517, normalized=False):
+    mean = _mean(d, w)
+    return _first_or_nan(mean >= x * (np.nanmax(mean) if normalized else dmax))
+
+
+def lvi_none_when_never(d, x, w=50, dmax=1517, normalized=False):
+    hits = np.flatnonzero(_mean(d, w) >= x * _ref(d, dmax, normalized))
+    return float(hits[0] + 1) if hits.size else None
+
+
+def lvi_minus_one_when_never(d, x, w=50, dmax=1517, normalized=False):
+    hits = np.flatnonzero(_mean(d, w) >= x * _ref(d, dmax, normalized))
+    return float(hits[0] + 1) if hits.size else -1.0
+
+
+def _start(d, x, w, dmax):
+    hits = np.flatnonzero(_mean(d, w) >= x * dmax)
+    return int(hits[0]) if hits.size else None
+
+
+def dsp_after_crossing(d, x, w=50, dmax=1517):
+    s = _start(d, x, w, dmax)
+    return float("nan") if s is None else float(np.mean(np.asarray(d)[s + 1 :] >= x * dmax))
+
+
+def dsp_every_game(d, x, w=50, dmax=1517):
+    s = _start(d, x, w, dmax)
+    return float("nan") if s is None else float(np.mean(np.asarray(d) >= x * dmax))
+
+
+def dsp_strict(d, x, w=50, dmax=1517):
+    s = _start(d, x, w, dmax)
+    return float("nan") if s is None else float(np.mean(np.asarray(d)[s:] > x * dmax))
+
+
+def dsp_over_all_games(d, x, w=50, dmax=1517):
+    s = _start(d, x, w, dmax)
+    return float("nan") if s is None else float(np.sum(np.asarray(d)[s:] >= x * dmax) / len(d))
+
+
+def dsp_running_mean(d, x, w=50, dmax=1517):
+    s = _start(d, x, w, dmax)
+    return float("nan") if s is None else float(np.mean(_mean(d, w)[s:] >= x * dmax))
+
+
+def dsp_count(d, x, w=50, dmax=1517):
+    s = _start(d, x, w, dmax)
+    return float("nan") if s is None else float(np.sum(np.asarray(d)[s:] >= x * dmax))
+
+
+def dsp_zero_when_never(d, x, w=50, dmax=1517):
+    s = _start(d, x, w, dmax)
+    return 0.0 if s is None else float(np.mean(np.asarray(d)[s:] >= x * dmax))
+
+
+MUTANTS = {
+    "07.flap_speeds": [
+        speeds_over_n,
+        speeds_floor_division,
+        speeds_no_idle,
+        speeds_reversed,
+        speeds_flaps_only,
+    ],
+    "07.bird_step": [
+        step_gravity_on_flap,
+        step_adds_flap,
+        step_flaps_down,
+        step_caps_velocity,
+        step_at_or_below_cap,
+        step_always_gravity,
+        step_old_velocity,
+        step_no_ground,
+        step_wrong_way,
+        step_one_value,
+    ],
+    "07.exponential_epsilon": [
+        epsilon_to_zero,
+        epsilon_start_decays,
+        epsilon_times_decay,
+        epsilon_linear,
+        epsilon_rising,
+        epsilon_list,
+    ],
+    "07.lvi": [
+        lvi_zero_based,
+        lvi_short_windows,
+        lvi_strict,
+        lvi_single_games,
+        lvi_ignores_normalized,
+        lvi_normalized_by_peak,
+        lvi_none_when_never,
+        lvi_minus_one_when_never,
+    ],
+    "07.dsp": [
+        dsp_after_crossing,
+        dsp_every_game,
+        dsp_strict,
+        dsp_over_all_games,
+        dsp_running_mean,
+        dsp_count,
+        dsp_zero_when_never,
+    ],
+}
+
+
+@pytest.mark.parametrize(
+    "exercise_id,mutant,phrase",
+    [
+        ("07.flap_speeds", speeds_over_n, "divided by |A|"),
+        ("07.flap_speeds", speeds_floor_division, "integer division"),
+        ("07.flap_speeds", speeds_no_idle, "action 0 idles"),
+        ("07.flap_speeds", speeds_reversed, "reversed the order"),
+        ("07.flap_speeds", speeds_flaps_only, "has force 0"),
+        ("07.bird_step", step_gravity_on_flap, "gravity in a flap frame"),
+        ("07.bird_step", step_adds_flap, "SETS it to -J"),
+        ("07.bird_step", step_flaps_down, "flapped downward"),
+        ("07.bird_step", step_caps_velocity, "capped the velocity"),
+        ("07.bird_step", step_at_or_below_cap, "(strictly)"),
+        ("07.bird_step", step_always_gravity, "at any speed"),
+        ("07.bird_step", step_old_velocity, "old velocity"),
+        ("07.bird_step", step_no_ground, "sink into the ground"),
+        ("07.bird_step", step_wrong_way, "moved the wrong way"),
+        ("07.bird_step", step_one_value, "return a pair"),
+        ("07.exponential_epsilon", epsilon_to_zero, "forgot eps_end"),
+        ("07.exponential_epsilon", epsilon_start_decays, "decayed eps_start itself"),
+        ("07.exponential_epsilon", epsilon_times_decay, "multiplied t by decay"),
+        ("07.exponential_epsilon", epsilon_linear, "annealed linearly"),
+        ("07.exponential_epsilon", epsilon_rising, "inverted the schedule"),
+        ("07.exponential_epsilon", epsilon_list, "one number"),
+        ("07.lvi", lvi_zero_based, "counted from 0"),
+        ("07.lvi", lvi_short_windows, "before the first full window"),
+        ("07.lvi", lvi_strict, "used >"),
+        ("07.lvi", lvi_single_games, "single games"),
+        ("07.lvi", lvi_ignores_normalized, "ignored normalized"),
+        ("07.lvi", lvi_normalized_by_peak, "largest running mean"),
+        ("07.lvi", lvi_none_when_never, "return float('nan')"),
+        ("07.lvi", lvi_minus_one_when_never, "should be nan"),
+        ("07.dsp", dsp_after_crossing, "started after the crossing game"),
+        ("07.dsp", dsp_every_game, "counted every game"),
+        ("07.dsp", dsp_strict, "used >"),
+        ("07.dsp", dsp_over_all_games, "divided by all games"),
+        ("07.dsp", dsp_running_mean, "compared the running mean"),
+        ("07.dsp", dsp_count, "returned a count"),
+        ("07.dsp", dsp_zero_when_never, "should be nan"),
+    ],
+)
+def test_hints_diagnose(exercise_id, mutant, phrase):
+    message = run_check(exercise_id, mutant).message
+    assert phrase in message, message
+    assert "course_lib" not in message
+
+
+@pytest.mark.parametrize(
+    "exercise_id,mutant,phrase",
+    [
+        ("07.bird_step", step_caps_velocity, "capped the velocity"),
+        ("07.exponential_epsilon", epsilon_to_zero, "forgot eps_end"),
+        ("07.lvi", lvi_zero_based, "counted from 0"),
+        ("07.dsp", dsp_after_crossing, "started after the crossing game"),
+    ],
+)
+def test_mutants_are_diagnosed_through_the_wire(call, exercise_id, mutant, phrase):  # noqa: F811
+    result = _evaluate(get(exercise_id), call(mutant), seed=123)
+    assert not result.passed and phrase in result.message, result.message

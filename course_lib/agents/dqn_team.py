@@ -1,0 +1,220 @@
+"""DQN for a keepaway team: the agent of the keepaway thesis ("Deep Reinforcement Learning in Keepaway Soccer",
+master's thesis, Listing 5.1 and Section 6.8), on the semi-Markov decision process of ``course/Keepaway-v0``.
+
+Each keeper's experience runs from *its own* decision to its next one, as the keepaway framework rewards a keeper
+(``WorldModelKeepaway.cc``): keeper k decided in state ``s`` at cycle ``c_0`` and decides next in ``s'`` at cycle
+``c_1``, so its transition is ``(s, a, r = c_1 - c_0, s')``, and when the episode ends at cycle ``c_E`` every
+keeper's open transition ends there as terminal with ``r = c_E - c_0``. The reward is in cycles (100 ms), the
+framework's ``keeperReward``, so the return of a keeper's decision is the hold time still to come. With ``gamma``
+the bootstrap is discounted by ``gamma ** r`` (:mod:`course_lib.agents.dqn`); the thesis found ``gamma = 1`` best.
+
+At every decision the keeper stores its closed transition, takes one minibatch step and then acts
+epsilon-greedily (Listing 5.1):
+
+- a **homogeneous** team has one network and one replay memory that every keeper stores into and learns from;
+- a **heterogeneous** team has one network and one memory per keeper (keeper ids are fixed for an episode, and
+  the start formation puts each keeper in a random corner), so each network learns three times less often.
+
+A **meta-state** of n states (the thesis' ``RECENT_STATES_TO_NETWORK``, Section 6.7) is the keeper's last n
+decision states, oldest first, concatenated into one input of ``13 n`` numbers; at the start of an episode the
+first state fills the missing places.
+
+``CHAMPION`` and the schedule constants are the thesis' champion (Table 6.8 and Listing B.1); epsilon falls
+linearly per *episode* and learning starts after ``learn_after`` episodes, as the thesis' ``EXPLORATION_TIME``
+and ``START_LEARN_AFTER`` count episodes.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from course_lib.agents.dqn import DQN
+from course_lib.schedules import linear_schedule
+from course_lib.training import Transition
+
+# the thesis' champion (Table 6.8, Listing B.1); torch's centered RMSprop adds eps outside the square root, the
+# thesis' DeepMind RMSProp adds 1e-6 inside it: eps = sqrt(1e-6) matches it where the gradient variance is small
+CHAMPION = {"hidden": (200, 30), "optimizer": "centered_rmsprop", "learning_rate": 1e-4, "rmsprop_rho": 0.9,
+            "optimizer_eps": 1e-3, "loss": "mse", "gamma": 1.0, "target_update": "none", "buffer_size": 10_000,
+            "batch_size": 64, "learning_starts": 0}
+EXPLORATION_EPISODES, FINAL_EPSILON, LEARN_AFTER_EPISODES = 15_000, 0.005, 300
+TEAMS = ("homogeneous", "heterogeneous")
+
+
+def meta_state(states: list[np.ndarray], n: int) -> np.ndarray:
+    """The last ``n`` of a keeper's decision states, oldest first, concatenated (shape ``(n * d,)``); with fewer
+    than ``n`` states so far the first one is repeated in front."""
+    if n < 1 or not states:
+        raise ValueError(f"need n >= 1 and at least one state, got n={n} and {len(states)} states")
+    recent = states[-n:]
+    return np.concatenate([recent[0]] * (n - len(recent)) + recent).astype(np.float32)
+
+
+@dataclass
+class _Open:
+    """A keeper's decision whose transition has not ended yet."""
+
+    obs: np.ndarray
+    action: int
+    cycle: int
+
+
+@dataclass
+class DQNTeam:
+    """The keepers' DQN: one network for the team or one per keeper (module docstring).
+
+    Args:
+        obs_dim: state variables of one decision (13 in 3 vs 2).
+        n_actions: macro-actions (3 in 3 vs 2).
+        n_keepers: keepers K.
+        team: ``"homogeneous"`` (one network and memory) or ``"heterogeneous"`` (one per keeper).
+        meta_states: states stacked into the network's input (1: the state alone).
+        per_keeper: True (default): each keeper's transition runs from its own decision to its next one (the
+            framework's reward); False: one transition from each team decision to the next, whoever makes it
+            (what ``python -m course_lib.bench keepaway --learned`` trains; homogeneous only).
+        seed: seeds every network (keeper i's with ``seed + i``).
+        dqn: ``DQNConfig`` fields for every network (default: :data:`CHAMPION`).
+    """
+
+    obs_dim: int
+    n_actions: int
+    n_keepers: int
+    team: str = "homogeneous"
+    meta_states: int = 1
+    per_keeper: bool = True
+    seed: int = 0
+    dqn: dict = field(default_factory=lambda: dict(CHAMPION))
+    agents: list[DQN] = field(init=False)
+
+    def __post_init__(self) -> None:
+        if self.team not in TEAMS:
+            raise ValueError(f"team must be one of {TEAMS}, got {self.team!r}")
+        if not isinstance(self.meta_states, int) or self.meta_states < 1:
+            raise ValueError(f"meta_states must be an int >= 1, got {self.meta_states!r}")
+        if self.team == "heterogeneous" and not self.per_keeper:
+            raise ValueError("a heterogeneous team learns from each keeper's own transitions: per_keeper=True")
+        size = self.n_keepers if self.team == "heterogeneous" else 1
+        self.agents = [DQN(self.obs_dim * self.meta_states, self.n_actions, seed=self.seed + i, **self.dqn)
+                       for i in range(size)]
+        self.start_episode()
+
+    def agent(self, keeper: int) -> DQN:
+        """The network keeper ``keeper`` decides and learns with."""
+        return self.agents[keeper if self.team == "heterogeneous" else 0]
+
+    def start_episode(self) -> None:
+        """Forget the last episode's open decisions and state histories."""
+        self._open: dict[int, _Open] = {}
+        self._seen: dict[int, list[np.ndarray]] = {}
+
+    def decide(self, keeper: int, obs: np.ndarray, cycle: int, epsilon: float, learn: bool) -> int:
+        """Keeper ``keeper`` decides in state ``obs`` at ``cycle``: its last transition ends here and is stored,
+        one minibatch step follows if ``learn``, then the epsilon-greedy macro-action is returned."""
+        slot = keeper if self.per_keeper else 0
+        self._seen.setdefault(slot, []).append(np.asarray(obs, dtype=np.float32))
+        state = meta_state(self._seen[slot], self.meta_states)
+        agent = self.agent(keeper)
+        if slot in self._open:
+            self._store(keeper, self._open.pop(slot), state, cycle, terminated=False, truncated=False)
+        if learn:
+            agent.learn(1)
+        action = int(agent.epsilon_greedy(state, epsilon))
+        self._open[slot] = _Open(state, action, cycle)
+        return action
+
+    def end_episode(self, obs: np.ndarray, cycle: int, terminated: bool) -> None:
+        """The episode ended at ``cycle`` (``terminated``: the ball was lost; else cut by the time limit, and
+        the open transitions bootstrap from ``obs``): every open transition ends here."""
+        for slot, decision in self._open.items():
+            history = self._seen[slot] + [np.asarray(obs, dtype=np.float32)]
+            self._store(slot, decision, meta_state(history, self.meta_states), cycle, terminated, not terminated)
+        self.start_episode()
+
+    def _store(self, keeper: int, decision: _Open, next_state: np.ndarray, cycle: int, terminated: bool,
+               truncated: bool) -> None:
+        cycles = cycle - decision.cycle  # the framework's reward: cycles since this keeper's decision
+        self.agent(keeper).observe(Transition(decision.obs, decision.action, float(cycles), next_state,
+                                              terminated, truncated, cycles))
+
+    def greedy(self, keeper: int, obs: np.ndarray) -> int:
+        """The greedy macro-action of ``keeper`` in state ``obs`` (its meta-state grows as in :meth:`decide`,
+        without storing or learning)."""
+        slot = keeper if self.per_keeper else 0
+        self._seen.setdefault(slot, []).append(np.asarray(obs, dtype=np.float32))
+        return int(self.agent(keeper).epsilon_greedy(meta_state(self._seen[slot], self.meta_states), 0.0))
+
+
+def play(env, team: DQNTeam, episodes: int, seed: int) -> np.ndarray:
+    """Hold times (s) of ``episodes`` greedy episodes of ``team`` on ``env``, without storing or learning. The
+    first episode resets ``env`` with ``seed``, the others go on as one game (the players keep their body
+    directions, as in one server game)."""
+    times = np.empty(episodes)
+    for e in range(episodes):
+        obs, info = env.reset(seed=seed if e == 0 else None)
+        team.start_episode()
+        done = False
+        while not done:
+            obs, _, terminated, truncated, info = env.step(team.greedy(info["keeper"], obs))
+            done = terminated or truncated
+        times[e] = info["hold_time"]
+    return times
+
+
+def train_team(make_env, team: DQNTeam, episodes: int, seed: int, eval_every: int, eval_episodes: int,
+               exploration_episodes: int = EXPLORATION_EPISODES, final_epsilon: float = FINAL_EPSILON,
+               learn_after: int = LEARN_AFTER_EPISODES) -> dict:
+    """Train ``team`` for ``episodes`` episodes on ``make_env()`` and evaluate it greedily over
+    ``eval_episodes`` episodes (on a second environment, seeds ``seed + 10**6 + k``) before training and after
+    every ``eval_every`` training episodes.
+
+    Returns a dict: ``eval_episodes`` (training episodes before each evaluation), ``eval_hold`` (mean greedy
+    hold time of each, s), ``train_hold`` (every training episode's hold time, s), ``cpu_train`` and
+    ``cpu_eval`` (process CPU seconds of training and of evaluating)."""
+    if episodes < 1 or eval_every < 1 or eval_episodes < 1:
+        raise ValueError(f"need episodes, eval_every and eval_episodes >= 1, got {episodes}, {eval_every}, "
+                         f"{eval_episodes}")
+    env, judge = make_env(), make_env()
+    marks, holds, train_hold, cpu = [], [], [], {"train": 0.0, "eval": 0.0}
+
+    def evaluate(done: int) -> None:
+        start = time.process_time()
+        holds.append(float(play(judge, team, eval_episodes, seed + 10**6 + len(marks)).mean()))
+        marks.append(done)
+        cpu["eval"] += time.process_time() - start
+
+    evaluate(0)
+    while len(train_hold) < episodes:
+        chunk = min(eval_every, episodes - len(train_hold))
+        start = time.process_time()
+        offset = len(train_hold)
+        train_hold.extend(_train_chunk(env, team, offset, chunk, seed, exploration_episodes, final_epsilon,
+                                       learn_after))
+        cpu["train"] += time.process_time() - start
+        evaluate(len(train_hold))
+    return {"eval_episodes": marks, "eval_hold": holds, "train_hold": [round(t, 1) for t in train_hold],
+            "cpu_train": round(cpu["train"], 2), "cpu_eval": round(cpu["eval"], 2)}
+
+
+def _train_chunk(env, team: DQNTeam, offset: int, episodes: int, seed: int, exploration_episodes: int,
+                 final_epsilon: float, learn_after: int) -> list[float]:
+    """Training episodes ``offset .. offset + episodes - 1`` (the schedules count from episode 0)."""
+    times = []
+    for e in range(offset, offset + episodes):
+        obs, info = env.reset(seed=seed if e == 0 else None)
+        team.start_episode()
+        eps = linear_schedule(e, 1.0, final_epsilon, exploration_episodes)
+        learn, done, terminated = e >= learn_after, False, False
+        while not done:
+            action = team.decide(info["keeper"], obs, info["cycle"], eps, learn)
+            obs, _, terminated, truncated, info = env.step(action)
+            done = terminated or truncated
+        team.end_episode(obs, info["cycle"], terminated)
+        times.append(float(info["hold_time"]))
+    return times
+
+
+__all__ = ["CHAMPION", "EXPLORATION_EPISODES", "FINAL_EPSILON", "LEARN_AFTER_EPISODES", "TEAMS", "DQNTeam",
+           "meta_state", "play", "train_team"]

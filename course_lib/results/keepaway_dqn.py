@@ -1,0 +1,287 @@
+"""Lesson 06's experiments: the keepaway thesis' six DQN experiments on 3 vs 2 keepaway (``KeepawayEnv()``'s
+defaults), after "Deep Reinforcement Learning in Keepaway Soccer" (master's thesis; its front page names no
+author), Chapter 6.
+
+``python -m course_lib.results make keepaway_dqn`` trains a :class:`~course_lib.agents.dqn_team.DQNTeam` in every
+cell of :data:`CELLS` (the champion cells for :data:`CHAMPION_SEEDS` seeds, the others for :data:`SEEDS`), on
+Ray, resumable from the per-run cache, measures the benchmark policies, and writes ``results.json``. Each run
+evaluates the greedy team over :data:`EVAL_EPISODES` episodes before training and every :data:`EVAL_EVERY`
+training episodes, then over :data:`FINAL_EPISODES` at the end (the run's final hold time), and records the
+training episodes' hold times (means of 100) and the CPU seconds of training and of evaluating.
+
+Protocol, beside the thesis' (Section 6.1):
+
+| | thesis | here |
+|---|---|---|
+| runs per cell | 6 (25 for the champion) | :data:`SEEDS` (:data:`CHAMPION_SEEDS` for the champion) |
+| episodes per run | 25 000, of which 20 000 learn | :data:`EPISODES`, all of which learn |
+| exploration | epsilon 1 -> 0.01 (champion 0.005) over 15 000 episodes | the same fraction, 0.6 of the run |
+| learning starts | after 300 episodes | after 300 episodes |
+| evaluation | 100 greedy episodes every 500, 1000 at the end | the same |
+
+The thesis' runs reached over 17 s after about 6000 episodes (the champion's Fig. 6.7), so a run of
+:data:`EPISODES` sees the part of the curve where most of the learning happens, with a faster schedule; what
+the shorter schedule may change is said where the lesson compares. Measured cost (one core,
+``time.process_time``, this simulator): see :data:`CPU_PER_1000_EPISODES`.
+
+Cells (the thesis' base settings are Table 6.2's: gamma 1, learning rate 1e-4, RMSProp rho 0.9, memory 10 000,
+final epsilon 0.01, no target network; each experiment changes what its section says):
+
+1. replay and minibatch (Table 6.3; classical RMSProp, 13-30-100-30-3): memory 1 with minibatch 1, memory
+   10 000 with minibatch 1, 8, 32, 64 and 128;
+2. RMSProp (Table 6.4; minibatch 32): classical (cell ``minibatch 32``) vs DeepMind (``deepmind``);
+3. target freezing (Table 6.5; DeepMind, minibatch 32): off (``deepmind``), every 100, 1000, 10 000 steps;
+4. architectures (Table 6.6; DeepMind, minibatch 32): 13-30-100-30-3 (``deepmind``), 13-200-50-3 and the
+   deepest, 13-400-200-100-50-25-3;
+5. meta-states (Table 6.7; DeepMind, minibatch 32, 13-200-50-3): 1 (``13-200-50-3``), 2 and 4 states;
+6. team learning (Table 6.9): the champion (Table 6.8: 13-200-30-3, minibatch 64, DeepMind, final epsilon
+   0.005), homogeneous vs heterogeneous.
+
+Table 6.6 lists 13-30-100-30-3 with exactly the DeepMind row of Table 6.4 (17.9 +- 2.1 s, 520 min), so that is
+taken as the base network of Sections 6.3-6.6 (Table 6.2 prints 13-30-100-50-3). Target freezing counts
+gradient steps (one per keeper decision), the course's ``target_update_interval``.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from course_lib.agents.dqn_team import CHAMPION, LEARN_AFTER_EPISODES, DQNTeam, play, train_team
+from course_lib.envs.keepaway import KeepawayEnv, hold_times, make_policy
+from course_lib.metrics import mean_ci, welch_t_test
+from course_lib.results import RESULTS_DIR, grid
+from course_lib.results.dqn_cartpole import torch_settings
+
+EPISODES = 6000
+SEEDS = 4
+CHAMPION_SEEDS = 8
+EVAL_EVERY = 500
+EVAL_EPISODES = 100
+FINAL_EPISODES = 1000
+EXPLORATION_FRACTION = 15_000 / 25_000  # the thesis' EXPLORATION_TIME over STOP_AFTER_EPISODES
+BENCHMARK_EPISODES = 1000
+BENCHMARKS = ("always_hold", "random", "hand_coded", "hand_coded_5m")
+# measured with one core (time.process_time) on the course machine, 15 Dec 2026: a champion run of 3000 episodes
+CPU_PER_1000_EPISODES = None
+
+BASE = dict(CHAMPION, hidden=(30, 100, 30), batch_size=32, optimizer="rmsprop")
+DEEPMIND = dict(BASE, optimizer="centered_rmsprop")
+NARROW = dict(DEEPMIND, hidden=(200, 50))
+CELLS: dict[str, dict] = {
+    "memory 1, minibatch 1": dict(dqn=dict(BASE, buffer_size=1, batch_size=1)),
+    "minibatch 1": dict(dqn=dict(BASE, batch_size=1)),
+    "minibatch 8": dict(dqn=dict(BASE, batch_size=8)),
+    "minibatch 32": dict(dqn=BASE),
+    "minibatch 64": dict(dqn=dict(BASE, batch_size=64)),
+    "minibatch 128": dict(dqn=dict(BASE, batch_size=128)),
+    "deepmind": dict(dqn=DEEPMIND),
+    "target 100": dict(dqn=dict(DEEPMIND, target_update="hard", target_update_interval=100)),
+    "target 1000": dict(dqn=dict(DEEPMIND, target_update="hard", target_update_interval=1000)),
+    "target 10000": dict(dqn=dict(DEEPMIND, target_update="hard", target_update_interval=10_000)),
+    "13-200-50-3": dict(dqn=NARROW),
+    "13-400-200-100-50-25-3": dict(dqn=dict(DEEPMIND, hidden=(400, 200, 100, 50, 25))),
+    "meta-state 2": dict(dqn=NARROW, meta_states=2),
+    "meta-state 4": dict(dqn=NARROW, meta_states=4),
+    "homogeneous": dict(dqn=CHAMPION, team="homogeneous", final_epsilon=0.005),
+    "heterogeneous": dict(dqn=CHAMPION, team="heterogeneous", final_epsilon=0.005),
+}
+for _cell in CELLS.values():
+    _cell.setdefault("final_epsilon", 0.01)
+CHAMPION_CELLS = ("homogeneous", "heterogeneous")
+EXPERIMENTS = {
+    "replay and minibatch": ["memory 1, minibatch 1", "minibatch 1", "minibatch 8", "minibatch 32",
+                             "minibatch 64", "minibatch 128"],
+    "RMSProp": ["minibatch 32", "deepmind"],
+    "target freezing": ["deepmind", "target 100", "target 1000", "target 10000"],
+    "architecture": ["deepmind", "13-200-50-3", "13-400-200-100-50-25-3"],
+    "meta-states": ["13-200-50-3", "meta-state 2", "meta-state 4"],
+    "team learning": ["homogeneous", "heterogeneous"],
+}
+# the thesis' hold times, mean (std over runs), seconds: Tables 6.3-6.7 and 6.9
+THESIS = {"memory 1, minibatch 1": (8.3, 1.5), "minibatch 1": (6.2, 0.7), "minibatch 8": (14.3, 3.0),
+          "minibatch 32": (17.8, 1.8), "minibatch 64": (18.1, 1.3), "minibatch 128": (17.7, 1.0),
+          "deepmind": (17.9, 2.1), "target 100": (14.5, 2.6), "target 1000": (16.9, 3.7),
+          "target 10000": (16.1, 1.4), "13-200-50-3": (18.1, 2.2), "13-400-200-100-50-25-3": (16.2, 5.0),
+          "meta-state 2": (12.0, 2.2), "meta-state 4": (9.4, 2.1), "homogeneous": (18.4, 1.3),
+          "heterogeneous": (19.6, 1.1)}
+THESIS_BENCHMARKS = {"always_hold": (2.9, 1.0), "random": (5.3, 1.8), "hand_coded": (13.3, 8.3)}
+# (finding, cell a, cell b, claim): "higher" = a holds longer than b; "no gain" = b is not better than a;
+# "no difference" = neither is
+FINDINGS = [
+    ("replay with minibatch 64 beats online learning", "minibatch 64", "memory 1, minibatch 1", "higher"),
+    ("a memory with minibatch 1 is worse than online learning", "memory 1, minibatch 1", "minibatch 1", "higher"),
+    ("minibatch 64 beats minibatch 8", "minibatch 64", "minibatch 8", "higher"),
+    ("classical and DeepMind RMSProp do not differ", "minibatch 32", "deepmind", "no difference"),
+    ("freezing the target every 100 steps gives no gain", "deepmind", "target 100", "no gain"),
+    ("freezing the target every 1000 steps gives no gain", "deepmind", "target 1000", "no gain"),
+    ("freezing the target every 10 000 steps gives no gain", "deepmind", "target 10000", "no gain"),
+    ("the deepest network gives no gain over 13-200-50-3", "13-200-50-3", "13-400-200-100-50-25-3", "no gain"),
+    ("one state beats a meta-state of 2", "13-200-50-3", "meta-state 2", "higher"),
+    ("one state beats a meta-state of 4", "13-200-50-3", "meta-state 4", "higher"),
+    ("the heterogeneous team beats the homogeneous one", "heterogeneous", "homogeneous", "higher"),
+]
+ALPHA = 0.05  # the thesis' t-test level
+
+
+def exploration_episodes(episodes: int) -> int:
+    """Episodes over which epsilon falls: the thesis' 15 000 of 25 000, as a fraction of the run."""
+    return round(EXPLORATION_FRACTION * episodes)
+
+
+def run_one(cell: dict, seed: int, episodes: int, eval_every: int = EVAL_EVERY, eval_episodes: int = EVAL_EPISODES,
+            final_episodes: int = FINAL_EPISODES, learn_after: int = LEARN_AFTER_EPISODES) -> dict:
+    """One run of a cell (``dqn``: DQNConfig fields; ``team``, ``meta_states``, ``final_epsilon``): training
+    with evaluations (:func:`~course_lib.agents.dqn_team.train_team`), then the final greedy evaluation."""
+    with torch_settings():
+        env = KeepawayEnv()
+        team = DQNTeam(env.observation_space.shape[0], env.action_space.n, env.n_keepers,
+                       team=cell.get("team", "homogeneous"), meta_states=cell.get("meta_states", 1), seed=seed,
+                       dqn=cell["dqn"])
+        out = train_team(KeepawayEnv, team, episodes, seed, eval_every, eval_episodes,
+                         exploration_episodes=exploration_episodes(episodes), final_epsilon=cell["final_epsilon"],
+                         learn_after=learn_after)
+        final = play(env, team, final_episodes, seed + 2 * 10**6)
+    train = np.array(out.pop("train_hold"))
+    blocks = max(len(train) // 100, 1)
+    return {**out, "eval_hold": [round(h, 3) for h in out["eval_hold"]],
+            "train_hold_100": [round(float(b.mean()), 3) for b in np.array_split(train, blocks)],
+            "final_hold": round(float(final.mean()), 3), "final_std": round(float(final.std(ddof=1)), 3),
+            "decisions": [a.env_steps for a in team.agents]}
+
+
+def run_benchmark(policy: str, episodes: int, seed: int) -> dict:
+    """A benchmark policy's greedy hold times over ``episodes`` episodes: mean, std and 95% CI half-width."""
+    env = KeepawayEnv()
+    times, _ = hold_times(env, make_policy(policy, env, seed=seed), episodes, seed)
+    mean, half = mean_ci(times)
+    return {"mean": round(float(mean), 3), "std": round(float(times.std(ddof=1)), 3), "ci": round(float(half), 3),
+            "episodes": episodes}
+
+
+def run_grid(cells: dict[str, dict], seeds: list[int], champion_seeds: list[int], episodes: int,
+             cache_dir: str | Path | None = None, eval_every: int = EVAL_EVERY, eval_episodes: int = EVAL_EPISODES,
+             final_episodes: int = FINAL_EPISODES, learn_after: int = LEARN_AFTER_EPISODES,
+             benchmark_episodes: int = BENCHMARK_EPISODES, finished_only: bool = False, **options) -> dict:
+    """Every cell for its seeds (``champion_seeds`` for :data:`CHAMPION_CELLS`, ``seeds`` for the others) and
+    the benchmark policies, cached in ``cache_dir``; returns the results file's contents. With
+    ``finished_only`` nothing runs: the file holds the cells whose every seed is in the cache, and ``missing``
+    names the others."""
+    def params(name, cell, seed):
+        return dict(cell=cell, seed=seed, episodes=episodes, eval_every=eval_every, eval_episodes=eval_episodes,
+                    final_episodes=final_episodes, learn_after=learn_after)
+
+    groups = [({n: c for n, c in cells.items() if n not in CHAMPION_CELLS}, seeds),
+              ({n: c for n, c in cells.items() if n in CHAMPION_CELLS}, champion_seeds)]
+    runs: dict[str, list[dict]] = {}
+    for group, group_seeds in groups:
+        if group:
+            runs.update(grid.run_cells(run_one, group, group_seeds, params, cache_dir, finished_only=finished_only,
+                                       **options))
+    bench_runs = {f"benchmark {name}": dict(policy=name, episodes=benchmark_episodes, seed=0) for name in BENCHMARKS}
+    if finished_only:
+        benchmarks = grid.cached(bench_runs, cache_dir)
+    else:
+        benchmarks = grid.run_grid(run_benchmark, bench_runs, cache_dir, **options)
+    return {
+        "episodes": episodes, "seeds": list(seeds), "champion_seeds": list(champion_seeds),
+        "eval_every": eval_every, "eval_episodes": eval_episodes, "final_episodes": final_episodes,
+        "exploration_episodes": exploration_episodes(episodes), "learn_after": learn_after,
+        "env": "KeepawayEnv() defaults",
+        "experiments": EXPERIMENTS,
+        "cells": {name: cells[name] for name in cells if name in runs},
+        "missing": [name for name in cells if name not in runs],
+        "runs": {name: runs[name] for name in cells if name in runs},
+        "benchmarks": {key.removeprefix("benchmark "): value for key, value in benchmarks.items()},
+    }
+
+
+def make(out_dir: Path, **options) -> dict:
+    """Run (or resume) the grid, caching each run under ``out_dir/runs/``, and write ``results.json``."""
+    cache_dir = options.pop("cache_dir", None) or Path(out_dir) / "runs"
+    results = run_grid(CELLS, list(range(SEEDS)), list(range(CHAMPION_SEEDS)), EPISODES, cache_dir,
+                       eval_every=EVAL_EVERY, eval_episodes=EVAL_EPISODES, final_episodes=FINAL_EPISODES,
+                       learn_after=LEARN_AFTER_EPISODES, benchmark_episodes=BENCHMARK_EPISODES, **options)
+    (Path(out_dir) / "results.json").write_text(json.dumps(results, indent=1) + "\n", encoding="utf-8")
+    return {"episodes per run": EPISODES, "seeds": f"0..{SEEDS - 1} (champion cells 0..{CHAMPION_SEEDS - 1})",
+            "environment": "KeepawayEnv() defaults", "torch": "1 thread", "runs": grid.timing_summary(cache_dir)}
+
+
+def results_file() -> Path:
+    return RESULTS_DIR / "keepaway_dqn" / "results.json"
+
+
+def load(path: Path | None = None) -> dict | None:
+    """The committed results, or None when the grid has not been made yet."""
+    target = Path(path or results_file())
+    return json.loads(target.read_text(encoding="utf-8")) if target.exists() else None
+
+
+def cell_summary(results: dict, name: str) -> dict:
+    """A finished cell's final hold times over runs: ``mean``, ``std`` (over runs, as the thesis reports),
+    ``ci`` (95% half-width of the mean), ``runs``, the per-run ``values`` and the mean CPU seconds per run."""
+    runs = results["runs"][name]
+    values = np.array([run["final_hold"] for run in runs])
+    mean, half = mean_ci(values)
+    return {"mean": float(mean), "std": float(values.std(ddof=1)) if len(values) > 1 else 0.0, "ci": float(half),
+            "runs": len(values), "values": values, "cpu": float(np.mean([r["cpu_train"] + r["cpu_eval"] for r in runs]))}
+
+
+def curves(results: dict, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """Training episodes before each evaluation and the ``(runs, evaluations)`` array of greedy hold times."""
+    runs = results["runs"][name]
+    return np.array(runs[0]["eval_episodes"]), np.array([run["eval_hold"] for run in runs])
+
+
+def _verdict(a: dict, b: dict, claim: str) -> tuple[str, float]:
+    """Whether cell a against cell b agrees with the thesis' ``claim``, by Welch's t-test at :data:`ALPHA`."""
+    _, p = welch_t_test(a["values"], b["values"])
+    higher, significant = a["mean"] > b["mean"], p < ALPHA
+    if claim == "higher":
+        if higher and significant:
+            return "yes", p
+        return ("same direction, not significant" if higher else
+                "no: opposite direction" + ("" if significant else ", not significant")), p
+    if claim == "no gain":
+        return ("no: the variant is significantly better" if significant and not higher else "yes"), p
+    return ("yes" if not significant else "no: they differ significantly"), p
+
+
+def comparison(results: dict | None) -> list[dict]:
+    """One row per finding of :data:`FINDINGS` plus the champion against Hand-coded: the thesis' numbers, ours
+    (mean +- std over runs) and whether they agree ("not run yet" while a cell is missing)."""
+    runs = (results or {}).get("runs", {})
+    rows = []
+    for finding, a, b, claim in FINDINGS:
+        thesis = f"{THESIS[a][0]} vs {THESIS[b][0]} s"
+        if a not in runs or b not in runs:
+            rows.append({"finding": finding, "thesis": thesis, "ours": "not run yet", "agree": "not run yet"})
+            continue
+        sa, sb = cell_summary(results, a), cell_summary(results, b)
+        agree, p = _verdict(sa, sb, claim)
+        rows.append({"finding": finding, "thesis": thesis,
+                     "ours": f"{sa['mean']:.1f} +- {sa['std']:.1f} vs {sb['mean']:.1f} +- {sb['std']:.1f} s "
+                             f"(p = {p:.3f})", "agree": agree})
+    rows.append(_champion_row(results))
+    return rows
+
+
+def _champion_row(results: dict | None) -> dict:
+    """The champion (homogeneous) against Hand-coded (10 m): 95% intervals apart?"""
+    finding, thesis = "the champion beats Hand-coded", f"{THESIS['homogeneous'][0]} vs {THESIS_BENCHMARKS['hand_coded'][0]} s"
+    bench = (results or {}).get("benchmarks", {}).get("hand_coded")
+    if bench is None or "homogeneous" not in (results or {}).get("runs", {}):
+        return {"finding": finding, "thesis": thesis, "ours": "not run yet", "agree": "not run yet"}
+    champ = cell_summary(results, "homogeneous")
+    apart = champ["mean"] - champ["ci"] > bench["mean"] + bench["ci"]
+    return {"finding": finding, "thesis": thesis,
+            "ours": f"{champ['mean']:.1f} +- {champ['ci']:.1f} vs {bench['mean']:.1f} +- {bench['ci']:.1f} s (95% CI)",
+            "agree": "yes" if apart else ("same direction, intervals overlap" if champ["mean"] > bench["mean"]
+                                          else "no")}
+
+
+__all__ = ["BENCHMARKS", "CELLS", "CHAMPION_CELLS", "CHAMPION_SEEDS", "EPISODES", "EXPERIMENTS", "FINDINGS", "SEEDS",
+           "THESIS", "cell_summary", "comparison", "curves", "load", "make", "results_file", "run_benchmark",
+           "run_grid", "run_one"]

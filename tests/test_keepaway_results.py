@@ -1,0 +1,94 @@
+"""Lesson 06's keepaway grid: a tiny make caches every run and the benchmarks, reassembles from the cache alone,
+lists what is missing while a grid runs, and its comparison says "not run yet" until both cells of a finding
+are there; the team's transitions are each keeper's own (reward = cycles since its decision)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from course_lib.agents.dqn_team import DQNTeam, meta_state
+from course_lib.results import keepaway_dqn
+from course_lib.results.__main__ import main
+
+SMALL = dict(hidden=(16,), buffer_size=200, batch_size=8)
+
+
+@pytest.fixture
+def tiny(monkeypatch):
+    cells = {"meta-state 2": dict(dqn=dict(keepaway_dqn.DEEPMIND, **SMALL), meta_states=2, final_epsilon=0.01),
+             "heterogeneous": dict(dqn=dict(keepaway_dqn.CHAMPION, **SMALL), team="heterogeneous",
+                                   final_epsilon=0.005)}
+    sizes = {"CELLS": cells, "EPISODES": 8, "SEEDS": 1, "CHAMPION_SEEDS": 2, "EVAL_EVERY": 4, "EVAL_EPISODES": 1,
+             "FINAL_EPISODES": 2, "LEARN_AFTER_EPISODES": 2, "BENCHMARK_EPISODES": 2}
+    for name, value in sizes.items():
+        monkeypatch.setattr(keepaway_dqn, name, value)
+    return cells
+
+
+def test_a_tiny_make_caches_reassembles_and_compares(tiny, tmp_path, capsys):
+    assert main(["make", "keepaway_dqn", "--out", str(tmp_path), "--local"]) == 0
+    assert "- command: `python -m course_lib.results make keepaway_dqn" in (tmp_path / "README.md").read_text()
+    results = json.loads((tmp_path / "results.json").read_text())
+    assert results["missing"] == [] and list(results["runs"]) == list(tiny)
+    assert [len(results["runs"][n]) for n in tiny] == [1, 2]  # the champion cells get more seeds
+    run = results["runs"]["meta-state 2"][0]
+    assert run["eval_episodes"] == [0, 4, 8] and len(run["eval_hold"]) == 3 and run["cpu_train"] > 0
+    assert len(results["runs"]["heterogeneous"][0]["decisions"]) == 3  # one network per keeper
+    assert set(results["benchmarks"]) == set(keepaway_dqn.BENCHMARKS)
+    assert all(0 < b["mean"] < 60 for b in results["benchmarks"].values())
+    # the cache alone gives the same file, and the runs repeat exactly with their seeds
+    again = keepaway_dqn.run_grid(tiny, [0], [0, 1], 8, tmp_path / "runs", eval_every=4, eval_episodes=1,
+                                  final_episodes=2, learn_after=2, benchmark_episodes=2, finished_only=True)
+    assert json.loads(json.dumps(again)) == results
+    fresh = keepaway_dqn.run_one(tiny["meta-state 2"], 0, 8, 4, 1, 2, 2)
+    cached = results["runs"]["meta-state 2"][0]
+    assert {k: v for k, v in fresh.items() if not k.startswith("cpu")} == \
+        {k: v for k, v in cached.items() if not k.startswith("cpu")}
+    rows = keepaway_dqn.comparison(results)
+    assert [r["finding"] for r in rows][-1] == "the champion beats Hand-coded"
+    by_finding = {r["finding"]: r for r in rows}
+    assert by_finding["minibatch 64 beats minibatch 8"]["agree"] == "not run yet"  # neither cell is in it
+    assert by_finding["the heterogeneous team beats the homogeneous one"]["agree"] == "not run yet"
+    results["runs"]["homogeneous"] = results["runs"]["heterogeneous"]  # a stand-in to exercise the verdicts
+    by_finding = {r["finding"]: r for r in keepaway_dqn.comparison(results)}
+    assert by_finding["the heterogeneous team beats the homogeneous one"]["agree"].startswith("no: opposite")
+    assert by_finding["the champion beats Hand-coded"]["agree"] != "not run yet"
+
+
+def test_a_grid_in_progress_lists_its_missing_cells(tiny, tmp_path):
+    partial = keepaway_dqn.run_grid(tiny, [0], [0], 12, tmp_path, finished_only=True)
+    assert partial["runs"] == {} and partial["missing"] == list(tiny) and partial["benchmarks"] == {}
+    assert {r["agree"] for r in keepaway_dqn.comparison(partial)} == {"not run yet"}
+    assert {r["agree"] for r in keepaway_dqn.comparison(None)} == {"not run yet"}
+
+
+def test_cells_cover_the_six_experiments():
+    cells = keepaway_dqn.CELLS
+    assert all(name in cells for names in keepaway_dqn.EXPERIMENTS.values() for name in names)
+    assert all(a in cells and b in cells for _, a, b, _ in keepaway_dqn.FINDINGS)
+    assert cells["memory 1, minibatch 1"]["dqn"]["buffer_size"] == 1
+    assert cells["13-400-200-100-50-25-3"]["dqn"]["hidden"] == (400, 200, 100, 50, 25)
+    assert cells["heterogeneous"]["dqn"] == keepaway_dqn.CHAMPION
+
+
+def test_each_keeper_learns_from_its_own_decision_to_its_next():
+    team = DQNTeam(2, 3, 3, team="heterogeneous", dqn=dict(keepaway_dqn.CHAMPION, hidden=(4,)))
+    for keeper, cycle in [(0, 0), (0, 1), (1, 9), (0, 20)]:  # keeper 0 holds, passes to 1, gets it back
+        team.decide(keeper, np.full(2, cycle, np.float32), cycle, epsilon=1.0, learn=False)
+    team.end_episode(np.zeros(2, np.float32), 31, terminated=True)
+    stored = {k: team.agent(k).buffer for k in range(3)}
+    assert len(stored[0]) == 3 and len(stored[1]) == 1 and len(stored[2]) == 0
+    np.testing.assert_array_equal(stored[0].rewards[:3], [1, 19, 11])  # cycles 0->1, 1->20, 20->end at 31
+    np.testing.assert_array_equal(stored[0].terminated[:3], [False, False, True])
+    assert stored[1].rewards[0] == 22 and stored[1].terminated[0]  # from cycle 9 to the end
+
+
+def test_meta_state_repeats_the_first_state_then_slides():
+    s = [np.array([1.0, 2.0]), np.array([3.0, 4.0]), np.array([5.0, 6.0])]
+    np.testing.assert_array_equal(meta_state(s[:1], 2), [1, 2, 1, 2])
+    np.testing.assert_array_equal(meta_state(s, 2), [3, 4, 5, 6])
+    with pytest.raises(ValueError, match="at least one state"):
+        meta_state([], 2)
+    with pytest.raises(ValueError, match="team must be one of"):
+        DQNTeam(2, 3, 3, team="mixed")

@@ -21,6 +21,7 @@ import json
 from pathlib import Path
 
 from course_lib.results import RESULTS_DIR
+from course_lib.results import flappy_grids as grids
 from course_lib.results.flappy_dqn import run_one
 from course_lib.results.flappy_grids import (
     FRACTIONS,
@@ -65,9 +66,16 @@ def make(out_dir: Path, **options) -> dict:
     return make_grid(out_dir, FILENAME, run_one, grid_runs, CONFIGS, summarize, SIZES, options)
 
 
+def finished(out_dir: Path | None = None) -> dict[str, list[dict]]:
+    """The finished configurations of the grid at :data:`SIZES` (:func:`.flappy_grids.finished`)."""
+    out_dir = out_dir or RESULTS_DIR / "flappy_pipes"
+    runs = grid_runs(SESSIONS, FRAMES, BIRDS, TEST_GAMES)
+    return grids.finished(out_dir, FILENAME, run_one, runs, list(CONFIGS), SESSIONS)
+
+
 def load(path: Path | None = None) -> dict:
     """The committed result (``course_lib/results/flappy_pipes/flappy_pipes.json``)."""
     return json.loads((path or RESULTS_DIR / "flappy_pipes" / FILENAME).read_text(encoding="utf-8"))
 
 
-__all__ = ["CONFIGS", "FRACTIONS", "grid_runs", "load", "make", "summarize"]
+__all__ = ["CONFIGS", "FRACTIONS", "finished", "grid_runs", "load", "make", "summarize"]

@@ -116,7 +116,7 @@ def test_planned_footsteps_come_true_when_planned_a_step_ahead(plan_ahead):
     """The preview controller plans the CoM on footsteps ahead; with ``plan_ahead`` each one lands where it was
     planned a step earlier, whatever the command does meanwhile (without it, a changed command moves it)."""
     engine = WalkingEngine(WalkingParams(foot_noise=(0.0, 0.0, 0.0), asymmetry=(0.0, 0.0, 0.0),
-                                         plan_ahead=plan_ahead))
+                                         plan_ahead=plan_ahead, command_mean=False))  # the latest command's effect
     engine.reset(np.random.default_rng(0))
     engine.start()
     rng = np.random.default_rng(1)
@@ -154,3 +154,33 @@ def test_open_loop_walks_differ_between_seeds():
     a = _walk([((0.8, 0.0, 0.0), 600)], seed=1)
     b = _walk([((0.8, 0.0, 0.0), 600)], seed=2)
     assert np.abs(a[-1, :2] - b[-1, :2]).max() > 0.05
+
+
+def _planned_yaws(command_mean: bool, perturbed: int | None, steps: int = 120) -> list[float]:
+    """Yaw of each committed swing target of an engine without noise at full speed, where u_theta = 0.8 at
+    control step ``perturbed`` only."""
+    engine = WalkingEngine(WalkingParams(foot_noise=(0.0, 0.0, 0.0), asymmetry=(0.0, 0.0, 0.0),
+                                         command_mean=command_mean))
+    engine.reset(np.random.default_rng(0))
+    engine.start()
+    yaws, index = [], engine.step_index
+    for t in range(steps):
+        engine.step((0.8, 0.0, 0.8 if t == perturbed else 0.0))
+        if engine.step_index != index:
+            yaws.append(engine.swing_target[2])
+            index = engine.step_index
+    return yaws
+
+
+@pytest.mark.parametrize("command_mean", [True, False])
+def test_each_control_step_counts_with_the_mean_command(command_mean):
+    """With ``command_mean`` a one-step command change turns every later footstep, whichever control step of the
+    walking step it falls on; with the latest command only the change at a step boundary does."""
+    plain = _planned_yaws(command_mean, None)
+    turned = [not np.allclose(_planned_yaws(command_mean, t), plain, atol=1e-12) for t in range(64, 80)]
+    assert sum(turned) == (16 if command_mean else 1)
+
+
+def test_the_mean_of_a_constant_command_walks_the_same():
+    walks = [_walk([((0.6, -0.1, 0.3), 150)], walking=WalkingParams(command_mean=mean)) for mean in (True, False)]
+    np.testing.assert_array_equal(*walks)

@@ -31,8 +31,9 @@ class HumanoidRaceEnv(HumanoidTaskEnv):
     every footstep carries a little placement noise, so an open-loop walk drifts and steering matters.
     The start line is x = 0, the finish line x = ``track_length`` and the borders y = +-``half_width``; the
     lines are painted on the ground for :meth:`render` and do not touch the robot.
-    The engine plans each footstep a step ahead and turns back the heading the feet lose by slipping (see
-    :mod:`course_lib.envs.humanoid.walking`), so exploring with noisy commands rarely fells it.
+    The engine plans each footstep a step ahead, from the mean of the commands of the walking step before, and
+    turns back the heading the feet lose by slipping (see :mod:`course_lib.envs.humanoid.walking`), so
+    exploring with noisy commands rarely fells it, and every action of a policy counts, not one in 16.
     Several copies run in parallel subprocesses, one core each, with
     ``gym.make_vec("course/HumanoidRace-v0", num_envs=N, vectorization_mode="async")`` (gymnasium's
     ``AsyncVectorEnv``); one step costs about 0.6 ms of CPU, two thirds of it pybullet's physics
@@ -141,8 +142,8 @@ class HumanoidRaceEnv(HumanoidTaskEnv):
     - v0: first version: the thesis' racing task on the course's pybullet humanoid and ZMP walking engine,
       with the thesis' track, observation, action and reward; out-of-range actions are clipped (``strict``
       keeps the error), actions are normalized when registered, observations have finite bounds; the walking
-      engine plans its footsteps a step ahead and corrects heading slip (``WalkingParams.first_version()``
-      is the engine as first released).
+      engine plans its footsteps a step ahead from the mean command of a walking step and corrects heading slip
+      (``WalkingParams.first_version()`` is the engine as first released).
     """
 
     def __init__(self, *, track_length: float = 18.0, half_width: float = 2.0, velocity_cost: float = 0.005,

@@ -50,16 +50,27 @@ def run_race(policy, env: gym.Env, seed: int, path_every: int = 0) -> dict:
         if done:
             break
     x = float(info["position"][0])
-    record = {"seed": int(seed), "finished": bool(info["finished"]), "left_track": bool(info["left_track"]),
-              "fell": bool(info["fell"]), "steps": steps, "return": total, "x": x, "y": y, "sum_y": sum_y,
-              "sum_abs_y": sum_abs_y, "speed": x / (steps * env.unwrapped.dt)}
+    record = {
+        "seed": int(seed),
+        "finished": bool(info["finished"]),
+        "left_track": bool(info["left_track"]),
+        "fell": bool(info["fell"]),
+        "steps": steps,
+        "return": total,
+        "x": x,
+        "y": y,
+        "sum_y": sum_y,
+        "sum_abs_y": sum_abs_y,
+        "speed": x / (steps * env.unwrapped.dt),
+    }
     if path_every:
         record["path"] = path
     return record
 
 
-def run_races(policy, seeds: Iterable[int], env: gym.Env | None = None, path_every: int = 0,
-              **env_kwargs) -> list[dict]:
+def run_races(
+    policy, seeds: Iterable[int], env: gym.Env | None = None, path_every: int = 0, **env_kwargs
+) -> list[dict]:
     """:func:`run_race` for each seed, on ``env`` or on ``gym.make(ENV_ID, **env_kwargs)`` (closed after)."""
     own = env is None
     env = gym.make(ENV_ID, **env_kwargs) if own else env
@@ -77,7 +88,10 @@ def summarize(records: list[dict]) -> dict[str, float]:
     if not records:
         raise ValueError("summarize needs at least one race record")
     steps = sum(r["steps"] for r in records)
-    mean_y, mean_abs_y = sum(r["sum_y"] for r in records) / steps, sum(r["sum_abs_y"] for r in records) / steps
+    mean_y, mean_abs_y = (
+        sum(r["sum_y"] for r in records) / steps,
+        sum(r["sum_abs_y"] for r in records) / steps,
+    )
     return {
         "races": len(records),
         "finish_rate": float(np.mean([r["finished"] for r in records])),

@@ -13,6 +13,18 @@ course's own engine of that classic design:
    Without it (the engine's first version) a footstep was decided from the command at the boundary where its
    swing began, about 0.2 s before the ZMP moves onto it (less than the LIPM's time constant
    sqrt(z_c / g) = 0.22 s), after the CoM had been planned for the footstep the earlier commands implied.
+   With ``command_mean`` (the default) the command a step is planned from is the mean of the commands of
+   the walking step before its boundary (about 16 control steps of 0.016 s), not the one command at the
+   boundary. A policy that changes its command every control step, as a Gaussian policy does while it
+   explores, then has each of its actions count by about 1/16, where otherwise one action in 16 decided the
+   footstep and the others almost nothing (a learner cannot tell which), and a step's velocity carries that
+   noise divided by about 4. Measured (seed 0, full speed ahead, u_theta = 0.8 rad/s for one control step,
+   yaw 1.6 s later; 32 consecutive control steps tried): with the latest command, 2 of the 32 steps turned the
+   robot by 0.11 and 0.14 rad, 19 by about 0.011 (through the CoM plan) and 11 not at all; with the mean,
+   every one by 0.013 to 0.070 rad. Exploring from the start with normalized actions a ~ N((0.6, 0, 0), I)
+   (4 races): the latest command kept the robot on the track 620 to 1979 steps (3 left it, 1 fell; x at the
+   end 2.3 to 14.1 m), the mean 996 to 2000 (3 left it, none fell; x 6.2 to 12.8 m). A constant command gives
+   the same walk either way (the running mean of equal commands is exact).
 2. **Footsteps.** A walk centre C advances by (v_x T, 2 v_y T, v_theta T) per step of period T, the sideways
    part only on steps whose swing foot is on the side of the motion (so the feet never come closer than 2w);
    each foot lands at C composed with (0, +-w) (left +w, right -w). Each placed foot gets a little Gaussian
@@ -172,9 +184,10 @@ class WalkingParams:
     | asymmetry | (0.0, 0.002, 0.003) | std of the per-walk bias of every placement (x m, y m, yaw rad) |
     | plan_ahead | True | decide each step's velocity one step ahead (module docstring, 1.); False: first version |
     | yaw_slip_gain | 0.125 | fraction of the measured heading slip turned back per step (8.); 0: off |
+    | command_mean | True | plan from the mean of the commands of each walking step (module docstring, 1.); False: the latest |
 
     ``WalkingParams.first_version()`` is the engine as first released (``plan_ahead=False``,
-    ``yaw_slip_gain=0``), on which ``course/HumanoidWalkSpeed-v0`` walks.
+    ``yaw_slip_gain=0``, ``command_mean=False``), on which ``course/HumanoidWalkSpeed-v0`` walks.
     """
 
     dt: float = 0.016
@@ -195,13 +208,14 @@ class WalkingParams:
     asymmetry: tuple[float, float, float] = (0.0, 0.002, 0.003)
     plan_ahead: bool = True
     yaw_slip_gain: float = 0.125
+    command_mean: bool = True
     geometry: Geometry = field(default_factory=Geometry)
 
     @classmethod
     def first_version(cls, **changes) -> WalkingParams:
-        """The engine as first released (``plan_ahead=False``, ``yaw_slip_gain=0``), with ``changes``: what
-        ``course/HumanoidWalkSpeed-v0`` walks on, so that its committed results reproduce."""
-        return cls(**{"plan_ahead": False, "yaw_slip_gain": 0.0, **changes})
+        """The engine as first released (``plan_ahead=False``, ``yaw_slip_gain=0``, ``command_mean=False``), with
+        ``changes``: what ``course/HumanoidWalkSpeed-v0`` walks on, so that its committed results reproduce."""
+        return cls(**{"plan_ahead": False, "yaw_slip_gain": 0.0, "command_mean": False, **changes})
 
     def __post_init__(self) -> None:
         if not 0 <= self.double_support < 1:
@@ -261,6 +275,7 @@ class WalkingEngine:
         self.velocity = np.zeros(3)
         self.command = np.zeros(3)
         self._command = (0.0, 0.0, 0.0)
+        self._commands_in_step = 0  # with command_mean: the commands averaged into _command since the boundary
         self._planned = (0.0, 0.0, 0.0)  # with plan_ahead: the walking velocity of the next step, decided
         self.yaw_correction = 0.0  # total turn added to the footsteps against the measured heading slip
         self._heading_errors: list[float] = []  # measured minus intended stance-foot yaw, this step's control steps
@@ -279,6 +294,7 @@ class WalkingEngine:
             self.walking = True
             self.time_in_step = 0.0
             self.step_index = 0
+            self._commands_in_step = 0
 
     def clip_command(self, u: np.ndarray) -> np.ndarray:
         """u = (u_x, u_y, u_theta) clipped to ``params.limits``; a ValueError if u is not three finite numbers."""
@@ -400,7 +416,12 @@ class WalkingEngine:
         """
         p = self.params
         self.command = self.clip_command(command)
-        self._command = tuple(self.command.tolist())
+        if p.command_mean and self._commands_in_step:  # the running mean m += (u - m) / n: exact for constant u
+            n = self._commands_in_step = self._commands_in_step + 1
+            self._command = tuple(m + (u - m) / n for m, u in zip(self._command, self.command.tolist()))
+        else:
+            self._command = tuple(self.command.tolist())
+            self._commands_in_step = 1
         if stance_yaw is not None and p.yaw_slip_gain:  # measured minus intended: the plan's, less the corrections
             intended = self.feet[self.support][2] - self._foot_corrections[self.support]
             self._heading_errors.append(_wrap(stance_yaw - intended))
@@ -411,6 +432,7 @@ class WalkingEngine:
             if self.time_in_step >= p.step_period - 1e-9:
                 self.time_in_step -= p.step_period
                 self._begin_step()
+                self._commands_in_step = 0  # the next step's commands start a new mean
         return self.joint_targets(torso_roll, torso_pitch)
 
     def foot_poses(self) -> tuple[np.ndarray, np.ndarray]:

@@ -1,0 +1,169 @@
+"""Lesson 10's checks: the references pass, plausible wrong answers are caught with a diagnosing hint."""
+
+import numpy as np
+import pytest
+
+from course_lib.envs.humanoid.race import race_end, reward_terms
+from course_lib.envs.humanoid.task import command_from_action
+from course_lib.grading.runner import run_check
+
+# -- 10.reward_terms -------------------------------------------------------------------------------
+
+
+def _terms(velocity, command, y, finished, left, fell, **changes):
+    terms = reward_terms(velocity, command, y, finished, left, fell)
+    v_x, v_y, v_theta = velocity
+    formulas = {
+        "forward_squared": ("forward", v_x**2),
+        "velocity_prose": ("velocity", -0.05 * (v_theta**2 + v_y**2)),
+        "velocity_no_theta": ("velocity", -0.005 * v_y**2),
+        "action_plus": ("action", 0.05 * float(np.sum(np.square(command)))),
+        "action_abs": ("action", -0.05 * float(np.sum(np.abs(command)))),
+        "lateral_abs": ("lateral", -0.05 * abs(y)),
+        "lateral_linear": ("lateral", -0.05 * y),
+        "finish_minus": ("finish", -50.0 * finished),
+        "leave_plus": ("leave", 10.0 * left),
+        "fall_on_leave": ("fall", -10.0 * (left or fell)),
+    }
+    for name in changes:
+        key, value = formulas[name]
+        terms[key] = value
+    return terms
+
+
+def reward_forward_squared(*args):
+    return _terms(*args, forward_squared=True)
+
+
+def reward_prose_coefficient(*args):
+    return _terms(*args, velocity_prose=True)
+
+
+def reward_no_theta(*args):
+    return _terms(*args, velocity_no_theta=True)
+
+
+def reward_action_plus(*args):
+    return _terms(*args, action_plus=True)
+
+
+def reward_action_abs(*args):
+    return _terms(*args, action_abs=True)
+
+
+def reward_lateral_abs(*args):
+    return _terms(*args, lateral_abs=True)
+
+
+def reward_lateral_linear(*args):
+    return _terms(*args, lateral_linear=True)
+
+
+def reward_finish_minus(*args):
+    return _terms(*args, finish_minus=True)
+
+
+def reward_leave_plus(*args):
+    return _terms(*args, leave_plus=True)
+
+
+def reward_fall_on_leave(*args):
+    return _terms(*args, fall_on_leave=True)
+
+
+def reward_total_only(*args):
+    return sum(reward_terms(*args).values())
+
+
+def reward_missing_fall(*args):
+    terms = reward_terms(*args)
+    del terms["fall"]
+    return terms
+
+
+# -- 10.race_end -----------------------------------------------------------------------------------
+
+
+def end_strict_finish(x, y, track_length, half_width):
+    return bool(x > track_length), bool(abs(y) > half_width)
+
+
+def end_border_leaves(x, y, track_length, half_width):
+    return bool(x >= track_length), bool(abs(y) >= half_width)
+
+
+def end_one_border(x, y, track_length, half_width):
+    return bool(x >= track_length), bool(y > half_width)
+
+
+def end_swapped(x, y, track_length, half_width):
+    return bool(abs(y) > half_width), bool(x >= track_length)
+
+
+def end_numbers(x, y, track_length, half_width):
+    return int(x >= track_length), int(abs(y) > half_width)
+
+
+# -- 10.command_from_action ------------------------------------------------------------------------
+
+
+def command_no_clip(a, low, high):
+    return low + (a + 1.0) * (high - low) / 2.0
+
+
+def command_symmetric(a, low, high):
+    return np.clip(a, -1, 1) * high
+
+
+def command_not_halved(a, low, high):
+    return low + (np.clip(a, -1, 1) + 1.0) * (high - low)
+
+
+def command_from_unit(a, low, high):
+    return low + np.clip(a, -1, 1) * (high - low)
+
+
+def command_flat(a, low, high):
+    return (low + (np.clip(a, -1, 1) + 1.0) * (high - low) / 2.0).ravel()
+
+
+@pytest.mark.parametrize(
+    "exercise_id,reference",
+    [("10.reward_terms", reward_terms), ("10.race_end", race_end), ("10.command_from_action", command_from_action)],
+)
+def test_references_pass(exercise_id, reference):
+    result = run_check(exercise_id, reference)
+    assert result.passed, result.message
+
+
+@pytest.mark.parametrize(
+    "exercise_id,mutant,phrase",
+    [
+        ("10.reward_terms", reward_forward_squared, "squared v_x"),
+        ("10.reward_terms", reward_prose_coefficient, "prose's 0.05"),
+        ("10.reward_terms", reward_no_theta, "left v_theta out"),
+        ("10.reward_terms", reward_action_plus, "added the action cost"),
+        ("10.reward_terms", reward_action_abs, "|u|"),
+        ("10.reward_terms", reward_lateral_abs, "did not square y"),
+        ("10.reward_terms", reward_lateral_linear, "did not square y"),
+        ("10.reward_terms", reward_finish_minus, "subtracted the finish bonus"),
+        ("10.reward_terms", reward_leave_plus, "added the track-exit term"),
+        ("10.reward_terms", reward_fall_on_leave, "for leaving the track too"),
+        ("10.reward_terms", reward_total_only, "return a dict"),
+        ("10.reward_terms", reward_missing_fall, "missing fall"),
+        ("10.race_end", end_strict_finish, "exactly on the finish line"),
+        ("10.race_end", end_border_leaves, "on a border line is still on the track"),
+        ("10.race_end", end_one_border, "two borders"),
+        ("10.race_end", end_swapped, "finished is wrong"),
+        ("10.race_end", end_numbers, "two booleans"),
+        ("10.command_from_action", command_no_clip, "forgot to clip"),
+        ("10.command_from_action", command_symmetric, "symmetric"),
+        ("10.command_from_action", command_not_halved, "forgot to halve"),
+        ("10.command_from_action", command_from_unit, "mapped [0, 1]"),
+        ("10.command_from_action", command_flat, "the action's shape"),
+    ],
+)
+def test_hints_diagnose(exercise_id, mutant, phrase):
+    result = run_check(exercise_id, mutant)
+    assert not result.passed
+    assert phrase in result.message

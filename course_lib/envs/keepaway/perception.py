@@ -56,7 +56,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-from course_lib.envs.keepaway.physics import DASH, DEG, KICK, Simulator, World, normalize_angle
+from course_lib.envs.keepaway.physics import DASH, DEG, KICK, TWO_PI, Simulator, World
 
 SENSE_STEP = 1.5          # server::sense_step = 150 ms, in cycles of 100 ms
 QUANTIZE_STEP = 0.1       # server::quantize_step (ball and players)
@@ -250,7 +250,7 @@ class WorldModel(World):
             px[j], py[j] = x, y
             if has_vel:
                 vx[j], vy[j] = tvx, tvy
-            body[j] = face + round(normalize_angle(sim.body[j] - face) / DEG) * DEG
+            body[j] = face + round(((sim.body[j] - face + math.pi) % TWO_PI - math.pi) / DEG) * DEG  # normalized
             seen_at[j] = now
         x, y, tvx, tvy, has_vel = self._observe(ox, oy, ovx, ovy, face, sim.bx, sim.by, sim.bvx, sim.bvy)
         self.bx, self.by = x, y

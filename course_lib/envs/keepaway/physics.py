@@ -27,6 +27,7 @@ than the arithmetic, and the simulator must run more than 10 000 cycles per seco
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, fields
 from functools import cached_property
@@ -147,24 +148,19 @@ class ServerParams:
 
 
 class UniformStream:
-    """Uniform numbers in [-1, 1) drawn from a numpy Generator in blocks (one numpy call per 4096 numbers)."""
+    """Uniform numbers in [-1, 1) drawn from a numpy Generator in blocks (one numpy call per 4096 numbers).
 
-    __slots__ = ("_buf", "_k", "_rng")
+    ``next()`` returns the next number; a block is drawn only when the previous one is used up (the first call
+    draws the first), so the generator is consumed at the same moments whatever the block size divides.
+    """
+
+    __slots__ = ("next",)
 
     def __init__(self, rng: np.random.Generator, block: int = 4096) -> None:
         if block < 1:
             raise ValueError(f"block must be >= 1, got {block}")
-        self._rng = rng
-        self._buf = [0.0] * block
-        self._k = block  # the first call draws a block
-
-    def next(self) -> float:
-        k = self._k
-        if k >= len(self._buf):
-            self._buf = self._rng.uniform(-1.0, 1.0, len(self._buf)).tolist()
-            k = 0
-        self._k = k + 1
-        return self._buf[k]
+        blocks = (rng.uniform(-1.0, 1.0, block).tolist() for _ in itertools.repeat(None))
+        self.next = itertools.chain.from_iterable(blocks).__next__  # one C call per number
 
 
 class World:
@@ -242,6 +238,7 @@ class Simulator(World):
         self.recovery = [1.0] * n_players
         self.capacity = [params.stamina_capacity] * n_players
         self.ball_collision = [False] * n_players  # player i touched the ball in the last cycle (sense_body)
+        self._player_pairs = list(itertools.combinations(range(n_players), 2))
 
     # ------------------------------------------------------------------ placement
 
@@ -293,6 +290,8 @@ class Simulator(World):
             raise ValueError(f"expected {n} commands, got {len(commands)}")
         u = self.uniform
         noise = self.noise
+        body, stamina, effort = self.body, self.stamina, self.effort
+        max_power, dash_rate, extra = p.max_power, p.dash_power_rate, p.extra_stamina
         # kicks first, from the start-of-cycle positions and bodies; accelerations add up
         bax = bay = 0.0
         acc_x = [0.0] * n
@@ -300,11 +299,23 @@ class Simulator(World):
         turns = []
         for i in range(n):
             kind, a1, a2 = commands[i]
-            if kind == KICK:
+            if kind == DASH:
+                power = min(max(a1, -max_power), max_power)
+                # the stamina a dash needs (twice the power backwards), at most stamina + extra_stamina
+                cost = min(power if power >= 0.0 else -2.0 * power, stamina[i] + extra)
+                stamina[i] = max(0.0, stamina[i] - cost)
+                power = cost if power >= 0.0 else -0.5 * cost
+                acc = power * dash_rate * effort[i]
+                b = body[i]
+                acc_x[i] = acc * math.cos(b)
+                acc_y[i] = acc * math.sin(b)
+            elif kind == TURN:
+                turns.append((i, min(max(a1, -p.max_moment), p.max_moment)))
+            elif kind == KICK:
                 rate = self.kick_rate(i)
                 if rate > 0.0:
-                    power = min(max(a1, 0.0), p.max_power)
-                    d = self.body[i] + a2 * DEG
+                    power = min(max(a1, 0.0), max_power)
+                    d = body[i] + a2 * DEG
                     acc = power * rate
                     bax += acc * math.cos(d)
                     bay += acc * math.sin(d)
@@ -312,23 +323,11 @@ class Simulator(World):
                         nx, ny = self.polar_noise(self.kick_noise_max(i, power))
                         bax += nx
                         bay += ny
-            elif kind == DASH:
-                power = min(max(a1, -p.max_power), p.max_power)
-                # the stamina a dash needs (twice the power backwards), at most stamina + extra_stamina
-                cost = min(power if power >= 0.0 else -2.0 * power, self.stamina[i] + p.extra_stamina)
-                self.stamina[i] = max(0.0, self.stamina[i] - cost)
-                power = cost if power >= 0.0 else -0.5 * cost
-                acc = power * p.dash_power_rate * self.effort[i]
-                b = self.body[i]
-                acc_x[i] = acc * math.cos(b)
-                acc_y[i] = acc * math.sin(b)
-            elif kind == TURN:
-                turns.append((i, min(max(a1, -p.max_moment), p.max_moment)))
         for i, moment in turns:
             if noise:
                 moment *= 1.0 + p.player_rand * u.next()
             speed = math.hypot(self.vx[i], self.vy[i])
-            self.body[i] = normalize_angle(self.body[i] + moment * DEG / (1.0 + p.inertia_moment * speed))
+            body[i] = normalize_angle(body[i] + moment * DEG / (1.0 + p.inertia_moment * speed))
 
         # move the ball
         a = math.hypot(bax, bay)
@@ -338,10 +337,12 @@ class Simulator(World):
         s = math.hypot(ux, uy)
         if s > p.ball_speed_max:
             ux, uy, s = ux * p.ball_speed_max / s, uy * p.ball_speed_max / s, p.ball_speed_max
-        if noise and s > 0.0:
-            nx, ny = self.polar_noise(p.ball_rand * s)
-            ux += nx
-            uy += ny
+        cos, sin, hypot, nxt = math.cos, math.sin, math.hypot, u.next
+        if noise and s > 0.0:  # polar_noise(ball_rand * s), inline
+            length = 0.5 * (nxt() + 1.0) * (p.ball_rand * s)
+            direction = math.pi * nxt()
+            ux += length * cos(direction)
+            uy += length * sin(direction)
         self.bx += ux
         self.by += uy
         self.bvx, self.bvy = p.ball_decay * ux, p.ball_decay * uy
@@ -351,17 +352,18 @@ class Simulator(World):
         amax, smax, decay, prand = p.player_accel_max, p.player_speed_max, p.player_decay, p.player_rand
         for i in range(n):
             ax, ay = acc_x[i], acc_y[i]
-            a = math.hypot(ax, ay)
+            a = hypot(ax, ay)
             if a > amax:
                 ax, ay = ax * amax / a, ay * amax / a
             ux, uy = vx[i] + ax, vy[i] + ay
-            s = math.hypot(ux, uy)
+            s = hypot(ux, uy)
             if s > smax:
                 ux, uy, s = ux * smax / s, uy * smax / s, smax
-            if noise and s > 0.0:
-                nx, ny = self.polar_noise(prand * s)
-                ux += nx
-                uy += ny
+            if noise and s > 0.0:  # polar_noise(player_rand * s), inline
+                length = 0.5 * (nxt() + 1.0) * (prand * s)
+                direction = math.pi * nxt()
+                ux += length * cos(direction)
+                uy += length * sin(direction)
             px[i] += ux
             py[i] += uy
             vx[i], vy[i] = decay * ux, decay * uy
@@ -387,20 +389,20 @@ class Simulator(World):
         rb, rp = p.player_size + p.ball_size, 2.0 * p.player_size
         ball_hit, hit = False, [False] * n
         touched = self.ball_collision
-        for i in range(n):
-            touched[i] = False
+        touched[:] = [False] * n
+        rb2, rp2 = rb * rb, rp * rp
         for _ in range(10):
             pairs = []  # (a, b, sum of radii); index n is the ball
+            bx, by = self.bx, self.by
             for i in range(n):
-                dx, dy = px[i] - self.bx, py[i] - self.by
-                if dx * dx + dy * dy < rb * rb:
+                dx, dy = px[i] - bx, py[i] - by
+                if dx * dx + dy * dy < rb2:
                     pairs.append((n, i, rb))
                     touched[i] = True
-            for i in range(n - 1):
-                for j in range(i + 1, n):
-                    dx, dy = px[j] - px[i], py[j] - py[i]
-                    if dx * dx + dy * dy < rp * rp:
-                        pairs.append((i, j, rp))
+            for i, j in self._player_pairs:
+                dx, dy = px[j] - px[i], py[j] - py[i]
+                if dx * dx + dy * dy < rp2:
+                    pairs.append((i, j, rp))
             if not pairs:
                 break
             xs, ys = [*px, self.bx], [*py, self.by]

@@ -27,6 +27,7 @@ noise is on, the true world when it is off; each returns one command tuple for t
 from __future__ import annotations
 
 import bisect
+import functools
 import math
 
 import numpy as np
@@ -54,6 +55,27 @@ GRID_SIZE, GRID_BORDER = 5, 0.15
 BLOCK_DISTANCE = 4.0
 
 
+@functools.lru_cache(maxsize=16)
+def _tables(p: ServerParams, half_x: float, half_y: float) -> tuple:
+    """The skills' fixed tables for one set of parameters and region (shared read-only by every ``Skills``):
+    reach[n], the distance of n full-power dashes from rest (effort 1), the interception model; (reach[n] +
+    kickable_area)^2; roll[t] = (1 - ball_decay^t) / (1 - ball_decay), the distance factor of a ball rolling t
+    cycles (b_t = b_0 + v_0 roll[t]); GetOpen's grid points, as a complex row and as x and y lists."""
+    reach, v, x = [0.0], 0.0, 0.0
+    for _ in range(INTERCEPT_HORIZON + 1):
+        u = min(v + min(p.max_power * p.dash_power_rate, p.player_accel_max), p.player_speed_max)
+        x += u
+        v = p.player_decay * u
+        reach.append(x)
+    reach_ka2 = [(r + p.kickable_area) ** 2 for r in reach]
+    roll = [(1.0 - p.ball_decay ** t) / (1.0 - p.ball_decay) for t in range(INTERCEPT_HORIZON + 1)]
+    xs = np.linspace(-half_x * (1 - 2 * GRID_BORDER), half_x * (1 - 2 * GRID_BORDER), GRID_SIZE)
+    ys = np.linspace(-half_y * (1 - 2 * GRID_BORDER), half_y * (1 - 2 * GRID_BORDER), GRID_SIZE)
+    gx, gy = np.meshgrid(xs, ys, indexing="ij")
+    grid_x, grid_y = gx.ravel(), gy.ravel()
+    return reach, reach_ka2, roll, (grid_x + 1j * grid_y)[None, :], grid_x.tolist(), grid_y.tolist()
+
+
 class Skills:
     """Skills of the players who decide from one view of the game, with per-cycle caches (ball prediction and
     interception times). A player with its own world model gets its own ``Skills``; players who all read the true
@@ -77,30 +99,16 @@ class Skills:
         self.half_x, self.half_y = half_x, half_y
         self.pass_end_speed = pass_end_speed
         p = self.p
-        # reach[n]: distance covered by n full-power dashes from rest (effort 1): the interception model
-        reach, v, x = [0.0], 0.0, 0.0
-        for _ in range(INTERCEPT_HORIZON + 1):
-            u = min(v + min(p.max_power * p.dash_power_rate, p.player_accel_max), p.player_speed_max)
-            x += u
-            v = p.player_decay * u
-            reach.append(x)
-        self.reach = reach
-        self.reach_ka2 = [(r + p.kickable_area) ** 2 for r in reach]
-        # roll[t] = (1 - decay^t) / (1 - decay): distance factor of a ball rolling t cycles, b_t = b_0 + v_0 roll[t]
-        self.roll = [(1.0 - p.ball_decay ** t) / (1.0 - p.ball_decay) for t in range(INTERCEPT_HORIZON + 1)]
+        (self.reach, self.reach_ka2, self.roll, self.grid_row, self.grid_x_list,
+         self.grid_y_list) = _tables(p, half_x, half_y)
         self.ka = p.kickable_area
         self.ball_still = False
-        xs = np.linspace(-half_x * (1 - 2 * GRID_BORDER), half_x * (1 - 2 * GRID_BORDER), GRID_SIZE)
-        ys = np.linspace(-half_y * (1 - 2 * GRID_BORDER), half_y * (1 - 2 * GRID_BORDER), GRID_SIZE)
-        gx, gy = np.meshgrid(xs, ys, indexing="ij")
-        self.grid_x, self.grid_y = gx.ravel(), gy.ravel()
-        self.grid_col = (self.grid_x + 1j * self.grid_y)[:, None]
-        self.grid_x_list, self.grid_y_list = self.grid_x.tolist(), self.grid_y.tolist()
         self._cycle = -1
         self._intercepts: dict[int, tuple[int, float, float]] = {}
         self._fastest: dict[range, tuple[int, int]] = {}
         self.ball_dist: list[float] = []
-        self._open: tuple[np.ndarray, dict[int, list[int]]] | None = None
+        self._open: list[list[int]] | None = None   # per-cycle grid orders by congestion, one per player
+        self._by_ball: tuple[list[int], int] | None = None  # per-cycle takers by ball distance, closest player
         self.ball_x: list[float] = []
         self.ball_y: list[float] = []
         self._bound: list[float] | None = None   # per-cycle lower bound on the reach needed, see intercept
@@ -108,15 +116,14 @@ class Skills:
     # ------------------------------------------------------------------ predictions
 
     def _refresh(self) -> None:
-        """Recompute the ball's predicted trajectory when the simulator has moved on a cycle: noise-free rolling
-        with ball_decay, or standing still while some player has it within kicking distance."""
+        """Recompute the ball's predicted trajectory (callers do so when the world has moved on a cycle since):
+        noise-free rolling with ball_decay, or standing still while some player has it within kicking distance."""
         sim = self.world
-        if self._cycle == sim.cycle:
-            return
         self._cycle = sim.cycle
         self._intercepts = {}
         self._fastest = {}
         self._open = None
+        self._by_ball = None
         x, y, vx, vy = sim.bx, sim.by, sim.bvx, sim.bvy
         self.ball_dist = [math.hypot(x - px, y - py) for px, py in zip(sim.px, sim.py)]
         self.ball_still = min(self.ball_dist) <= self.ka or (vx == 0.0 and vy == 0.0)
@@ -136,7 +143,8 @@ class Skills:
         7 degrees, 1 when one turn at the current speed suffices, else 2). Returns (INTERCEPT_HORIZON, final ball
         position) when no such t exists within the horizon.
         """
-        self._refresh()
+        if self._cycle != self.world.cycle:
+            self._refresh()
         hit = self._intercepts.get(i)
         if hit is not None:
             return hit
@@ -144,22 +152,34 @@ class Skills:
         px, py, body = sim.px[i], sim.py[i], sim.body[i]
         ka, reach, reach2, bxs, bys = p.kickable_area, self.reach, self.reach_ka2, self.ball_x, self.ball_y
         result = (INTERCEPT_HORIZON, bxs[-1], bys[-1])
-        # no t can work before |b_0 - p| - kickable_area <= reach[t] + |b_t - b_0| (the triangle inequality)
+        # no t' can work while |b_t - p| - kickable_area > reach[t'] + |b_t' - b_t| for a t already tried (the
+        # triangle inequality; |b_t' - b_t| = speed (roll[t'] - roll[t])): with bound[t] = reach[t] + speed roll[t],
+        # the search starts at the first t with bound[t] >= |b_0 - p| - kickable_area, and from a t far off the
+        # ball (beyond twice its reach) jumps to the first t' with bound[t'] >= |b_t - p| - kickable_area +
+        # speed roll[t] (less 1e-9 m, far above the rounding error, so that no t' that works is jumped over)
         if self._bound is None:
             speed = math.hypot(sim.bvx, sim.bvy)
             self._bound = [r + speed * c for r, c in zip(reach, self.roll)]
-        start = bisect.bisect_left(self._bound, self.ball_dist[i] - ka)
-        for t in range(start, INTERCEPT_HORIZON + 1):
+        bound = self._bound
+        t = bisect.bisect_left(bound, self.ball_dist[i] - ka)
+        while t <= INTERCEPT_HORIZON:
             dx, dy = bxs[t] - px, bys[t] - py
-            if dx * dx + dy * dy > reach2[t]:
+            d2 = dx * dx + dy * dy
+            r2 = reach2[t]
+            if d2 > r2:
+                if d2 > 4.0 * r2:
+                    t = max(t + 1, bisect.bisect_left(bound, math.sqrt(d2) - ka + bound[t] - reach[t] - 1e-9))
+                else:
+                    t += 1
                 continue
-            gap = math.sqrt(dx * dx + dy * dy) - ka
+            gap = math.sqrt(d2) - ka
             if gap > 0.0:
                 diff = abs(normalize_angle(math.atan2(dy, dx) - body))
                 if diff >= WHEN_TO_TURN:
                     speed = math.hypot(sim.vx[i], sim.vy[i])
                     turns = 1 if diff <= p.max_moment * DEG / (1.0 + p.inertia_moment * speed) else 2
                     if t < turns or gap > reach[t - turns]:
+                        t += 1
                         continue
             result = (t, bxs[t], bys[t])
             break
@@ -168,7 +188,8 @@ class Skills:
 
     def fastest(self, players: range) -> tuple[int, int]:
         """The player of ``players`` who reaches the ball first (ties: the closer one) and its cycles to the ball."""
-        self._refresh()
+        if self._cycle != self.world.cycle:
+            self._refresh()
         hit = self._fastest.get(players)
         if hit is not None:
             return hit
@@ -338,7 +359,8 @@ class Skills:
         framework prefers the one farther up the field), or, when neither works, at the body line's point
         nearest b: power = (along-body offset) / (dash_power_rate * effort), capped at max_power.
         """
-        self._refresh()
+        if self._cycle != self.world.cycle:
+            self._refresh()
         w, p = self.world, self.p
         rate = p.dash_power_rate * w.effort[i]
         reach = 0.95 * p.kickable_area
@@ -366,7 +388,9 @@ class Skills:
         7 degrees of it; otherwise it turns first.
         """
         sim = self.world
-        if sim.kickable(i):
+        if self._cycle != sim.cycle:
+            self._refresh()
+        if self.ball_dist[i] <= self.ka:  # sim.kickable(i), from this cycle's distances
             return self.turn_to_point(i, sim.bx, sim.by)
         close = self.dash_into_reach(i)
         if close is not None:
@@ -382,17 +406,15 @@ class Skills:
 
     def _congestion_order(self, i: int) -> list[int]:
         """Grid point indices sorted by congestion for keeper i: sum over the other players of 1 / distance."""
-        self._refresh()
-        if self._open is None:
+        if self._cycle != self.world.cycle:
+            self._refresh()
+        if self._open is None:  # every player's order at once: a few numpy calls per cycle
             sim = self.world
-            players = np.array([complex(x, y) for x, y in zip(sim.px, sim.py)])
-            inv = 1.0 / (np.abs(self.grid_col - players) + 1e-9)
-            self._open = (inv.sum(axis=1)[:, None] - inv, {})
-        congestion, orders = self._open
-        order = orders.get(i)
-        if order is None:
-            order = orders[i] = np.argsort(congestion[:, i], kind="stable").tolist()
-        return order
+            players = np.array([complex(x, y) for x, y in zip(sim.px, sim.py)])[:, None]
+            inv = 1.0 / (np.abs(self.grid_row - players) + 1e-9)   # inv[j, g] = 1 / |grid point g - player j|
+            congestion = np.add.reduce(inv, axis=0) - inv
+            self._open = congestion.argsort(axis=1, kind="stable").tolist()
+        return self._open[i]
 
     def lane_is_open(self, from_x: float, from_y: float, x: float, y: float) -> bool:
         """Whether no taker stands in the pass lane from (from_x, from_y) to (x, y).
@@ -447,7 +469,8 @@ class Skills:
     def receive(self, i: int) -> tuple[int, float, float]:
         """Receive: GoToBall() if keeper i reaches the ball first among the keepers, else GetOpen() for a pass
         from where the fastest keeper will meet the ball."""
-        self._refresh()
+        if self._cycle != self.world.cycle:
+            self._refresh()
         fastest, cycles = self.fastest(range(self.k))
         if fastest == i:
             return self.go_to_ball(i)
@@ -457,16 +480,18 @@ class Skills:
         """Hand-coded-T for taker j: the taker nearest the ball holds it when it can kick it; the two takers
         nearest the ball (and, with more than two takers, the fastest one) go to the ball, or turn to it while
         another taker has it; any other taker blocks the pass to the most open keeper."""
-        self._refresh()
+        if self._cycle != self.world.cycle:
+            self._refresh()
         sim, k, t, dist = self.world, self.k, self.t, self.ball_dist
         takers = range(k, k + t)
-        by_ball = sorted(takers, key=dist.__getitem__)
-        ka = self.p.kickable_area
+        if self._by_ball is None:
+            self._by_ball = (sorted(takers, key=dist.__getitem__), min(range(k + t), key=dist.__getitem__))
+        by_ball, closest_player = self._by_ball
+        ka = self.ka
         if j == by_ball[0] and dist[j] <= ka:
             return self.hold_ball(j, HOLD_RATIO_TAKER, range(k))
         if j not in by_ball[:2] and (t <= 2 or self.fastest(takers)[0] != j):
             return self.block_pass(j, self._most_open_keeper())
-        closest_player = min(range(k + t), key=dist.__getitem__)
         if closest_player != j and closest_player >= k and dist[closest_player] < ka:
             return self.turn_to_point(j, sim.bx, sim.by)
         return self.go_to_ball(j)

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from course_lib.envs.keepaway.perception import seen_distance
+from course_lib.envs.keepaway.perception import EPS
 from course_lib.envs.keepaway.physics import World
 
 
@@ -86,24 +86,28 @@ def state_variables(sim: World, k1: int, n_keepers: int, n_takers: int,
         n_takers: T.
         quantize_step: the log-quantisation step of seen distances (0 for exact perception).
     """
-    x0, y0 = sim.px[k1], sim.py[k1]
-    seen = []
-    for i in range(n_keepers + n_takers):
-        dx, dy = sim.px[i] - x0, sim.py[i] - y0
-        d = math.hypot(dx, dy)
-        if i != k1 and d > 0.0:
-            scale = seen_distance(d, quantize_step) / d
+    px, py, hypot, atan2 = sim.px, sim.py, math.hypot, math.atan2
+    x0, y0 = px[k1], py[k1]
+    n = n_keepers + n_takers
+    sx, sy, sd = [0.0] * n, [0.0] * n, [0.0] * n   # each player as K1 sees it, relative to K1, and its distance
+    for i in range(n):
+        dx, dy = px[i] - x0, py[i] - y0
+        d = hypot(dx, dy)
+        if i != k1 and d > 0.0 and quantize_step > 0.0:   # scaled to seen_distance(d, quantize_step), inline
+            scale = round(math.exp(round(math.log(d + EPS) / quantize_step) * quantize_step) / 0.1) * 0.1 / d
             dx, dy = dx * scale, dy * scale
-        seen.append((dx, dy, math.hypot(dx, dy)))
-    keepers = sorted(range(n_keepers), key=lambda i: (i != k1, seen[i][2]))
-    takers = sorted(range(n_keepers, n_keepers + n_takers), key=lambda j: seen[j][2])
-    out = [math.hypot(x0 + seen[i][0], y0 + seen[i][1]) for i in keepers]
-    out += [math.hypot(x0 + seen[j][0], y0 + seen[j][1]) for j in takers]
-    out += [seen[i][2] for i in keepers[1:]]
-    out += [seen[j][2] for j in takers]
-    out += [min(math.hypot(seen[i][0] - seen[j][0], seen[i][1] - seen[j][1]) for j in takers) for i in keepers[1:]]
-    for i in keepers[1:]:
-        ai = math.atan2(seen[i][1], seen[i][0])
-        out.append(min(abs((math.atan2(seen[j][1], seen[j][0]) - ai + math.pi) % (2 * math.pi) - math.pi)
-                       for j in takers) * 180.0 / math.pi)
+        sx[i], sy[i], sd[i] = dx, dy, hypot(dx, dy)
+    keepers = [k1, *sorted((i for i in range(n_keepers) if i != k1), key=sd.__getitem__)]
+    takers = sorted(range(n_keepers, n), key=sd.__getitem__)
+    others = keepers[1:]
+    out = [hypot(x0 + sx[i], y0 + sy[i]) for i in keepers]
+    out += [hypot(x0 + sx[j], y0 + sy[j]) for j in takers]
+    out += [sd[i] for i in others]
+    out += [sd[j] for j in takers]
+    out += [min([hypot(sx[i] - sx[j], sy[i] - sy[j]) for j in takers]) for i in others]
+    pi, two_pi = math.pi, 2 * math.pi
+    taker_dirs = [atan2(sy[j], sx[j]) for j in takers]
+    for i in others:
+        ai = atan2(sy[i], sx[i])
+        out.append(min([abs((a - ai + pi) % two_pi - pi) for a in taker_dirs]) * 180.0 / pi)
     return np.array(out, dtype=np.float32), keepers

@@ -1,0 +1,53 @@
+"""Keepaway's seeded trajectories stay bit-identical through changes meant only to make the simulator faster.
+
+Each digest hashes, at every decision point of seeded episodes, the true world's full state (every player's
+position, velocity, body direction, effort and stamina, the ball's position and velocity, as 64-bit floats) with
+the cycle, the deciding keeper, the keepers' order and the end cause. The digests were recorded with the simulator
+of commit 03fb6a7, before the speed-ups of issue 16 (profiled rewrites of the hot loops that keep every
+floating-point operation and every random draw in the same order). A change that alters behaviour on purpose
+records new digests and says why in its commit.
+"""
+
+import hashlib
+import struct
+
+import pytest
+
+from course_lib.envs.keepaway import KeepawayEnv, make_policy
+
+DIGESTS = {
+    ("hand_coded", False, 20): "46822a856e8718fed09ea84e5e0eb22d0fa4d653f194a581e511fdb9c75b657a",
+    ("random", False, 20): "365d25a1a065e01463a13d842e11364ef187ac9cbaeafd6b457c8da6504722d4",
+    ("hand_coded_5m", True, 8): "c1a4bb11456ad97865fe43018903a3ed963cb2ac6aae69d93aab1e7ae05a62d4",
+    ("random", True, 8): "38e9bb33177a11340a19e4a741cca5935a6a65998ce8d57336d5ca167b308ed4",
+}
+
+
+def trajectory_digest(policy_name: str, world_models: bool, episodes: int, seed: int = 3) -> str:
+    """SHA-256 of the world's state at every decision point of ``episodes`` episodes that follow one another."""
+    env = KeepawayEnv(world_models=world_models)
+    policy = make_policy(policy_name, env, seed=seed)
+    if callable(getattr(policy, "reset", None)):
+        policy.reset(seed)
+    digest = hashlib.sha256()
+
+    def record(info):
+        s = env._sim
+        values = [*s.px, *s.py, *s.vx, *s.vy, *s.body, *s.effort, *s.stamina, s.bx, s.by, s.bvx, s.bvy]
+        digest.update(struct.pack(f"{len(values)}d", *values))
+        digest.update(repr((info["cycle"], info["keeper"], info["keepers"], info["end_cause"])).encode())
+
+    for e in range(episodes):
+        obs, info = env.reset(seed=seed if e == 0 else None)
+        record(info)
+        done = False
+        while not done:
+            obs, _, terminated, truncated, info = env.step(policy.act(obs))
+            record(info)
+            done = terminated or truncated
+    return digest.hexdigest()
+
+
+@pytest.mark.parametrize("case", list(DIGESTS), ids=lambda c: f"{c[0]}-{'models' if c[1] else 'true world'}")
+def test_seeded_trajectories_are_bit_identical_to_the_recorded_ones(case):
+    assert trajectory_digest(*case) == DIGESTS[case]

@@ -8,10 +8,10 @@ from course_lib.envs.keepaway import KeepawayEnv
 
 
 def test_fixed_policy_rows_name_both_hand_coded_thresholds(capsys):
-    assert bench.main(["--episodes", "2", "--policies", "hand_coded", "hand_coded_5m"]) == 0
+    assert bench.main(["--episodes", "2", "--policies", "hand_coded", "hand_coded_5m", "--speed-episodes", "2"]) == 0
     out = capsys.readouterr().out
     assert "Hand-coded 10 m" in out and "Hand-coded 5 m" in out and "95% CI" in out
-    assert "simulated cycles per CPU second" in out
+    assert "true-world mode" in out and "world-model mode" in out and "simulated cycles per CPU second" in out
 
 
 def test_champion_learns_after_its_warm_up_episodes(monkeypatch):

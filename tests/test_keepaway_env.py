@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import course_lib  # noqa: F401  (registers course/Keepaway-v0)
+import course_lib  # noqa: F401  (registers course/Keepaway-v1)
 from course_lib.envs.keepaway import (
     AlwaysHold,
     HandCoded,
@@ -115,7 +115,7 @@ def test_pass_lane_ignores_takers_farther_than_the_target():
 
 
 def test_check_env_and_registration():
-    env = gym.make("course/Keepaway-v0")
+    env = gym.make("course/Keepaway-v1")
     assert isinstance(env.unwrapped, KeepawayEnv)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -136,13 +136,14 @@ def test_seed_reproduces_an_episode_exactly():
 
     (a, info_a), (b, info_b) = run(11), run(11)
     np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(info_a.pop("raw_obs"), info_b.pop("raw_obs"))
     assert info_a == info_b
     c, _ = run(12)
     assert a.shape != c.shape or not np.array_equal(a, c)
 
 
-def test_rewards_add_up_to_the_hold_time_and_info_is_complete():
-    env = KeepawayEnv()
+def test_team_rewards_add_up_to_the_hold_time_and_info_is_complete():
+    env = KeepawayEnv(smdp="team")
     obs, info = env.reset(seed=5)
     opening = info["hold_time"]  # the cycles before the first keeper reaches the ball earn no reward
     assert info["elapsed"] == 0 and "tau" not in info  # one key for a transition's duration
@@ -233,6 +234,9 @@ def test_hand_coded_rule():
         make_policy("hand", env)
     obs[layout.open_angle] = [10.0, 30.0]  # best score 78 < 90: hold
     assert policy.act(obs) == 0
+    obs[layout.open_angle] = [10.0, 50.0]  # the same rule on scaled observations (env.obs_scale): pass to K3
+    scaled = make_policy("hand_coded", env)
+    assert scaled.act(obs / env.obs_scale) == policy.act(obs) == 2
     with pytest.raises(ValueError, match="shape"):
         policy.act(np.zeros(12))
 
@@ -245,3 +249,62 @@ def test_render_marks_the_holder():
     yellow = (frame[..., 0] > 200) & (frame[..., 1] > 180) & (frame[..., 2] < 80)
     assert yellow.any()
     assert KeepawayEnv().render() is None
+
+
+def run_recording_holders(env, seed, policy):
+    """Play one episode; return each step's (reward, info) and, per keeper, the cycles in which it gave K1's
+    command (its decisions and the kicks that follow a pass through), read from the simulator's cycle loop."""
+    commands = {k: [] for k in range(env.n_keepers)}
+    play_cycle = env._play_cycle
+
+    def recording(holder, command):
+        if holder >= 0:
+            commands[holder].append(env._cycles)
+        return play_cycle(holder, command)
+
+    env._play_cycle = recording
+    obs, info = env.reset(seed=seed)
+    steps, done = [(0.0, info)], False
+    while not done:
+        obs, reward, terminated, truncated, info = env.step(policy.act(obs))
+        steps.append((reward, info))
+        done = terminated or truncated
+    return steps, commands
+
+
+@pytest.mark.parametrize("smdp", ["keeper", "team"])
+def test_each_keepers_transition_runs_from_its_own_last_action(smdp):
+    # the framework's keeperReward: cycles since the keeper's last command as K1 (a pass's follow-through kicks
+    # count), for the keeper deciding now; at the end, for every keeper that decided
+    env = KeepawayEnv(smdp=smdp)
+    steps, commands = run_recording_holders(env, 4, RandomPolicy(3, seed=2))
+    assert sum(len(c) for c in commands.values()) > len(steps) - 1  # some passes took more than one kick
+    for n, (reward, info) in enumerate(steps[1:], start=1):
+        before = [c for c in commands[info["keeper"]] if c < info["cycle"]]
+        own = info["cycle"] - before[-1] if before else None
+        assert info["keeper_elapsed"] == own
+        team = info["cycle"] - steps[n - 1][1]["cycle"]
+        assert info["elapsed"] == (team if smdp == "team" else own or 0)
+        assert reward == pytest.approx(0.1 * info["elapsed"])
+    end = steps[-1][1]
+    assert end["final_elapsed"] == [end["cycle"] - c[-1] if c else None for k, c in sorted(commands.items())]
+    assert all("final_elapsed" not in info for _, info in steps[:-1])
+
+
+def test_observations_are_the_raw_state_divided_by_powers_of_two():
+    env = KeepawayEnv()
+    np.testing.assert_array_equal(env.obs_scale, [16.0] * 5 + [32.0] * 6 + [128.0] * 2)  # 20 m: 14.1, 28.3, 180
+    np.testing.assert_array_equal(KeepawayEnv(region_size=15.0).obs_scale, [8.0] * 5 + [16.0] * 6 + [128.0] * 2)
+    obs, info = env.reset(seed=1)
+    for _ in range(20):
+        assert env.observation_space.contains(obs) and np.all(obs < 1.42)
+        np.testing.assert_array_equal(obs * env.obs_scale, info["raw_obs"])  # exact: no rounding
+        obs, _, terminated, truncated, info = env.step(0)
+        if terminated or truncated:
+            obs, info = env.reset()
+    raw = KeepawayEnv(scale_obs=False)
+    obs_raw, info_raw = raw.reset(seed=1)
+    np.testing.assert_array_equal(obs_raw, info_raw["raw_obs"])
+    np.testing.assert_array_equal(obs_raw, KeepawayEnv().reset(seed=1)[1]["raw_obs"])
+    with pytest.raises(ValueError, match="smdp"):
+        KeepawayEnv(smdp="agent")

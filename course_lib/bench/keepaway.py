@@ -2,14 +2,15 @@
 
 Runs the benchmark keeper policies (Always Hold, Random, and Hand-coded with both hold thresholds: the 10 m of
 Stone, Sutton & Kuhlmann (2005), whose rule the published 13.3 s measures, and the 5 m of the keepaway framework
-0.6's ``HandCodedAgent.cc``) on ``course/Keepaway-v0`` (3 vs 2, 20 m x 20 m, noise on) and prints each policy's
+0.6's ``HandCodedAgent.cc``) on ``course/Keepaway-v1`` (3 vs 2, 20 m x 20 m, noise on) and prints each policy's
 mean hold time with its 95% confidence interval (1.96 standard errors) and standard deviation next to the figures
 that the keepaway thesis ("Deep Reinforcement Learning in Keepaway Soccer", master's thesis, Table 4.1) quotes
 from Stone et al. (2005), and the share of episodes ending with the ball out ("o") or taken ("t"). Target: every
 mean within 20% of the published one (both Hand-coded versions against 13.3 s). It then prints the simulator's
 throughput in simulated cycles per second on one core with the hand-coded policy (target: 10 000), measured over
-the hand-coded calibration episodes (environment, skills, referee and policy all included), per second of this
-process's CPU time (the target) and per second of wall-clock time (lower on a shared machine).
+``--speed-episodes`` Hand-coded 10 m episodes in each perception mode (environment, skills, referee and policy
+all included), per second of this process's CPU time (the target, for the default mode) and per second of
+wall-clock time (lower on a shared machine).
 ``--world-models`` makes every player decide from its own quantised, possibly stale world model
 (``KeepawayEnv(world_models=True)``, see ``envs.keepaway.perception``), with the players' say/hear communication
 unless ``--no-communication``; ``--sense-step`` sets the see interval. ``--policies`` runs a subset.
@@ -18,8 +19,9 @@ unless ``--no-communication``; ``--sense-step`` sets the see interval. ``--polic
 6.8 and Listing B.1: 13-200-30-3, minibatch 64, memory 10 000, gamma 1, epsilon linear from 1 to 0.005 over
 15 000 episodes, DeepMind RMSProp with learning rate 1e-4 and rho 0.9, squared error without clipping, no target
 network, learning from episode 300 on, one minibatch step per decision) for N episodes, with the keepaway
-framework's reward (the cycles a macro-action lasted, ``keeperReward`` in ``WorldModelKeepaway.cc``) and one
-network for the team (the thesis' homogeneous team), then evaluates it greedily over ``--episodes`` episodes
+framework's transitions (each keeper's from its own decision to its next one, rewarded with the cycles since its
+last action, ``keeperReward`` in ``WorldModelKeepaway.cc``: ``info["keeper_elapsed"]``, and at the end
+``info["final_elapsed"]``) and one network and memory for the team (the thesis' homogeneous team), then evaluates it greedily over ``--episodes`` episodes
 (300 is the issue's choice) and flags a mean above 40 s as a likely exploit of the simulator. The thesis' champion
 held 18.4 s +- 1.3 after 25 000 episodes, over 17 s from 6 000 on.
 """
@@ -67,6 +69,8 @@ def main(argv: list[str]) -> int:
                         help=f"cycles between see messages with --world-models (default {SENSE_STEP})")
     parser.add_argument("--policies", nargs="+", choices=POLICY_NAMES, default=list(POLICY_NAMES),
                         help="which benchmark policies to run (default: all)")
+    parser.add_argument("--speed-episodes", type=int, default=200, metavar="N",
+                        help="Hand-coded episodes per perception mode for the throughput lines (default 200; 0: none)")
     parser.add_argument("--learned", type=int, default=0, metavar="N",
                         help="instead: train the thesis' champion DQN for N episodes, evaluate it over --episodes")
     args = parser.parse_args(argv)
@@ -74,6 +78,8 @@ def main(argv: list[str]) -> int:
         parser.error(f"--episodes must be >= 1, got {args.episodes}")
     if args.sense_step < 1:
         parser.error(f"--sense-step must be >= 1, got {args.sense_step}")
+    if args.speed_episodes < 0:
+        parser.error(f"--speed-episodes must be >= 0, got {args.speed_episodes}")
     if args.learned < 0:
         parser.error(f"--learned must be >= 0 episodes, got {args.learned}")
     talk = "no communication" if args.no_communication else "say/hear every cycle"
@@ -91,14 +97,11 @@ def main(argv: list[str]) -> int:
     print(f"{'policy':<16} {'mean (s)':>9} {'95% CI':>7} {'std (s)':>8} {'published':>12} {'mean diff':>10} "
           f"{'ends o/t':>10}  within 20%")
     all_ok = True
-    speed = speed_wall = 0.0
     for name in args.policies:
         pub_mean, pub_std = PUBLISHED[name]
         env = make_env()
         policy = make_policy(name, env, seed=args.seed)
-        start, start_cpu = time.perf_counter(), time.process_time()
         times, causes = hold_times(env, policy, args.episodes, args.seed)
-        wall, cpu = time.perf_counter() - start, time.process_time() - start_cpu
         mean, std = float(times.mean()), float(times.std(ddof=1)) if len(times) > 1 else 0.0
         half = 1.96 * std / math.sqrt(len(times))
         diff = mean / pub_mean - 1.0
@@ -107,16 +110,28 @@ def main(argv: list[str]) -> int:
         ends = f"{np.mean(causes == 'o'):.2f}/{np.mean(causes == 't'):.2f}"
         print(f"{NAMES[name]:<16} {mean:>9.2f} {'+-' + format(half, '.2f'):>7} {std:>8.2f} "
               f"{pub_mean:>6.1f} +- {pub_std:<3.1f} {diff:>+9.1%} {ends:>10}  {'yes' if ok else 'NO'}")
-        if name == "hand_coded":
-            cycles = float(times.sum() * 10.0)  # hold time in s x 10 cycles/s
-            speed, speed_wall = cycles / cpu, cycles / wall
     print(f"calibration target (every mean within 20%): {'met' if all_ok else 'NOT met'}; the published Hand-coded "
           f"13.3 s is the 10 m rule's (Stone et al. 2005), the 5 m row is the framework 0.6's rule against it")
-    if speed > 0.0:
-        print(f"throughput, hand-coded keepers, one core: {speed:,.0f} simulated cycles per CPU second, "
-              f"{speed_wall:,.0f} per wall-clock second "
-              f"(target {THROUGHPUT_TARGET:,}: {'met' if speed >= THROUGHPUT_TARGET else 'NOT met'} by CPU time)")
+    if args.speed_episodes:
+        for world_models in (False, True):
+            speed, speed_wall = throughput(world_models, args.speed_episodes, args.seed)
+            target = (f"target {THROUGHPUT_TARGET:,}: {'met' if speed >= THROUGHPUT_TARGET else 'NOT met'} by CPU "
+                      f"time" if not world_models else "no target")
+            print(f"throughput, {'world-model' if world_models else 'true-world'} mode, Hand-coded 10 m keepers, "
+                  f"one core: {speed:,.0f} simulated cycles per CPU second, {speed_wall:,.0f} per wall-clock "
+                  f"second ({target})")
     return 0
+
+
+def throughput(world_models: bool, episodes: int, seed: int) -> tuple[float, float]:
+    """Simulated cycles per CPU second and per wall-clock second of ``episodes`` Hand-coded 10 m episodes."""
+    env = KeepawayEnv(world_models=world_models)
+    policy = make_policy("hand_coded", env, seed=seed)
+    start, start_cpu = time.perf_counter(), time.process_time()
+    times, _ = hold_times(env, policy, episodes, seed)
+    wall, cpu = time.perf_counter() - start, time.process_time() - start_cpu
+    cycles = float(times.sum() * 10.0)  # hold time in s x 10 cycles/s
+    return cycles / cpu, cycles / wall
 
 
 class _Tally:
@@ -141,15 +156,23 @@ def train_champion(env: KeepawayEnv, episodes: int, seed: int):
     for e in range(episodes):
         obs, info = env.reset(seed=seed if e == 0 else None)
         epsilon = linear_schedule(e, 1.0, FINAL_EPSILON, EXPLORATION_EPISODES)
-        done = False
+        open_decisions: dict[int, tuple[np.ndarray, int]] = {}  # keeper -> its decision awaiting its next one
+        done = terminated = truncated = False
         while not done:
-            action = agent.epsilon_greedy(obs, epsilon)
-            next_obs, _, terminated, truncated, info = env.step(action)
-            cycles = info["elapsed"]  # the framework's reward: cycles since the decision
-            agent.observe(Transition(obs, action, float(cycles), next_obs, terminated, truncated, cycles))
+            keeper = info["keeper"]
+            if keeper in open_decisions:  # the keeper's own transition ends at its new decision
+                cycles = info["keeper_elapsed"]
+                before, action = open_decisions.pop(keeper)
+                agent.observe(Transition(before, action, float(cycles), obs, False, False, cycles))
             if e >= LEARN_AFTER_EPISODES:
                 agent.learn(1)
-            obs, done = next_obs, terminated or truncated
+            action = agent.epsilon_greedy(obs, epsilon)
+            open_decisions[keeper] = (obs, action)
+            obs, _, terminated, truncated, info = env.step(action)
+            done = terminated or truncated
+        for keeper, (before, action) in open_decisions.items():  # every keeper's last transition ends here
+            cycles = info["final_elapsed"][keeper]
+            agent.observe(Transition(before, action, float(cycles), obs, terminated, truncated, cycles))
         times[e] = info["hold_time"]
     return agent, times
 

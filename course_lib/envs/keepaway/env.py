@@ -1,4 +1,4 @@
-"""``course/Keepaway-v0``: 3 vs 2 keepaway soccer as the semi-Markov decision process of the keepaway thesis.
+"""``course/Keepaway-v1``: 3 vs 2 keepaway soccer as the semi-Markov decision process of the keepaway thesis.
 
 The thesis is "Deep Reinforcement Learning in Keepaway Soccer" (master's thesis; Chapter 4 describes the task);
 the task, skills and benchmark policies are those of Stone, Sutton & Kuhlmann, "Reinforcement Learning for
@@ -22,6 +22,7 @@ from course_lib.envs.keepaway.skills import HOLD_RATIO_KEEPER, Skills
 from course_lib.envs.keepaway.state import StateLayout, state_variables
 
 CYCLE_SECONDS = 0.1
+SMDP_MODES = ("keeper", "team")
 _PARAM_NAMES = {f.name for f in fields(ServerParams)}
 
 
@@ -55,31 +56,49 @@ class KeepawayEnv(gym.Env):
 
     ## Observation Space
 
-    ``Box(0, high, (4K + 2T - 3,), float32)``: the state variables of the keepaway thesis (Section 4.3.1)
-    from K1's point of view, 13 in 3 vs 2.
+    ``Box(0, high / obs_scale, (4K + 2T - 3,), float32)``: the state variables of the keepaway thesis
+    (Section 4.3.1) from K1's point of view, 13 in 3 vs 2, each divided by its scale (``env.obs_scale``) so that
+    it lies in about [0, 1].
     Keepers K2..KK and takers T1..TT are numbered by their distance to K1, and C is the centre of the region.
-    Distances are in metres, capped at twice the region's diagonal (56.6 m in a 20 m region); angles are in
-    degrees.
+    Raw distances are in metres, capped at twice the region's diagonal (56.6 m in a 20 m region); raw angles are
+    in degrees.
     With ``noise`` on, the distances carry the soccer server's log quantisation (read from K1's own world
     model when ``world_models`` is on, see ``perception``); with it off they are exact.
+    The scales are powers of two (:func:`observation_scale`: the one nearest to each block's largest value inside
+    the region), so the division is exact: ``obs * env.obs_scale`` is the raw vector, bit for bit, which
+    ``info["raw_obs"]`` also holds; ``scale_obs=False`` returns the raw vector itself (``obs_scale`` all ones).
+    In the 20 m region every scaled value of players inside the region is at most 1.42:
 
-    | Num (3 vs 2) | Observation | Min | Max |
+    | Num (3 vs 2) | Observation (raw) | scale, 20 m region | raw max inside the region |
     |---|---|---|---|
-    | 0-2 | dist(K1, C), dist(K2, C), dist(K3, C) | 0 | 2 sqrt(2) region_size |
-    | 3-4 | dist(T1, C), dist(T2, C) | 0 | 2 sqrt(2) region_size |
-    | 5-6 | dist(K1, K2), dist(K1, K3) | 0 | 2 sqrt(2) region_size |
-    | 7-8 | dist(K1, T1), dist(K1, T2) | 0 | 2 sqrt(2) region_size |
-    | 9-10 | min over takers of dist(K2, T), dist(K3, T) | 0 | 2 sqrt(2) region_size |
-    | 11-12 | min over takers of the angle K2-K1-T, K3-K1-T (vertex at K1) | 0 | 180 |
+    | 0-2 | dist(K1, C), dist(K2, C), dist(K3, C) | 16 m | region_size / sqrt(2) = 14.1 m |
+    | 3-4 | dist(T1, C), dist(T2, C) | 16 m | 14.1 m |
+    | 5-6 | dist(K1, K2), dist(K1, K3) | 32 m | sqrt(2) region_size = 28.3 m |
+    | 7-8 | dist(K1, T1), dist(K1, T2) | 32 m | 28.3 m |
+    | 9-10 | min over takers of dist(K2, T), dist(K3, T) | 32 m | 28.3 m |
+    | 11-12 | min over takers of the angle K2-K1-T, K3-K1-T (vertex at K1) | 128 degrees | 180 degrees |
 
     ``env.layout`` (a ``state.StateLayout``) gives the blocks for other team sizes.
 
     ## Rewards
 
-    The time elapsed since the previous decision point, in seconds: 0.1 s per cycle, so the reward is
-    ``0.1 * info["elapsed"]``.
-    An episode's return is its hold time less the opening cycles before a keeper first reaches the ball
-    (``reset``'s ``info["hold_time"]``, about 0.3 s).
+    ``0.1 * info["elapsed"]`` seconds, where ``elapsed`` depends on ``smdp``:
+
+    - ``"keeper"`` (default): each keeper has its own SMDP, as in the keepaway framework, where every keeper
+      runs its own learner (``KeepawayPlayer::keeperWithBall``) and is rewarded with
+      ``WorldModel::keeperReward()`` = the cycles since its own last action (``WorldModelKeepaway.cc``; the
+      kicks that follow a pass through count as actions). Consecutive steps are then different keepers'
+      decisions: the reward of a step belongs to the keeper deciding at the returned observation,
+      ``info["keeper"]``, and ends *its* transition, from its previous decision to this one; it is 0 at a
+      keeper's first decision of the episode (no transition ends there). At the episode's end every keeper's
+      last transition ends: the step's reward is the last decider's, and ``info["final_elapsed"]`` gives
+      every keeper's. This is the turn-taking convention of multi-agent environments (PettingZoo's AEC:
+      ``last()`` returns what the agent earned since its own last action). A learner chains each keeper's own
+      steps (``info["keeper"]``); ``course_lib.training.train``, which chains consecutive steps, wants ``"team"``.
+      The rewards of an episode do not add up to its hold time: read ``info["hold_time"]``.
+    - ``"team"``: one SMDP for the team: the time since the previous decision point, whoever made it, so an
+      episode's return is its hold time less the opening cycles before a keeper first reaches the ball
+      (``reset``'s ``info["hold_time"]``, about 0.3 s).
 
     ## Starting State
 
@@ -116,12 +135,16 @@ class KeepawayEnv(gym.Env):
     | ``cycle`` | cycles since the episode started |
     | ``hold_time`` | the same in seconds, the score of keepaway |
     | ``end_cause`` | ``"o"``, ``"t"`` or None |
+    | ``keeper_elapsed`` | cycles since ``keeper``'s own last action (its decision or its last follow-through kick), the transition that ends here for it; None at its first decision |
+    | ``final_elapsed`` | only at the episode's end: for each keeper id, the cycles from its last action to the end (None if it never decided) |
+    | ``raw_obs`` | the observation before scaling (metres and degrees) |
 
     ``elapsed`` counts time steps of the simulator (cycles of 100 ms): a learner discounts a transition's
     bootstrap by ``gamma ** elapsed``, and its reward is ``0.1 * elapsed`` seconds.
     After the episode's end ``keeper`` is the last keeper who decided.
-    A heterogeneous team (one learner per keeper) gets each keeper's own SMDP reward as the difference of
-    ``cycle`` between its consecutive decisions, as the keepaway framework rewards each keeper.
+    A heterogeneous team (one learner per keeper) stores, for each keeper, the transition from its previous
+    decision to its new one when ``keeper`` decides (``keeper_elapsed`` cycles) and, at the end, every keeper's
+    last one (``final_elapsed``): that is each keeper's own experience, in either ``smdp`` mode.
 
     ## Arguments
 
@@ -137,6 +160,8 @@ class KeepawayEnv(gym.Env):
     | ``sense_step`` | 1.5 | cycles between a player's see messages | rcssserver |
     | ``pass_end_speed`` | 1.2 | speed of a pass on arrival (m/cycle) | UvA Trilearn |
     | ``max_cycles`` | 36000 | truncation (cycles) | the course |
+    | ``smdp`` | ``"keeper"`` | ``"keeper"``: each keeper's own transitions; ``"team"``: the team's (see Rewards) | keepaway framework |
+    | ``scale_obs`` | True | divide the state variables by ``obs_scale`` (see Observation Space) | the course |
     | ``params`` | None | a ``ServerParams``; None means ``ServerParams()`` | rcssserver's defaults |
     | ``**physics`` | | ``ServerParams`` fields by name, overriding ``params`` | |
     | ``render_mode`` | None | None or ``"rgb_array"`` (a top-down picture) | |
@@ -166,6 +191,11 @@ class KeepawayEnv(gym.Env):
     - v0: first version: 3 vs 2 keepaway (K vs T in general) in the course's own soccer-server-style
       simulator, with the standardized keepaway framework's macro-actions and state variables, rewards in
       seconds and each transition's duration in cycles in ``info["elapsed"]``.
+    - v1: observations divided by powers of two to about [0, 1] (raw ones in ``info["raw_obs"]`` or with
+      ``scale_obs=False``); each keeper's own SMDP by default (``smdp="keeper"``: ``info["keeper_elapsed"]``,
+      ``info["final_elapsed"]``; v0's team SMDP with ``smdp="team"``); the simulator as rcssserver 15.2.2 and
+      the keepaway framework 0.6 (issue 16: player speed 1.05, stamina 8000 / 3500, polar motion and kick noise,
+      collisions, kept body directions) and faster, with the same trajectories for a seed.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -174,7 +204,8 @@ class KeepawayEnv(gym.Env):
                  noise: bool = True, world_models: bool = False, communication: bool = True,
                  quantize_step: float = QUANTIZE_STEP,
                  sense_step: float = SENSE_STEP, pass_end_speed: float = 1.2, max_cycles: int = 36000,
-                 params: ServerParams | None = None, render_mode: str | None = None, **physics: float) -> None:
+                 smdp: str = "keeper", scale_obs: bool = True, params: ServerParams | None = None,
+                 render_mode: str | None = None, **physics: float) -> None:
         unknown = sorted(set(physics) - _PARAM_NAMES)
         if unknown:
             raise TypeError(f"unknown KeepawayEnv arguments {unknown}; physical parameters are {sorted(_PARAM_NAMES)}")
@@ -188,6 +219,8 @@ class KeepawayEnv(gym.Env):
         if quantize_step < 0 or sense_step < 1 or pass_end_speed <= 0 or max_cycles < 1:
             raise ValueError(f"need quantize_step >= 0, sense_step >= 1, pass_end_speed > 0, max_cycles >= 1; got "
                              f"{quantize_step!r}, {sense_step!r}, {pass_end_speed!r}, {max_cycles!r}")
+        if smdp not in SMDP_MODES:
+            raise ValueError(f"smdp must be one of {SMDP_MODES}, got {smdp!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         base = params if params is not None else ServerParams()
@@ -206,7 +239,11 @@ class KeepawayEnv(gym.Env):
         high = np.full(self.layout.size, 2.0 * math.sqrt(2.0) * self.region_size, dtype=np.float32)
         high[self.layout.open_angle] = 180.0
         self._high = high
-        self.observation_space = spaces.Box(0.0, high, dtype=np.float32)
+        self.smdp = smdp
+        self.scale_obs = bool(scale_obs)
+        self.obs_scale = observation_scale(self.layout, self.region_size) if self.scale_obs else \
+            np.ones(self.layout.size, dtype=np.float32)
+        self.observation_space = spaces.Box(0.0, high / self.obs_scale, dtype=np.float32)
         self.action_space = spaces.Discrete(n_keepers)
         self._sim: Simulator | None = None
         self._skills: list[Skills] = []     # the skills each player decides with (one shared without models)
@@ -216,6 +253,8 @@ class KeepawayEnv(gym.Env):
         self._order: list[int] = []
         self._cycles = 0
         self._done = True
+        self._raw = np.zeros(self.layout.size, dtype=np.float32)
+        self._last_action: dict[int, int] = {}  # keeper -> cycle of its last command as K1 (the framework's)
 
     # ------------------------------------------------------------------ gymnasium API
 
@@ -242,6 +281,7 @@ class KeepawayEnv(gym.Env):
                                        self.pass_end_speed)] * n
             self._cycles = 0
             self._done = False
+            self._last_action = {}
             end = None
             while end is None and self._find_decider() < 0 and self._cycles < self.max_cycles:
                 end = self._play_cycle(-1, None)
@@ -249,7 +289,7 @@ class KeepawayEnv(gym.Env):
                 break
         self._decider = max(self._find_decider(), 0)
         obs = self._observe()
-        return obs, self._info(0, None)
+        return obs, self._info(0, None, None)
 
     def step(self, action):
         if self._done or self._sim is None:
@@ -268,6 +308,7 @@ class KeepawayEnv(gym.Env):
         elapsed, acting, end, truncated = 0, True, None, False
         while True:
             if acting:
+                self._last_action[k1] = self._cycles  # a follow-through kick counts as an action, as in the framework
                 command = skills.pass_ball(k1, target) if action > 0 else skills.hold_ball(k1, HOLD_RATIO_KEEPER,
                                                                                             takers)
                 end = self._play_cycle(k1, command)
@@ -288,7 +329,11 @@ class KeepawayEnv(gym.Env):
                 break
         self._done = end is not None or truncated
         obs = self._observe()
-        return obs, elapsed * CYCLE_SECONDS, end is not None, truncated, self._info(elapsed, end)
+        own = self._cycles - self._last_action[self._decider] if self._decider in self._last_action else None
+        info = self._info(elapsed, own, end)
+        if self.smdp == "keeper":
+            elapsed = info["elapsed"] = own or 0
+        return obs, elapsed * CYCLE_SECONDS, end is not None, truncated, info
 
     def render(self):
         if self.render_mode != "rgb_array" or self._sim is None:
@@ -327,24 +372,51 @@ class KeepawayEnv(gym.Env):
     def _find_decider(self) -> int:
         """The keeper closest to the ball among those who see it within kicking distance, or -1."""
         best, best_d = -1, self.params.kickable_area
+        hypot, skills = math.hypot, self._skills
         for i in range(self.n_keepers):
-            d = self._skills[i].world.ball_distance(i)
+            w = skills[i].world
+            d = hypot(w.bx - w.px[i], w.by - w.py[i])  # w.ball_distance(i), inline
             if d <= best_d:
                 best, best_d = i, d
         return best
 
     def _observe(self) -> np.ndarray:
+        """The deciding keeper's state variables, divided by ``obs_scale`` (the raw ones are kept for ``info``)."""
         if self._models:
             obs, self._order = state_variables(self._models[self._decider], self._decider, self.n_keepers,
                                                self.n_takers, 0.0)
         else:
             obs, self._order = state_variables(self._sim, self._decider, self.n_keepers, self.n_takers,
                                                self.quantize_step)
-        return np.minimum(obs, self._high)
+        self._raw = np.minimum(obs, self._high)
+        return self._raw / self.obs_scale if self.scale_obs else self._raw.copy()
 
-    def _info(self, elapsed: int, end: str | None) -> dict[str, Any]:
-        return {"keeper": self._decider, "keepers": list(self._order), "elapsed": elapsed, "cycle": self._cycles,
-                "hold_time": self._cycles * CYCLE_SECONDS, "end_cause": end}
+    def _info(self, elapsed: int, own: int | None, end: str | None) -> dict[str, Any]:
+        info = {"keeper": self._decider, "keepers": list(self._order), "elapsed": elapsed, "keeper_elapsed": own,
+                "cycle": self._cycles, "hold_time": self._cycles * CYCLE_SECONDS, "end_cause": end,
+                "raw_obs": self._raw}
+        if self._done:
+            last = self._last_action
+            info["final_elapsed"] = [self._cycles - last[k] if k in last else None for k in range(self.n_keepers)]
+        return info
+
+
+def observation_scale(layout: StateLayout, region_size: float) -> np.ndarray:
+    """Divisors that bring the state variables to about [0, 1]: powers of two, so that dividing is exact and the
+    raw values come back exactly (``obs * scale``).
+
+    Each block gets the power of two nearest (in log scale) to its largest value for players inside the region:
+    distances to the centre region_size / sqrt(2) (16 m in a 20 m region), distances between players
+    region_size * sqrt(2) (32 m), angles 180 degrees (128 degrees); the scaled values then stay within
+    [0, 1.42] inside the region.
+    """
+    def nearest_power_of_two(x: float) -> float:
+        return 2.0 ** round(math.log2(x))
+
+    scale = np.full(layout.size, nearest_power_of_two(region_size * math.sqrt(2.0)), dtype=np.float32)
+    scale[layout.keeper_center] = scale[layout.taker_center] = nearest_power_of_two(region_size / math.sqrt(2.0))
+    scale[layout.open_angle] = nearest_power_of_two(180.0)
+    return scale
 
 
 def _disc(img: np.ndarray, cx: float, cy: float, r: float, color: tuple[int, int, int]) -> None:

@@ -15,7 +15,8 @@ does (``HandCodedAgent.cc``): teammate k scores ``dist_weight * min_j dist(Kk, T
 trained with C4.5 instead). The hold threshold comes in two versions: 10 m in the 2005 paper, the rule behind the
 published 13.3 s (:data:`HOLD_DISTANCE_PAPER`, policy name ``"hand_coded"``), and 5 m in the framework 0.6's
 ``HandCodedAgent.cc`` (:data:`HOLD_DISTANCE_FRAMEWORK`, ``"hand_coded_5m"``), for which no figure is published.
-Every policy reads only the observation, so it sees the perception noise a learner sees.
+Every policy reads only the observation, so it sees the perception noise a learner sees; the hand-coded rule
+multiplies a scaled observation back to metres and degrees (``obs_scale``).
 
 Each follows the course's policy contract (``course_lib.training.Policy``): ``act(obs, explore=False)`` returns
 the action for one observation; these are fixed policies, so they ignore ``explore``.
@@ -82,12 +83,17 @@ class HandCoded:
         hold_score: the score of holding, alpha (90, the keepaway framework).
         dist_weight: metres-to-degrees weight of the teammate's distance to its nearest taker, beta (4, the
             keepaway framework).
+        obs_scale: what the environment divided each state variable by (``env.obs_scale``); None: the
+            observations are raw (metres and degrees). The rule multiplies them back, exactly (powers of two).
     """
 
     def __init__(self, layout: StateLayout, hold_distance: float = HOLD_DISTANCE_PAPER, hold_score: float = 90.0,
-                 dist_weight: float = 4.0) -> None:
+                 dist_weight: float = 4.0, obs_scale: np.ndarray | None = None) -> None:
         if not hold_distance >= 0:
             raise ValueError(f"hold_distance must be >= 0 metres, got {hold_distance!r}")
+        if obs_scale is not None and np.shape(obs_scale) != (layout.size,):
+            raise ValueError(f"obs_scale must have shape ({layout.size},), got {np.shape(obs_scale)}")
+        self.obs_scale = None if obs_scale is None else np.asarray(obs_scale, dtype=np.float64)
         self.layout = layout
         self.hold_distance = hold_distance
         self.hold_score = hold_score
@@ -99,10 +105,15 @@ class HandCoded:
         obs = np.asarray(obs, dtype=np.float64)
         if obs.shape != (self.layout.size,):
             raise ValueError(f"expected an observation of shape ({self.layout.size},), got {obs.shape}")
-        if obs[self.layout.taker_dist].min() > self.hold_distance:
+        if self.obs_scale is not None:
+            obs = obs * self.obs_scale
+        x = obs.tolist()  # plain floats: cheaper than numpy for a dozen values, and the same doubles
+        layout = self.layout
+        if min(x[layout.taker_dist]) > self.hold_distance:
             return 0
-        scores = self.dist_weight * obs[self.layout.open_dist] + obs[self.layout.open_angle]
-        best = int(np.argmax(scores))
+        w = self.dist_weight
+        scores = [w * d + a for d, a in zip(x[layout.open_dist], x[layout.open_angle])]
+        best = max(range(len(scores)), key=scores.__getitem__)  # the first best, as numpy's argmax
         return best + 1 if scores[best] > self.hold_score else 0
 
 
@@ -114,10 +125,9 @@ def make_policy(name: str, env, seed: int | None = None) -> Policy:
         return AlwaysHold()
     if name == "random":
         return RandomPolicy(base.action_space.n, seed)
-    if name == "hand_coded":
-        return HandCoded(base.layout, HOLD_DISTANCE_PAPER)
-    if name == "hand_coded_5m":
-        return HandCoded(base.layout, HOLD_DISTANCE_FRAMEWORK)
+    if name in ("hand_coded", "hand_coded_5m"):
+        distance = HOLD_DISTANCE_PAPER if name == "hand_coded" else HOLD_DISTANCE_FRAMEWORK
+        return HandCoded(base.layout, distance, obs_scale=getattr(base, "obs_scale", None))
     raise ValueError(f"unknown policy {name!r}; expected one of {list(POLICY_NAMES)}")
 
 

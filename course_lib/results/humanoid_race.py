@@ -18,6 +18,11 @@ The best PPO run's final policy (by finish rate, then mean return over the 20 ra
 ``policy_ppo_best.pt``, a ``GaussianPolicy`` state dict (:func:`load_best_policy`, ``weights_only=True``), with a
 short re-evaluation (:data:`CHECK_STEPS` steps of race :data:`CHECK_SEED`) recorded for the test that replays it.
 
+Size: 3 seeds of 500 000 steps per algorithm, against the thesis' five runs of 10^6, so that the grid fits about
+two hours of a 2-core machine: measured on the course's 2-core machine under load (CPU time), a PPO run costs
+about 1.9 ms per step with its evaluations (about 1000 s per run) and a DDPG run about 7 ms per step once it
+learns (about 3500 s per run).
+
 Settings, the thesis' Appendix A: PPO with ``PPOConfig``'s defaults (2048 steps per batch, 10 epochs,
 minibatch 64, GAE lambda 0.95, Adam 3e-4, gamma 0.99, clip 0.2); DDPG with ``DDPGConfig``'s defaults for batch 64,
 actor 1e-4, critic 1e-3, gamma 0.99, but Ornstein-Uhlenbeck action noise (theta 0.15, sigma 0.2, dt the race's
@@ -45,7 +50,7 @@ from course_lib.results import RESULTS_DIR, grid
 from course_lib.training import train
 
 ALGORITHMS: dict[str, dict] = {"ppo": {}, "ddpg": {"noise_dt": 0.016}}
-SEEDS = 2
+SEEDS = 3
 STEPS = 500_000
 EVAL_EVERY = 24 * 2048  # 49 152 steps: a whole number of PPO rollouts, so training resumes on an empty one
 EVAL_RACES = 5
@@ -54,7 +59,7 @@ FINAL_SEEDS = tuple(range(20))
 PATH_EVERY = 25  # the final races' paths: one point per 25 steps (0.4 s)
 CHECK_SEED, CHECK_STEPS = 0, 300
 TRACK_LENGTH, HORIZON = 18.0, 2000  # the thesis' track and T
-QUICK_TRACK_LENGTH, QUICK_HORIZON = 6.0, 800  # the lesson's live run: a third of the track, 12.8 s
+QUICK_TRACK_LENGTH, QUICK_HORIZON = 6.0, 1000  # the lesson's live run: a third of the track, 16 s
 
 
 def make_env(

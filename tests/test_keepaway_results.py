@@ -38,8 +38,7 @@ def test_a_tiny_make_caches_reassembles_and_compares(tiny, tmp_path, capsys):
     assert set(results["benchmarks"]) == set(keepaway_dqn.BENCHMARKS)
     assert all(0 < b["mean"] < 60 for b in results["benchmarks"].values())
     # the cache alone gives the same file, and the runs repeat exactly with their seeds
-    again = keepaway_dqn.run_grid(tiny, [0], [0, 1], 8, tmp_path / "runs", eval_every=4, eval_episodes=1,
-                                  final_episodes=2, learn_after=2, benchmark_episodes=2, finished_only=True)
+    again = keepaway_dqn.finished(tmp_path / "runs")
     assert json.loads(json.dumps(again)) == results
     fresh = keepaway_dqn.run_one(tiny["meta-state 2"], 0, 8, 4, 1, 2, 2)
     cached = results["runs"]["meta-state 2"][0]
@@ -61,6 +60,14 @@ def test_a_grid_in_progress_lists_its_missing_cells(tiny, tmp_path):
     assert partial["runs"] == {} and partial["missing"] == list(tiny) and partial["benchmarks"] == {}
     assert {r["agree"] for r in keepaway_dqn.comparison(partial)} == {"not run yet"}
     assert {r["agree"] for r in keepaway_dqn.comparison(None)} == {"not run yet"}
+
+
+def test_the_docstring_states_the_protocol_of_the_constants():
+    for what, _, here in keepaway_dqn.protocol():
+        assert f"| {what} |" in keepaway_dqn.__doc__
+    assert f"| {keepaway_dqn.SEEDS} ({keepaway_dqn.CHAMPION_SEEDS} for the champion cells) |" in keepaway_dqn.__doc__
+    assert f"| {keepaway_dqn.EPISODES}, all of which learn |" in keepaway_dqn.__doc__
+    assert f"over 0.6 of the run ({keepaway_dqn.exploration_episodes(keepaway_dqn.EPISODES)})" in keepaway_dqn.__doc__
 
 
 def test_cells_cover_the_six_experiments():

@@ -190,17 +190,21 @@ def train_team(make_env, team: DQNTeam, episodes: int, seed: int, eval_every: in
         chunk = min(eval_every, episodes - len(train_hold))
         start = time.process_time()
         offset = len(train_hold)
-        train_hold.extend(_train_chunk(env, team, offset, chunk, seed, exploration_episodes, final_epsilon,
-                                       learn_after))
+        train_hold.extend(train_episodes(env, team, offset, chunk, seed, exploration_episodes, final_epsilon,
+                                         learn_after))
         cpu["train"] += time.process_time() - start
         evaluate(len(train_hold))
     return {"eval_episodes": marks, "eval_hold": holds, "train_hold": [round(t, 1) for t in train_hold],
             "cpu_train": round(cpu["train"], 2), "cpu_eval": round(cpu["eval"], 2)}
 
 
-def _train_chunk(env, team: DQNTeam, offset: int, episodes: int, seed: int, exploration_episodes: int,
-                 final_epsilon: float, learn_after: int) -> list[float]:
-    """Training episodes ``offset .. offset + episodes - 1`` (the schedules count from episode 0)."""
+def train_episodes(env, team: DQNTeam, offset: int, episodes: int, seed: int,
+                   exploration_episodes: int = EXPLORATION_EPISODES, final_epsilon: float = FINAL_EPSILON,
+                   learn_after: int = LEARN_AFTER_EPISODES) -> list[float]:
+    """Train ``team`` on training episodes ``offset .. offset + episodes - 1`` of ``env`` and return their hold
+    times (s). The schedules count from episode 0: episode ``e`` explores with epsilon linear from 1 to
+    ``final_epsilon`` over ``exploration_episodes``, and the keepers learn from episode ``learn_after`` on;
+    episode 0 resets ``env`` with ``seed``, the others go on as one game."""
     times = []
     for e in range(offset, offset + episodes):
         obs, info = env.reset(seed=seed if e == 0 else None)
@@ -217,4 +221,4 @@ def _train_chunk(env, team: DQNTeam, offset: int, episodes: int, seed: int, expl
 
 
 __all__ = ["CHAMPION", "EXPLORATION_EPISODES", "FINAL_EPSILON", "LEARN_AFTER_EPISODES", "TEAMS", "DQNTeam",
-           "meta_state", "play", "train_team"]
+           "meta_state", "play", "train_episodes", "train_team"]

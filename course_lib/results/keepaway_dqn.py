@@ -9,20 +9,29 @@ evaluates the greedy team over :data:`EVAL_EPISODES` episodes before training an
 training episodes, then over :data:`FINAL_EPISODES` at the end (the run's final hold time), and records the
 training episodes' hold times (means of 100) and the CPU seconds of training and of evaluating.
 
-Protocol, beside the thesis' (Section 6.1):
+Protocol, beside the thesis' (Section 6.1; :func:`protocol` gives the same rows from the constants):
 
 | | thesis | here |
 |---|---|---|
-| runs per cell | 6 (25 for the champion) | :data:`SEEDS` (:data:`CHAMPION_SEEDS` for the champion) |
-| episodes per run | 25 000, of which 20 000 learn | :data:`EPISODES`, all of which learn |
-| exploration | epsilon 1 -> 0.01 (champion 0.005) over 15 000 episodes | the same fraction, 0.6 of the run |
+| runs per cell | 6 (25 for the champion) | 4 (8 for the champion cells) |
+| episodes per run | 25 000, of which 20 000 learn | 4000, all of which learn |
+| exploration | epsilon 1 -> 0.01 (champion 0.005) over 15 000 episodes | the same, over 0.6 of the run (2400) |
 | learning starts | after 300 episodes | after 300 episodes |
 | evaluation | 100 greedy episodes every 500, 1000 at the end | the same |
 
-The thesis' runs reached over 17 s after about 6000 episodes (the champion's Fig. 6.7), so a run of
-:data:`EPISODES` sees the part of the curve where most of the learning happens, with a faster schedule; what
-the shorter schedule may change is said where the lesson compares. Measured cost (one core,
-``time.process_time``, this simulator): see :data:`CPU_PER_1000_EPISODES`.
+The thesis' champion held over 17 s after about 6000 episodes (its Fig. 6.7); in this simulator the champion
+learns faster (lesson 06's live run: a greedy 28 s after 1500 episodes with epsilon falling over 900), so 4000
+episodes cover the learning, with a faster schedule. A configuration that learns slowly (target freezing every
+10 000 steps, the heterogeneous team, whose networks each learn a third as often) is at a disadvantage here that
+it was not there.
+
+Cost (measured on the course machine with one core, ``time.process_time``, 15 Dec 2026, the champion cell):
+about 2 ms of CPU per keeper decision while learning (a minibatch step of 64 and the simulator's cycles), so the
+cost grows with the hold time: 6 s per 1000 episodes before learning starts, 32 s per 1000 at a 5 s hold time,
+85 s per 1000 at 8.8 s; the live run's 1500 episodes took 185 s (123 s per 1000). Estimated from these, a
+4000-episode run with its evaluations takes about 16 CPU minutes (more with minibatch 128 or the deepest network),
+an experiment of 6 cells x 4 runs about 6.5 CPU hours (3 hours of a 2-core machine), the whole grid (72 runs)
+about 20 CPU hours.
 
 Cells (the thesis' base settings are Table 6.2's: gamma 1, learning rate 1e-4, RMSProp rho 0.9, memory 10 000,
 final epsilon 0.01, no target network; each experiment changes what its section says):
@@ -55,7 +64,7 @@ from course_lib.metrics import mean_ci, welch_t_test
 from course_lib.results import RESULTS_DIR, grid
 from course_lib.results.dqn_cartpole import torch_settings
 
-EPISODES = 6000
+EPISODES = 4000
 SEEDS = 4
 CHAMPION_SEEDS = 8
 EVAL_EVERY = 500
@@ -64,8 +73,6 @@ FINAL_EPISODES = 1000
 EXPLORATION_FRACTION = 15_000 / 25_000  # the thesis' EXPLORATION_TIME over STOP_AFTER_EPISODES
 BENCHMARK_EPISODES = 1000
 BENCHMARKS = ("always_hold", "random", "hand_coded", "hand_coded_5m")
-# measured with one core (time.process_time) on the course machine, 15 Dec 2026: a champion run of 3000 episodes
-CPU_PER_1000_EPISODES = None
 
 BASE = dict(CHAMPION, hidden=(30, 100, 30), batch_size=32, optimizer="rmsprop")
 DEEPMIND = dict(BASE, optimizer="centered_rmsprop")
@@ -107,6 +114,13 @@ THESIS = {"memory 1, minibatch 1": (8.3, 1.5), "minibatch 1": (6.2, 0.7), "minib
           "target 10000": (16.1, 1.4), "13-200-50-3": (18.1, 2.2), "13-400-200-100-50-25-3": (16.2, 5.0),
           "meta-state 2": (12.0, 2.2), "meta-state 4": (9.4, 2.1), "homogeneous": (18.4, 1.3),
           "heterogeneous": (19.6, 1.1)}
+# the thesis' table of previous work (3 vs 2, 20 m x 20 m): hold time mean (std) in s and simulated hours of training
+PUBLISHED_METHODS = [("Always Hold", 2.9, 1.0, None), ("Random", 5.3, 1.8, None),
+                     ("SARSA + neural network", 10.1, 0.3, "30"), ("Hand-coded", 13.3, 8.3, None),
+                     ("NEAT", 14.1, 1.8, "800"), ("SARSA + RBF", 14.2, 3.1, "30"), ("EANT", 14.9, 1.3, "200"),
+                     ("HyperNEAT", 15.4, 1.3, "50-200"), ("SARSA + CMAC (tile coding)", 15.7, 2.8, "30"),
+                     ("SBB with diversity", 18.5, 1.9, "1739"),
+                     ("Deep Q-Learning, heterogeneous team", 19.6, 1.1, "56.5")]
 THESIS_BENCHMARKS = {"always_hold": (2.9, 1.0), "random": (5.3, 1.8), "hand_coded": (13.3, 8.3)}
 # (finding, cell a, cell b, claim): "higher" = a holds longer than b; "no gain" = b is not better than a;
 # "no difference" = neither is
@@ -124,6 +138,17 @@ FINDINGS = [
     ("the heterogeneous team beats the homogeneous one", "heterogeneous", "homogeneous", "higher"),
 ]
 ALPHA = 0.05  # the thesis' t-test level
+
+
+def protocol() -> list[tuple[str, str, str]]:
+    """The protocol's rows, (what, the thesis', here), from the constants of this module."""
+    return [("runs per cell", "6 (25 for the champion)", f"{SEEDS} ({CHAMPION_SEEDS} for the champion cells)"),
+            ("episodes per run", "25 000, of which 20 000 learn", f"{EPISODES}, all of which learn"),
+            ("exploration", "epsilon 1 -> 0.01 (champion 0.005) over 15 000 episodes",
+             f"the same, over {exploration_episodes(EPISODES)} episodes"),
+            ("learning starts", "after 300 episodes", f"after {LEARN_AFTER_EPISODES} episodes"),
+            ("evaluation", "100 greedy episodes every 500, 1000 at the end",
+             f"{EVAL_EPISODES} greedy episodes every {EVAL_EVERY}, {FINAL_EPISODES} at the end")]
 
 
 def exploration_episodes(episodes: int) -> int:
@@ -202,11 +227,23 @@ def make(out_dir: Path, **options) -> dict:
     """Run (or resume) the grid, caching each run under ``out_dir/runs/``, and write ``results.json``."""
     cache_dir = options.pop("cache_dir", None) or Path(out_dir) / "runs"
     results = run_grid(CELLS, list(range(SEEDS)), list(range(CHAMPION_SEEDS)), EPISODES, cache_dir,
-                       eval_every=EVAL_EVERY, eval_episodes=EVAL_EPISODES, final_episodes=FINAL_EPISODES,
-                       learn_after=LEARN_AFTER_EPISODES, benchmark_episodes=BENCHMARK_EPISODES, **options)
+                       **_sizes(), **options)
     (Path(out_dir) / "results.json").write_text(json.dumps(results, indent=1) + "\n", encoding="utf-8")
     return {"episodes per run": EPISODES, "seeds": f"0..{SEEDS - 1} (champion cells 0..{CHAMPION_SEEDS - 1})",
             "environment": "KeepawayEnv() defaults", "torch": "1 thread", "runs": grid.timing_summary(cache_dir)}
+
+
+def finished(cache_dir: str | Path | None = None) -> dict:
+    """What the make's cache (default: the committed ``runs/`` folder) has finished so far, as :func:`run_grid`
+    with ``finished_only``: the cells whose every seed is there, and ``missing``, the others."""
+    return run_grid(CELLS, list(range(SEEDS)), list(range(CHAMPION_SEEDS)), EPISODES,
+                    cache_dir or results_file().parent / "runs", **_sizes(), finished_only=True)
+
+
+def _sizes() -> dict:
+    """The protocol's evaluation sizes, read when called (so that a test can shrink them)."""
+    return dict(eval_every=EVAL_EVERY, eval_episodes=EVAL_EPISODES, final_episodes=FINAL_EPISODES,
+                learn_after=LEARN_AFTER_EPISODES, benchmark_episodes=BENCHMARK_EPISODES)
 
 
 def results_file() -> Path:
@@ -282,6 +319,6 @@ def _champion_row(results: dict | None) -> dict:
                                           else "no")}
 
 
-__all__ = ["BENCHMARKS", "CELLS", "CHAMPION_CELLS", "CHAMPION_SEEDS", "EPISODES", "EXPERIMENTS", "FINDINGS", "SEEDS",
-           "THESIS", "cell_summary", "comparison", "curves", "load", "make", "results_file", "run_benchmark",
-           "run_grid", "run_one"]
+__all__ = ["BENCHMARKS", "CELLS", "CHAMPION_CELLS", "CHAMPION_SEEDS", "EPISODES", "EXPERIMENTS", "FINDINGS",
+           "PUBLISHED_METHODS", "SEEDS", "THESIS", "cell_summary", "comparison", "curves", "finished", "load", "make",
+           "protocol", "results_file", "run_benchmark", "run_grid", "run_one"]

@@ -112,6 +112,23 @@ def test_prediction_puts_a_ball_that_hit_the_owner_at_its_body():
     assert model.bx == pytest.approx(0.0925 - 0.385 - 0.1 * 0.94 * 0.8)
 
 
+def test_prediction_stops_a_ball_that_reaches_an_opponent():
+    # the framework's updateDynamicObjectForNextCycle: a predicted ball within kicking distance (1.085 m) of the
+    # opponent nearest to it keeps its position but loses its velocity ("opp has it"); a teammate does not stop it.
+    # Player 0 owns the model (a keeper 10 m from the ball, everything seen along whole degrees, the ball's
+    # distance change -0.06 per metre a multiple of the 0.02 step), 1 is a teammate keeper, 2 the taker.
+    sim = placed([(-8.5, 0.0), (-8.5, 5.0), (0.0, 0.0)], ball=(1.5, 0.0), ball_vel=(-0.6, 0.0))
+    model = WorldModel(0, sim, 2, quantize_step=0.0, sense_step=100.0)   # no see for 100 cycles
+    sim.execute([NO_COMMAND] * 3)
+    model.update(NO_COMMAND)
+    assert (model.bx, model.bvx, model.bvy) == (pytest.approx(0.9), 0.0, 0.0)  # 0.9 m from the taker < 1.085 m
+    sim = placed([(-8.5, 0.0), (-2.0, 0.0), (3.0, 0.0)], ball=(1.5, 0.0), ball_vel=(-0.6, 0.0))
+    model = WorldModel(0, sim, 2, quantize_step=0.0, sense_step=100.0)
+    sim.execute([NO_COMMAND] * 3)
+    model.update(NO_COMMAND)   # at 0.9 the ball is 2.1 m from the taker (and 2.9 m from the teammate): it rolls on
+    assert (model.bx, model.bvx) == (pytest.approx(0.9), pytest.approx(-0.6 * 0.94))
+
+
 def test_world_model_differs_from_truth_with_noise_and_is_the_truth_without():
     env = KeepawayEnv(world_models=True)
     env.reset(seed=3)

@@ -2,9 +2,11 @@
 
 Each digest hashes, at every decision point of seeded episodes, the true world's full state (every player's
 position, velocity, body direction, effort and stamina, the ball's position and velocity, as 64-bit floats) with
-the cycle, the deciding keeper, the keepers' order and the end cause. The digests were recorded with the simulator
-of commit 03fb6a7, before the speed-ups of issue 16 (profiled rewrites of the hot loops that keep every
-floating-point operation and every random draw in the same order). A change that alters behaviour on purpose
+the cycle, the deciding keeper, the keepers' order and the end cause. The true-world digests were recorded with the
+simulator of commit 03fb6a7, before the speed-ups of issue 16 (profiled rewrites of the hot loops that keep every
+floating-point operation and every random draw in the same order), and the speed-ups left them unchanged; the
+world-model digests were recorded again when the players' world models began to stop a predicted ball at an
+opponent's feet (the keepaway framework's dead reckoning, issue 16). A change that alters behaviour on purpose
 records new digests and says why in its commit.
 """
 
@@ -18,8 +20,8 @@ from course_lib.envs.keepaway import KeepawayEnv, make_policy
 DIGESTS = {
     ("hand_coded", False, 20): "46822a856e8718fed09ea84e5e0eb22d0fa4d653f194a581e511fdb9c75b657a",
     ("random", False, 20): "365d25a1a065e01463a13d842e11364ef187ac9cbaeafd6b457c8da6504722d4",
-    ("hand_coded_5m", True, 8): "c1a4bb11456ad97865fe43018903a3ed963cb2ac6aae69d93aab1e7ae05a62d4",
-    ("random", True, 8): "38e9bb33177a11340a19e4a741cca5935a6a65998ce8d57336d5ca167b308ed4",
+    ("hand_coded_5m", True, 8): "4d903e2f275eb35821e3e790eea5b16a0303ce9ee2ecf6cc47b95741701d5608",
+    ("random", True, 8): "2a353ad3739ad94ce29e9936748da1ad489ab1449c22db591286de6cb120d908",
 }
 
 

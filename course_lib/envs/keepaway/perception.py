@@ -209,15 +209,25 @@ class WorldModel(World):
         """Move every other object one cycle with the noise-free movement model; add the owner's kick to the ball.
 
         Runs before the owner's own state is refreshed, so that the kick's acceleration (power * kick_rate in the
-        kick direction) comes from the same state the owner decided on. When the owner's body sensor reports that
+        kick direction) comes from the same state the owner decided on. Unless the owner kicked it, a ball whose
+        predicted position lies within kicking distance of the opponent nearest to it (at their positions before
+        the cycle) is given velocity 0, as the keepaway framework's ``WorldModel::updateDynamicObjectForNextCycle``
+        does ("opp has it"): that opponent controls it, and a velocity seen a cycle ago no longer says where it goes. When the owner's body sensor reports that
         the ball hit it, the ball is put at the owner's body (at ball_size + player_size, on the side it was
         estimated before the cycle) with its velocity times collision_factor, as the keepaway framework's
         ``WorldModel::updateBallForCollision`` does (at 0.2 m there); dead reckoning alone would move a received
         pass on through the receiver, and a hold kick planned on that estimate shoots the ball away.
         """
         before_x, before_y = self.bx, self.by
-        self.bx, self.by, self.bvx, self.bvy = self._ball_after(command)
         decay, i = self.p.player_decay, self.owner
+        own_kick = command[0] == KICK and self.kick_rate(i) > 0.0
+        self.bx, self.by, self.bvx, self.bvy = self._ball_after(command)
+        if not own_kick and self.opponents:
+            # a ball that comes within kicking reach of the opponent nearest to it is taken to stop there
+            px, py = self.px, self.py
+            j = min(self.opponents, key=lambda o: (px[o] - before_x) ** 2 + (py[o] - before_y) ** 2)
+            if math.hypot(self.bx - px[j], self.by - py[j]) < self.p.kickable_area:
+                self.bvx = self.bvy = 0.0
         sim = self.sim
         if sim.ball_collision[i]:  # the ball hit the owner: it lies at the body, bounced back by -0.1
             ox, oy = sim.px[i], sim.py[i]

@@ -21,7 +21,8 @@ unless ``--no-communication``; ``--sense-step`` sets the see interval. ``--polic
 network, learning from episode 300 on, one minibatch step per decision) for N episodes, with the keepaway
 framework's transitions (each keeper's from its own decision to its next one, rewarded with the cycles since its
 last action, ``keeperReward`` in ``WorldModelKeepaway.cc``: ``info["keeper_elapsed"]``, and at the end
-``info["final_elapsed"]``) and one network and memory for the team (the thesis' homogeneous team), then evaluates it greedily over ``--episodes`` episodes
+``info["final_elapsed"]``; ``--smdp team``: from each team decision to the next) and one network and memory for
+the team (the thesis' homogeneous team), then evaluates it greedily over ``--episodes`` episodes
 (300 is the issue's choice) and flags a mean above 40 s as a likely exploit of the simulator. The thesis' champion
 held 18.4 s +- 1.3 after 25 000 episodes, over 17 s from 6 000 on.
 """
@@ -71,6 +72,8 @@ def main(argv: list[str]) -> int:
                         help="which benchmark policies to run (default: all)")
     parser.add_argument("--speed-episodes", type=int, default=200, metavar="N",
                         help="Hand-coded episodes per perception mode for the throughput lines (default 200; 0: none)")
+    parser.add_argument("--smdp", choices=("keeper", "team"), default="keeper",
+                        help="with --learned: each keeper's own transitions (the framework's, default) or the team's")
     parser.add_argument("--learned", type=int, default=0, metavar="N",
                         help="instead: train the thesis' champion DQN for N episodes, evaluate it over --episodes")
     args = parser.parse_args(argv)
@@ -90,7 +93,7 @@ def main(argv: list[str]) -> int:
           f"policy, seed {args.seed}")
     print(f"{datetime.datetime.now().isoformat(timespec='seconds')}, {platform.node()}, "
           f"{platform.processor() or platform.machine()}, python {platform.python_version()}")
-    make_env = functools.partial(KeepawayEnv, world_models=args.world_models,
+    make_env = functools.partial(KeepawayEnv, world_models=args.world_models, smdp=args.smdp,
                                  communication=not args.no_communication, sense_step=args.sense_step)
     if args.learned:
         return learned_calibration(make_env, args.learned, args.episodes, args.seed)
@@ -148,7 +151,11 @@ class _Tally:
 
 def train_champion(env: KeepawayEnv, episodes: int, seed: int):
     """Train the thesis' champion DQN on ``env`` for ``episodes`` episodes (epsilon per episode, module
-    docstring); returns the agent and each training episode's hold time in seconds."""
+    docstring); returns the agent and each training episode's hold time in seconds.
+
+    With ``env.smdp == "keeper"`` each keeper's transition runs from its decision to its own next one (reward
+    ``info["keeper_elapsed"]`` cycles; at the end every keeper's open one, ``info["final_elapsed"]``); with
+    ``"team"`` from each decision to the next one, whoever makes it (``info["elapsed"]`` cycles)."""
     from course_lib.agents.dqn import DQN
 
     agent = DQN(env.observation_space.shape[0], env.action_space.n, seed=seed, **CHAMPION)
@@ -159,9 +166,9 @@ def train_champion(env: KeepawayEnv, episodes: int, seed: int):
         open_decisions: dict[int, tuple[np.ndarray, int]] = {}  # keeper -> its decision awaiting its next one
         done = terminated = truncated = False
         while not done:
-            keeper = info["keeper"]
-            if keeper in open_decisions:  # the keeper's own transition ends at its new decision
-                cycles = info["keeper_elapsed"]
+            keeper = info["keeper"] if env.smdp == "keeper" else 0  # "team": one chain of decisions
+            if keeper in open_decisions:  # the keeper's own transition (or the team's) ends at this decision
+                cycles = info["keeper_elapsed"] if env.smdp == "keeper" else info["elapsed"]
                 before, action = open_decisions.pop(keeper)
                 agent.observe(Transition(before, action, float(cycles), obs, False, False, cycles))
             if e >= LEARN_AFTER_EPISODES:
@@ -171,7 +178,7 @@ def train_champion(env: KeepawayEnv, episodes: int, seed: int):
             obs, _, terminated, truncated, info = env.step(action)
             done = terminated or truncated
         for keeper, (before, action) in open_decisions.items():  # every keeper's last transition ends here
-            cycles = info["final_elapsed"][keeper]
+            cycles = info["final_elapsed"][keeper] if env.smdp == "keeper" else info["elapsed"]
             agent.observe(Transition(before, action, float(cycles), obs, terminated, truncated, cycles))
         times[e] = info["hold_time"]
     return agent, times

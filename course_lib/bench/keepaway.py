@@ -22,7 +22,8 @@ network, learning from episode 300 on, one minibatch step per decision) for N ep
 framework's transitions (each keeper's from its own decision to its next one, rewarded with the cycles since its
 last action, ``keeperReward`` in ``WorldModelKeepaway.cc``: ``info["keeper_elapsed"]``, and at the end
 ``info["final_elapsed"]``; ``--smdp team``: from each team decision to the next) and one network and memory for
-the team (the thesis' homogeneous team), then evaluates it greedily over ``--episodes`` episodes
+the team (the thesis' homogeneous team), on the raw state variables (``scale_obs=False``: the thesis
+describes no scaling of the network's inputs), then evaluates it greedily over ``--episodes`` episodes
 (300 is the issue's choice) and flags a mean above 40 s as a likely exploit of the simulator. The thesis' champion
 held 18.4 s +- 1.3 after 25 000 episodes, over 17 s from 6 000 on.
 """
@@ -95,8 +96,9 @@ def main(argv: list[str]) -> int:
           f"{platform.processor() or platform.machine()}, python {platform.python_version()}")
     make_env = functools.partial(KeepawayEnv, world_models=args.world_models, smdp=args.smdp,
                                  communication=not args.no_communication, sense_step=args.sense_step)
-    if args.learned:
-        return learned_calibration(make_env, args.learned, args.episodes, args.seed)
+    if args.learned:  # the thesis' network read the raw state variables (metres, degrees)
+        return learned_calibration(functools.partial(make_env, scale_obs=False), args.learned, args.episodes,
+                                   args.seed)
     print(f"{'policy':<16} {'mean (s)':>9} {'95% CI':>7} {'std (s)':>8} {'published':>12} {'mean diff':>10} "
           f"{'ends o/t':>10}  within 20%")
     all_ok = True

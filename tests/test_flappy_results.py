@@ -103,12 +103,13 @@ def test_the_jump_summary_pools_low_and_high_k_and_draws_the_transfer_matrix():
     runs = {}
     for name, level in zip(flappy_jump.CONFIGS, (9, 9, 8, 2, 1, 0)):
         runs[name] = [_session(rng, 60, level) for _ in range(3)]
-        for s in runs[name]:
-            s["transfer"] = {flappy_jump.transfer_key(k): [level * 10 + k * 100 + i for i in range(4)]
+        for j, s in enumerate(runs[name]):
+            s["transfer"] = {flappy_jump.transfer_key(k): [level * 10 + k * 100 + i + j * j for i in range(4)]
                              for k in flappy_jump.JUMP_KS}
     summary = flappy_jump.summarize(runs, window=10)
     cell = summary["transfer"]["k=2"]["k'=0.5"]
-    assert cell["mean"] == pytest.approx(10 + 50 + 1.5) and cell["ci"] == 0.0
+    assert cell["sessions"] == [61.5, 62.5, 65.5] and cell["mean"] == pytest.approx(63.166666)
+    assert cell["ci"] == pytest.approx(stats.t.ppf(0.975, 2) * np.std([61.5, 62.5, 65.5], ddof=1) / np.sqrt(3))
     low = [np.mean(s["durations"]) for name in flappy_jump.LOW for s in runs[name]]
     high = [np.mean(s["durations"]) for name in flappy_jump.HIGH for s in runs[name]]
     assert summary["welch_low_high_mean_duration"]["p"] == pytest.approx(
@@ -118,6 +119,10 @@ def test_the_jump_summary_pools_low_and_high_k_and_draws_the_transfer_matrix():
     partial = flappy_jump.summarize({n: runs[n] for n in flappy_jump.LOW}, window=10)
     assert "anova_mean_duration_low_k" in partial and "welch_low_high_mean_duration" not in partial
     assert "anova_mean_duration" not in partial
+    at_hard = summary["welch_transfer"]["k'=2.5"]
+    assert at_hard["p"] == pytest.approx(
+        stats.ttest_ind(summary["transfer"]["k=2.5"]["k'=2.5"]["sessions"],
+                        summary["transfer"]["k=0"]["k'=2.5"]["sessions"], equal_var=False).pvalue)
 
 
 def test_tiny_action_and_jump_grids_end_to_end(tmp_path):
@@ -151,3 +156,12 @@ def test_a_grid_in_progress_shows_only_its_finished_configurations(tmp_path):
     assert list(done) == ["fixed"] and len(done["fixed"]) == 2
     (tmp_path / "whole.json").write_text(json.dumps({"runs": {"fixed": [], "random": []}}))
     assert set(flappy_grids.finished(tmp_path, "whole.json", run_one, runs, names, 2)) == {"fixed", "random"}
+
+
+def test_tests_between_constant_groups_are_defined():
+    capped = [{"durations": [1517, 1517], "test_durations": [1517] * 3} for _ in range(3)]
+    short = [{"durations": [60, 60], "test_durations": [60] * 3} for _ in range(3)]
+    same = flappy_grids.welch_of({"a": capped, "b": capped}, ["a"], ["b"], "test_durations")
+    apart = flappy_grids.anova_of({"a": capped, "b": short}, ["a", "b"], "test_durations")
+    assert same == {"t": None, "p": 1.0} and apart["p"] == 0.0
+    json.dumps(same, allow_nan=False)

@@ -14,6 +14,8 @@ with the count of those sessions.
 from __future__ import annotations
 
 import json
+import math
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 
@@ -80,22 +82,35 @@ def summarize(runs: dict[str, list[dict]], window: int = WINDOW) -> dict:
     return summary
 
 
+def tested(test: Callable, statistic: str, *groups: np.ndarray) -> dict:
+    """``{statistic: value, "p": p}`` of ``test(*groups)`` (:func:`~course_lib.metrics.anova` or
+    :func:`~course_lib.metrics.welch_t_test`). Where every group is constant (every session at the cap, say)
+    the test is undefined; then p is 1 if the groups' means are equal and 0 if not, and the statistic None."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # scipy's warning on constant groups
+        value, p = test(*groups)
+    if math.isnan(p):
+        p = 1.0 if len({float(np.mean(g)) for g in groups}) == 1 else 0.0
+    return {statistic: value if math.isfinite(value) else None, "p": p}
+
+
 def anova_of(runs: dict[str, list[dict]], names: list[str], measure: str) -> dict | None:
     """``{"F", "p"}`` of the one-way ANOVA of the sessions' mean ``measure`` (``"durations"`` or
-    ``"test_durations"``) between the configurations ``names``; None if one has fewer than two sessions."""
+    ``"test_durations"``) between the configurations ``names`` (:func:`tested`); None if one has fewer than
+    two sessions."""
     groups = [session_means(runs[name], measure) for name in names]
     if len(groups) < 2 or min(len(g) for g in groups) < 2:
         return None
-    return dict(zip(("F", "p"), anova(*groups)))
+    return tested(anova, "F", *groups)
 
 
 def welch_of(runs: dict[str, list[dict]], a: list[str], b: list[str], measure: str) -> dict | None:
     """``{"t", "p"}`` of Welch's t-test between the sessions of configurations ``a`` (pooled) and of ``b``
-    on their mean ``measure``; None if a side has fewer than two sessions."""
+    on their mean ``measure`` (:func:`tested`); None if a side has fewer than two sessions."""
     first, second = (np.concatenate([session_means(runs[n], measure) for n in side]) for side in (a, b))
     if min(len(first), len(second)) < 2:
         return None
-    return dict(zip(("t", "p"), welch_t_test(first, second)))
+    return tested(welch_t_test, "t", first, second)
 
 
 def header(sessions: int, frames: int, birds: int, test_games: int, configs: dict, **extra) -> dict:
@@ -218,5 +233,6 @@ __all__ = [
     "session_means",
     "session_runs",
     "summarize",
+    "tested",
     "welch_of",
 ]

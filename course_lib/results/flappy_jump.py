@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from course_lib.metrics import welch_t_test
 from course_lib.results import RESULTS_DIR
 from course_lib.results import flappy_grids as grids
 from course_lib.results.dqn_cartpole import torch_settings
@@ -37,6 +38,7 @@ from course_lib.results.flappy_grids import (
     make_grid,
     mean_ci_record,
     session_runs,
+    tested,
     welch_of,
 )
 from course_lib.results.flappy_grids import summarize as summarize_configs
@@ -107,7 +109,8 @@ def summarize(runs: dict[str, list[dict]], window: int = WINDOW) -> dict:
     the mean training durations across all of them), the transfer matrix (:func:`transfer_matrix`) and,
     where their configurations are finished: the ANOVA of the mean training durations across k <= 1 (the
     thesis: p = 0.316) and across k > 1, and Welch's t-test between the sessions of k <= 1 and of k > 1 on
-    the mean training and test durations."""
+    the mean training and test durations; Welch's t-test between the sessions trained at the largest and at
+    the smallest k at every test k' (``"welch_transfer"``)."""
     summary = summarize_configs(runs, window)
     if len(runs) < len(CONFIGS):
         summary.pop("anova_mean_duration", None)
@@ -119,6 +122,12 @@ def summarize(runs: dict[str, list[dict]], window: int = WINDOW) -> dict:
         for measure, label in (("durations", "mean_duration"), ("test_durations", "test_duration")):
             if (test := welch_of(runs, LOW, HIGH, measure)) is not None:
                 summary[f"welch_low_high_{label}"] = test
+    extremes = (f"k={JUMP_KS[-1]:g}", f"k={JUMP_KS[0]:g}")
+    if all(name in runs and len(runs[name]) >= 2 for name in extremes):
+        summary["welch_transfer"] = {
+            key: tested(welch_t_test, "t", *(summary["transfer"][name][key]["sessions"] for name in extremes))
+            for key in summary["transfer"][extremes[0]]
+        }
     return summary
 
 

@@ -1,11 +1,15 @@
 """DQN for a keepaway team: the agent of the keepaway thesis ("Deep Reinforcement Learning in Keepaway Soccer",
-master's thesis, Listing 5.1 and Section 6.8), on the semi-Markov decision process of ``course/Keepaway-v0``.
+master's thesis, Listing 5.1 and Section 6.8), on the semi-Markov decision process of ``KeepawayEnv``.
 
 Each keeper's experience runs from *its own* decision to its next one, as the keepaway framework rewards a keeper
 (``WorldModelKeepaway.cc``): keeper k decided in state ``s`` at cycle ``c_0`` and decides next in ``s'`` at cycle
 ``c_1``, so its transition is ``(s, a, r = c_1 - c_0, s')``, and when the episode ends at cycle ``c_E`` every
-keeper's open transition ends there as terminal with ``r = c_E - c_0``. The reward is in cycles (100 ms), the
-framework's ``keeperReward``, so the return of a keeper's decision is the hold time still to come. With ``gamma``
+keeper's open transition ends there as terminal with ``r = c_E - c_0``. The reward is in cycles (100 ms), as the
+framework's ``keeperReward``, so the return of a keeper's decision is the hold time still to come. (The framework
+counts from the keeper's last *action*, its last follow-through kick of a pass, ``info["keeper_elapsed"]``; counting
+from the decision, as here, makes a keeper's rewards add up to the time it was in the game.) Only
+``info["keeper"]``, ``info["cycle"]`` and ``info["hold_time"]`` are read, so either ``smdp`` mode of the
+environment serves. With ``gamma``
 the bootstrap is discounted by ``gamma ** r`` (:mod:`course_lib.agents.dqn`); the thesis found ``gamma = 1`` best.
 
 At every decision the keeper stores its closed transition, takes one minibatch step and then acts

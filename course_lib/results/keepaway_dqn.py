@@ -1,5 +1,6 @@
-"""Lesson 06's experiments: the keepaway thesis' six DQN experiments on 3 vs 2 keepaway (``KeepawayEnv()``'s
-defaults), after "Deep Reinforcement Learning in Keepaway Soccer" (master's thesis; its front page names no
+"""Lesson 06's experiments: the keepaway thesis' six DQN experiments on 3 vs 2 keepaway (:func:`make_env`:
+``KeepawayEnv``'s defaults with the raw state variables, metres and degrees, as the thesis' network read them),
+after "Deep Reinforcement Learning in Keepaway Soccer" (master's thesis; its front page names no
 author), Chapter 6.
 
 ``python -m course_lib.results make keepaway_dqn`` trains a :class:`~course_lib.agents.dqn_team.DQNTeam` in every
@@ -53,6 +54,7 @@ gradient steps (one per keeper decision), the course's ``target_update_interval`
 
 from __future__ import annotations
 
+import functools
 import json
 from pathlib import Path
 
@@ -138,6 +140,8 @@ FINDINGS = [
     ("the heterogeneous team beats the homogeneous one", "heterogeneous", "homogeneous", "higher"),
 ]
 ALPHA = 0.05  # the thesis' t-test level
+ENV_KWARGS = {"scale_obs": False}  # the thesis describes no scaling of the network's inputs (nor does the bench)
+make_env = functools.partial(KeepawayEnv, **ENV_KWARGS)
 
 
 def protocol() -> list[tuple[str, str, str]]:
@@ -161,11 +165,11 @@ def run_one(cell: dict, seed: int, episodes: int, eval_every: int = EVAL_EVERY, 
     """One run of a cell (``dqn``: DQNConfig fields; ``team``, ``meta_states``, ``final_epsilon``): training
     with evaluations (:func:`~course_lib.agents.dqn_team.train_team`), then the final greedy evaluation."""
     with torch_settings():
-        env = KeepawayEnv()
+        env = make_env()
         team = DQNTeam(env.observation_space.shape[0], env.action_space.n, env.n_keepers,
                        team=cell.get("team", "homogeneous"), meta_states=cell.get("meta_states", 1), seed=seed,
                        dqn=cell["dqn"])
-        out = train_team(KeepawayEnv, team, episodes, seed, eval_every, eval_episodes,
+        out = train_team(make_env, team, episodes, seed, eval_every, eval_episodes,
                          exploration_episodes=exploration_episodes(episodes), final_epsilon=cell["final_epsilon"],
                          learn_after=learn_after)
         final = play(env, team, final_episodes, seed + 2 * 10**6)
@@ -179,7 +183,7 @@ def run_one(cell: dict, seed: int, episodes: int, eval_every: int = EVAL_EVERY, 
 
 def run_benchmark(policy: str, episodes: int, seed: int) -> dict:
     """A benchmark policy's greedy hold times over ``episodes`` episodes: mean, std and 95% CI half-width."""
-    env = KeepawayEnv()
+    env = make_env()
     times, _ = hold_times(env, make_policy(policy, env, seed=seed), episodes, seed)
     mean, half = mean_ci(times)
     return {"mean": round(float(mean), 3), "std": round(float(times.std(ddof=1)), 3), "ci": round(float(half), 3),
@@ -214,7 +218,7 @@ def run_grid(cells: dict[str, dict], seeds: list[int], champion_seeds: list[int]
         "episodes": episodes, "seeds": list(seeds), "champion_seeds": list(champion_seeds),
         "eval_every": eval_every, "eval_episodes": eval_episodes, "final_episodes": final_episodes,
         "exploration_episodes": exploration_episodes(episodes), "learn_after": learn_after,
-        "env": "KeepawayEnv() defaults",
+        "env": f"KeepawayEnv(**{ENV_KWARGS})",
         "experiments": EXPERIMENTS,
         "cells": {name: cells[name] for name in cells if name in runs},
         "missing": [name for name in cells if name not in runs],
@@ -230,7 +234,8 @@ def make(out_dir: Path, **options) -> dict:
                        **_sizes(), **options)
     (Path(out_dir) / "results.json").write_text(json.dumps(results, indent=1) + "\n", encoding="utf-8")
     return {"episodes per run": EPISODES, "seeds": f"0..{SEEDS - 1} (champion cells 0..{CHAMPION_SEEDS - 1})",
-            "environment": "KeepawayEnv() defaults", "torch": "1 thread", "runs": grid.timing_summary(cache_dir)}
+            "environment": f"KeepawayEnv(**{ENV_KWARGS})", "torch": "1 thread",
+            "runs": grid.timing_summary(cache_dir)}
 
 
 def finished(cache_dir: str | Path | None = None) -> dict:
@@ -319,6 +324,6 @@ def _champion_row(results: dict | None) -> dict:
                                           else "no")}
 
 
-__all__ = ["BENCHMARKS", "CELLS", "CHAMPION_CELLS", "CHAMPION_SEEDS", "EPISODES", "EXPERIMENTS", "FINDINGS",
-           "PUBLISHED_METHODS", "SEEDS", "THESIS", "cell_summary", "comparison", "curves", "finished", "load", "make",
-           "protocol", "results_file", "run_benchmark", "run_grid", "run_one"]
+__all__ = ["BENCHMARKS", "CELLS", "CHAMPION_CELLS", "CHAMPION_SEEDS", "ENV_KWARGS", "EPISODES", "EXPERIMENTS",
+           "FINDINGS", "PUBLISHED_METHODS", "SEEDS", "THESIS", "cell_summary", "comparison", "curves", "finished",
+           "load", "make", "make_env", "protocol", "results_file", "run_benchmark", "run_grid", "run_one"]

@@ -23,6 +23,18 @@ def test_champion_learns_after_its_warm_up_episodes(monkeypatch):
         200, 30, 3]
 
 
+def test_champion_stores_one_transition_per_decision_in_either_smdp(monkeypatch):
+    from course_lib.agents.dqn import DQN
+
+    decisions = []
+    choose = DQN.epsilon_greedy
+    monkeypatch.setattr(DQN, "epsilon_greedy", lambda self, obs, eps: decisions.append(1) or choose(self, obs, eps))
+    for smdp in ("keeper", "team"):
+        decisions.clear()
+        agent, _ = bench.train_champion(KeepawayEnv(smdp=smdp, scale_obs=False), episodes=2, seed=1)
+        assert agent.env_steps == len(agent.buffer) == len(decisions) > 0  # every decision's transition, once
+
+
 def test_learned_calibration_prints_the_comparison(capsys, monkeypatch):
     monkeypatch.setattr(bench, "LEARN_AFTER_EPISODES", 1)
     assert bench.main(["--learned", "2", "--episodes", "2"]) == 0

@@ -127,6 +127,26 @@ def command_flat(a, low, high):
     return (low + (np.clip(a, -1, 1) + 1.0) * (high - low) / 2.0).ravel()
 
 
+MUTANTS = {
+    "10.reward_terms": [
+        reward_forward_squared,
+        reward_prose_coefficient,
+        reward_no_theta,
+        reward_action_plus,
+        reward_action_abs,
+        reward_lateral_abs,
+        reward_lateral_linear,
+        reward_finish_minus,
+        reward_leave_plus,
+        reward_fall_on_leave,
+        reward_total_only,
+        reward_missing_fall,
+    ],
+    "10.race_end": [end_strict_finish, end_border_leaves, end_one_border, end_swapped, end_numbers],
+    "10.command_from_action": [command_no_clip, command_symmetric, command_not_halved, command_from_unit, command_flat],
+}
+
+
 @pytest.mark.parametrize(
     "exercise_id,reference",
     [("10.reward_terms", reward_terms), ("10.race_end", race_end), ("10.command_from_action", command_from_action)],

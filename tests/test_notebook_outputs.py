@@ -1,4 +1,4 @@
-"""The committed outputs of lessons 00-05, 08 and 09 and their solutions read right when a notebook is opened
+"""The committed outputs of lessons 00-05 and 07-09 and their solutions read right when a notebook is opened
 without running it.
 
 Readers see the stored outputs first: on a course website, on GitHub, in JupyterLab before they press Run. So a
@@ -8,7 +8,7 @@ full-mode run (the sizes its text talks about). The helpers that make this so ar
 ``course_lib.budget.progress`` (a bar that leaves its final line in a saved notebook), ``plotting.slider_panel``
 (a stored text that says what the panel is), and the private ``XDG_RUNTIME_DIR`` that ``course_lib.budget`` sets.
 
-These rules hold for lessons 00-05, 08 and 09; a later lesson joins the list below once its outputs follow them.
+These rules hold for lessons 00-05 and 07-09; a later lesson joins the list below once its outputs follow them.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-COVERED = re.compile(r"^(0[0-5]|08|09)_")
+COVERED = re.compile(r"^(0[0-5]|0[7-9])_")
 NOTEBOOKS = sorted(p for folder in ("lessons", "solutions") for p in (ROOT / folder).glob("*.ipynb")
                    if COVERED.match(p.name))
 FIX = {

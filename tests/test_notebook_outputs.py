@@ -25,7 +25,7 @@ import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-COVERED = re.compile(r"^(0[0-5]|0[7-9])_")
+COVERED = re.compile(r"^(0[0-9]|10)_")
 NOTEBOOKS = sorted(p for folder in ("lessons", "solutions") for p in (ROOT / folder).glob("*.ipynb")
                    if COVERED.match(p.name))
 FIX = {

@@ -39,6 +39,7 @@ import time
 
 import numpy as np
 
+from course_lib.agents.dqn_team import CHAMPION, EXPLORATION_EPISODES, FINAL_EPSILON, LEARN_AFTER_EPISODES
 from course_lib.envs.keepaway import POLICY_NAMES, PUBLISHED_HOLD_TIMES, KeepawayEnv, hold_times, make_policy
 from course_lib.envs.keepaway.perception import SENSE_STEP
 from course_lib.schedules import linear_schedule
@@ -49,12 +50,6 @@ THROUGHPUT_TARGET = 10_000
 NAMES = {"always_hold": "Always Hold", "random": "Random", "hand_coded": "Hand-coded 10 m",
          "hand_coded_5m": "Hand-coded 5 m"}
 PUBLISHED = {**PUBLISHED_HOLD_TIMES, "hand_coded_5m": PUBLISHED_HOLD_TIMES["hand_coded"]}
-# the thesis' champion (Table 6.8, Listing B.1); torch's centered RMSprop adds eps outside the square root, the
-# thesis' DeepMind RMSProp adds 1e-6 inside it: eps = sqrt(1e-6) matches it where the gradient variance is small
-CHAMPION = {"hidden": (200, 30), "optimizer": "centered_rmsprop", "learning_rate": 1e-4, "rmsprop_rho": 0.9,
-            "optimizer_eps": 1e-3, "loss": "mse", "gamma": 1.0, "target_update": "none", "buffer_size": 10_000,
-            "batch_size": 64, "learning_starts": 0}
-EXPLORATION_EPISODES, FINAL_EPSILON, LEARN_AFTER_EPISODES = 15_000, 0.005, 300
 THESIS_CHAMPION = (18.4, 1.3)
 EXPLOIT_HOLD_TIME = 40.0
 

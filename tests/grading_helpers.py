@@ -9,7 +9,25 @@ from pathlib import Path
 import nbformat
 from nbformat.v4 import new_code_cell, new_notebook
 
+from course_lib.grading.registry import get
+from course_lib.grading.runner import _evaluate, run_check
+
 ROOT = Path(__file__).resolve().parents[1]
+
+
+def assert_diagnosed(exercise_id, mutant, phrase, *, absent=()):
+    """The check fails ``mutant`` with a hint holding ``phrase``, naming no library file (a learner's error points
+    at the learner's line) and none of the ``absent`` texts."""
+    result = run_check(exercise_id, mutant)
+    assert not result.passed and phrase in result.message, result.message
+    for text in ("course_lib", *absent):
+        assert text not in result.message, result.message
+
+
+def assert_diagnosed_through_the_wire(call, exercise_id, mutant, phrase):
+    """The same diagnosis when the learner's function runs behind the batch grader's wire (``call`` fixture)."""
+    result = _evaluate(get(exercise_id), call(mutant), seed=123)
+    assert not result.passed and phrase in result.message, result.message
 
 
 def grade(notebooks, tmp_path, timeout=300, args=(), cwd=ROOT, env=None):

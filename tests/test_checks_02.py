@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
+from grading_helpers import assert_diagnosed
 
 from course_lib.agents import linear_sarsa, tile_coding
-from course_lib.grading.runner import run_check
 
 
 def _offset_mutant(offsets_of):
@@ -112,4 +112,4 @@ MUTANTS = {
     ],
 )
 def test_hints_diagnose(exercise_id, mutant, phrase):
-    assert phrase in run_check(exercise_id, mutant).message
+    assert_diagnosed(exercise_id, mutant, phrase)

@@ -1,7 +1,7 @@
 import pytest
+from grading_helpers import assert_diagnosed
 
 from course_lib.agents import off_policy_td
-from course_lib.grading.runner import run_check
 
 
 def ratio_upside_down(target_probs, behaviour_probs, action):
@@ -83,4 +83,4 @@ MUTANTS = {
     ],
 )
 def test_hints_diagnose(exercise_id, mutant, phrase):
-    assert phrase in run_check(exercise_id, mutant).message
+    assert_diagnosed(exercise_id, mutant, phrase)

@@ -3,8 +3,7 @@
 import pytest
 import torch
 import torch.nn.functional as F
-
-from course_lib.grading.runner import run_check
+from grading_helpers import assert_diagnosed
 
 
 def target_without_mask(rewards, next_q_values, terminated, gamma):
@@ -122,5 +121,4 @@ MUTANTS = {
     ],
 )
 def test_hints_diagnose(exercise_id, mutant, phrase):
-    message = run_check(exercise_id, mutant).message
-    assert phrase in message and "min(step / duration" not in message, message
+    assert_diagnosed(exercise_id, mutant, phrase, absent=["min(step / duration"])

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from grading_helpers import assert_diagnosed
 
 from course_lib import replay
 from course_lib.grading.runner import run_check
@@ -163,4 +164,4 @@ def test_a_correct_linear_scan_passes_the_find_check():
     ],
 )
 def test_hints_diagnose(exercise_id, mutant, phrase):
-    assert phrase in run_check(exercise_id, mutant).message
+    assert_diagnosed(exercise_id, mutant, phrase)

@@ -6,12 +6,11 @@ import math
 
 import numpy as np
 import pytest
+from grading_helpers import assert_diagnosed, assert_diagnosed_through_the_wire
 from test_grading_wire import call  # noqa: F401  (the fixture: a learner's function behind the wire)
 
 from course_lib.envs.flappy import FlappyBirdEnv
 from course_lib.grading import lesson07
-from course_lib.grading.registry import get
-from course_lib.grading.runner import _evaluate, run_check
 
 # -- the references are the game's physics ------------------------------------------------------------------
 
@@ -341,9 +340,7 @@ MUTANTS = {
     ],
 )
 def test_hints_diagnose(exercise_id, mutant, phrase):
-    message = run_check(exercise_id, mutant).message
-    assert phrase in message, message
-    assert "course_lib" not in message
+    assert_diagnosed(exercise_id, mutant, phrase)
 
 
 @pytest.mark.parametrize(
@@ -356,5 +353,4 @@ def test_hints_diagnose(exercise_id, mutant, phrase):
     ],
 )
 def test_mutants_are_diagnosed_through_the_wire(call, exercise_id, mutant, phrase):  # noqa: F811
-    result = _evaluate(get(exercise_id), call(mutant), seed=123)
-    assert not result.passed and phrase in result.message, result.message
+    assert_diagnosed_through_the_wire(call, exercise_id, mutant, phrase)

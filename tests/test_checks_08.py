@@ -5,12 +5,11 @@ through the batch grader's wire; broken answers fail with a clear message."""
 import numpy as np
 import pytest
 import torch
+from grading_helpers import assert_diagnosed, assert_diagnosed_through_the_wire
 from test_grading_wire import call  # noqa: F401  (the fixture: a learner's function behind the wire)
 
 from course_lib.agents import dqn
 from course_lib.grading import lesson08
-from course_lib.grading.registry import get
-from course_lib.grading.runner import _evaluate, run_check
 from course_lib.noise import OrnsteinUhlenbeckNoise
 from course_lib.replay import PrioritizedReplayBuffer
 
@@ -390,9 +389,7 @@ MUTANTS = {
     ],
 )
 def test_hints_diagnose(exercise_id, mutant, phrase):
-    message = run_check(exercise_id, mutant).message
-    assert phrase in message, message
-    assert "course_lib" not in message  # a learner's error names the learner's line, not the library's
+    assert_diagnosed(exercise_id, mutant, phrase)
 
 
 @pytest.mark.parametrize(
@@ -406,5 +403,4 @@ def test_hints_diagnose(exercise_id, mutant, phrase):
     ],
 )
 def test_mutants_are_diagnosed_through_the_wire(call, exercise_id, mutant, phrase):  # noqa: F811
-    result = _evaluate(get(exercise_id), call(mutant), seed=123)
-    assert not result.passed and phrase in result.message, result.message
+    assert_diagnosed_through_the_wire(call, exercise_id, mutant, phrase)

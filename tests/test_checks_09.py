@@ -5,8 +5,7 @@ import math
 import numpy as np
 import pytest
 import torch
-
-from course_lib.grading.runner import run_check
+from grading_helpers import assert_diagnosed
 
 LOG_2PI = math.log(2 * math.pi)
 
@@ -252,4 +251,4 @@ MUTANTS = {
     ],
 )
 def test_hints_diagnose(exercise_id, mutant, phrase):
-    assert phrase in run_check(exercise_id, mutant).message
+    assert_diagnosed(exercise_id, mutant, phrase)

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from grading_helpers import assert_diagnosed
 
 from course_lib.envs.humanoid.race import race_end, reward_terms
 from course_lib.envs.humanoid.task import command_from_action
@@ -184,6 +185,4 @@ def test_references_pass(exercise_id, reference):
     ],
 )
 def test_hints_diagnose(exercise_id, mutant, phrase):
-    result = run_check(exercise_id, mutant)
-    assert not result.passed
-    assert phrase in result.message
+    assert_diagnosed(exercise_id, mutant, phrase)

@@ -6,6 +6,7 @@ import json
 import gymnasium as gym
 import numpy as np
 import pytest
+from scipy import stats
 
 from course_lib.envs.humanoid.baseline import GoStraightPolicy, SteeringPolicy
 from course_lib.envs.humanoid.race_stats import run_races, summarize
@@ -108,3 +109,31 @@ def test_the_shipped_best_policy_still_scores_what_its_file_records():
     assert again["steps"] == check["steps"]
     assert again["return"] == pytest.approx(check["return"], rel=1e-4)
     assert again["x"] == pytest.approx(check["x"], abs=1e-3)
+
+
+def _run(finish_rate, mean_return, side_bias=0.0, lengths=(100, 900), ends=(1000, 499_000)):
+    summary = dict(finish_rate=finish_rate, mean_return=mean_return, mean_forward_speed=0.6, mean_abs_y=0.5,
+                   mean_y=0.5 * side_bias, side_bias=side_bias)
+    return {"final": {"summary": summary}, "episode_lengths": list(lengths), "episode_end_steps": list(ends)}
+
+
+def test_comparison_reads_each_finding_from_the_runs():
+    baseline = {"go straight": {"summary": {"finish_rate": 0.5}}}
+    ppo = [_run(1.0, 1000.0, -1.0), _run(0.0, 600.0), _run(1.0, 1010.0, 0.2, lengths=(900, 100))]
+    rows = {row[0]: row[2:] for row in humanoid_race.comparison({"ppo": ppo}, baseline)}
+    assert rows["PPO better than DDPG (final greedy return)"] == ("not run yet", "-")
+    assert rows["PPO episodes shorter in the first 200k steps"] == (
+        "100 vs 900; 100 vs 900; 900 vs 100 steps (early vs end)", "2 of 3 seeds")
+    assert rows["PPO beats go-straight (finish rate)"] == ("1.00, 0.00, 1.00 vs 0.50", "2 of 3 seeds")
+    assert rows["mean forward speed (best PPO)"] == ("0.60 m/s", "yes")
+    assert rows["biased to one side (side bias, best PPO)"] == ("+0.20 (seeds: -1.00, +0.00, +0.20)", "no")
+
+    returns = [r["final"]["summary"]["mean_return"] for r in ppo]
+    for ddpg_returns, agree in (((100.0, 120.0, 110.0), "yes"), ((500.0, 700.0, 600.0), "direction only")):
+        p = stats.ttest_ind(returns, ddpg_returns, equal_var=False).pvalue
+        ddpg = [_run(0.0, r) for r in ddpg_returns]
+        finding = humanoid_race.comparison({"ppo": ppo, "ddpg": ddpg}, baseline)[0]
+        assert finding[2].startswith("870 +- 581 vs ") and finding[2].endswith(f"p = {p:.3f}")
+        assert finding[3].startswith(agree) and (p < 0.05) == (agree == "yes")
+    reversed_order = humanoid_race.comparison({"ppo": ppo, "ddpg": [_run(0.0, 2000.0), _run(0.0, 2100.0)]}, baseline)
+    assert reversed_order[0][3] == "no"

@@ -39,6 +39,7 @@ import json
 from pathlib import Path
 
 import gymnasium as gym
+import numpy as np
 import torch
 
 from course_lib.agents.ddpg import DDPG
@@ -46,6 +47,7 @@ from course_lib.agents.ppo import PPO, GaussianPolicy
 from course_lib.envs.humanoid.baseline import GoStraightPolicy, SteeringPolicy
 from course_lib.envs.humanoid.race_stats import ENV_ID, run_race, run_races, summarize
 from course_lib.envs.humanoid.task import HumanoidTaskConfig
+from course_lib.metrics import mean_ci, welch_t_test
 from course_lib.results import RESULTS_DIR, grid
 from course_lib.training import train
 
@@ -58,6 +60,8 @@ EVAL_SEED = 1000
 FINAL_SEEDS = tuple(range(20))
 PATH_EVERY = 25  # the final races' paths: one point per 25 steps (0.4 s)
 CHECK_SEED, CHECK_STEPS = 0, 300
+THESIS_SPEED, THESIS_Y_MEAN = 0.59, 0.47  # section 6.2: v_mean and y_mean over 20 races of its PPO policy
+EARLY_STEPS, END_STEPS = 200_000, 100_000  # the thesis' "first 200000 timesteps"; "the end of training"
 TRACK_LENGTH, HORIZON = 18.0, 2000  # the thesis' track and T
 QUICK_TRACK_LENGTH, QUICK_HORIZON = 6.0, 1000  # the lesson's live run: a third of the track, 16 s
 
@@ -224,13 +228,7 @@ def assemble(finished: dict[str, dict], out_dir: Path, baseline: dict | None = N
             ppo[key] = state
         results["runs"][key] = run
     if ppo:
-        best = max(
-            ppo,
-            key=lambda key: (
-                results["runs"][key]["final"]["summary"]["finish_rate"],
-                results["runs"][key]["final"]["summary"]["mean_return"],
-            ),
-        )
+        best = max(ppo, key=lambda key: _rank(results["runs"][key]))
         (Path(out_dir) / "policy_ppo_best.pt").write_bytes(base64.b64decode(ppo[best]))
         results["best_ppo"] = {
             "key": best,
@@ -264,6 +262,71 @@ def finished_runs(cache_dir: Path | None = None) -> dict[str, dict]:
     return grid.cached(runs(), Path(cache_dir or results_file().parent / "runs"))
 
 
+def _rank(run: dict) -> tuple[float, float]:
+    summary = run["final"]["summary"]
+    return summary["finish_rate"], summary["mean_return"]
+
+
+def best_run(group: list[dict]) -> dict:
+    """The run whose final policy finishes most of the 20 races, then returns most: the one the grid ships."""
+    return max(group, key=_rank)
+
+
+def episode_lengths_early_and_end(run: dict, steps: int = STEPS) -> tuple[float, float]:
+    """Mean length of the training episodes that ended in the first :data:`EARLY_STEPS` steps, and of those that
+    ended in the last :data:`END_STEPS` steps of a ``steps``-step run."""
+    lengths, ends = np.array(run["episode_lengths"], float), np.array(run["episode_end_steps"])
+    return float(lengths[ends <= EARLY_STEPS].mean()), float(lengths[ends > steps - END_STEPS].mean())
+
+
+def comparison(groups: dict[str, list[dict]], baseline: dict, steps: int = STEPS) -> list[tuple[str, str, str, str]]:
+    """The thesis' findings of section 6.2 beside the grid's: rows of (finding, thesis, ours, agree?).
+
+    ``groups`` maps an algorithm to its finished runs (all seeds, or it counts as not run), ``baseline`` is
+    :func:`baselines`' output. The thesis analysed one PPO policy's 20 races; ours are the best run's
+    (:func:`best_run`), with every seed's figure beside it. PPO against DDPG compares the final greedy returns
+    per seed, mean +- 95 % CI and Welch's t-test (agree only if PPO is higher and p < 0.05)."""
+    ppo, ddpg = groups.get("ppo"), groups.get("ddpg")
+    rows = []
+    if ppo and ddpg and len(ppo) > 1 and len(ddpg) > 1:
+        a, b = ([r["final"]["summary"]["mean_return"] for r in g] for g in (ppo, ddpg))
+        (ma, ha), (mb, hb) = mean_ci(a), mean_ci(b)
+        _, p = welch_t_test(a, b)
+        agree = "yes" if ma > mb and p < 0.05 else f"direction only (p = {p:.3f})" if ma > mb else "no"
+        rows.append(("PPO better than DDPG (final greedy return)", "yes, clearly",
+                     f"{ma:.0f} +- {ha:.0f} vs {mb:.0f} +- {hb:.0f}, p = {p:.3f}", agree))
+    else:
+        rows.append(("PPO better than DDPG (final greedy return)", "yes, clearly", "not run yet", "-"))
+    if not ppo:
+        for finding, thesis in (("PPO episodes shorter in the first 200k steps", "yes"),
+                                ("PPO beats go-straight (finish rate)", "yes"), ("mean forward speed", "0.59 m/s"),
+                                ("mean lateral offset", "0.47 m"), ("biased to one side", "yes")):
+            rows.append((finding, thesis, "not run yet", "-"))
+        return rows
+    phases = [episode_lengths_early_and_end(run, steps) for run in ppo]
+    shorter = sum(early < end for early, end in phases)
+    rows.append(("PPO episodes shorter in the first 200k steps", "yes",
+                 "; ".join(f"{early:.0f} vs {end:.0f}" for early, end in phases) + " steps (early vs end)",
+                 "yes" if shorter == len(ppo) else "no" if shorter == 0 else f"{shorter} of {len(ppo)} seeds"))
+    finish = [r["final"]["summary"]["finish_rate"] for r in ppo]
+    straight = baseline["go straight"]["summary"]["finish_rate"]
+    beats = sum(f > straight for f in finish)
+    rows.append(("PPO beats go-straight (finish rate)", "yes",
+                 ", ".join(f"{f:.2f}" for f in finish) + f" vs {straight:.2f}",
+                 "yes" if beats == len(ppo) else "no" if beats == 0 else f"{beats} of {len(ppo)} seeds"))
+    best = best_run(ppo)["final"]["summary"]
+    speed = best["mean_forward_speed"]
+    rows.append(("mean forward speed (best PPO)", f"{THESIS_SPEED} m/s", f"{speed:.2f} m/s",
+                 "yes" if abs(speed - THESIS_SPEED) <= 0.1 else "no, faster" if speed > THESIS_SPEED else "no, slower"))
+    offset, ours = best["mean_abs_y"], f"{best['mean_abs_y']:.2f} m (mean y {best['mean_y']:+.2f})"
+    rows.append(("mean lateral offset |y| (best PPO)", f"{THESIS_Y_MEAN} m", ours,
+                 "yes" if abs(offset - THESIS_Y_MEAN) <= 0.15 else "no"))
+    biases = [r["final"]["summary"]["side_bias"] for r in ppo]
+    rows.append(("biased to one side (side bias, best PPO)", "yes", f"{best['side_bias']:+.2f} (seeds: "
+                 + ", ".join(f"{b:+.2f}" for b in biases) + ")", "yes" if abs(best["side_bias"]) >= 0.5 else "no"))
+    return rows
+
+
 def results_file() -> Path:
     return RESULTS_DIR / "humanoid_race" / "race.json"
 
@@ -294,7 +357,10 @@ __all__ = [
     "EpisodeEnds",
     "assemble",
     "baselines",
+    "best_run",
     "check_race",
+    "comparison",
+    "episode_lengths_early_and_end",
     "finished_runs",
     "load",
     "load_best_policy",

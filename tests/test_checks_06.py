@@ -35,9 +35,13 @@ def test_distances_and_angles_are_the_environments_state_variables(seed):
 def test_keeper_rewards_are_what_the_team_stores():
     keepers, cycles, end = [0, 0, 1, 0, 2, 1], [0, 1, 9, 20, 25, 27], 31
     team = DQNTeam(2, 3, 3, team="heterogeneous", dqn=dict(CHAMPION, hidden=(4,)))
+    last = {}  # every pass of this log takes one kick: a keeper's last action is its decision
     for keeper, cycle in zip(keepers, cycles):
-        team.decide(keeper, np.zeros(2, np.float32), cycle, epsilon=1.0, learn=False)
-    team.end_episode(np.zeros(2, np.float32), end, terminated=True)
+        team.decide(keeper, np.zeros(2, np.float32), cycle - last[keeper] if keeper in last else None,
+                    epsilon=1.0, learn=False)
+        last[keeper] = cycle
+    team.end_episode(np.zeros(2, np.float32), [end - last[k] if k in last else None for k in range(3)],
+                     terminated=True)
     rewards, terminal = lesson06.keeper_rewards(keepers, cycles, end)
     for k in range(3):
         mine = [i for i, keeper in enumerate(keepers) if keeper == k]

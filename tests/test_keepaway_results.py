@@ -1,6 +1,6 @@
 """Lesson 06's keepaway grid: a tiny make caches every run and the benchmarks, reassembles from the cache alone,
 lists what is missing while a grid runs, and its comparison says "not run yet" until both cells of a finding
-are there; the team's transitions are each keeper's own (reward = cycles since its decision)."""
+are there; the team's transitions are each keeper's own (reward = cycles since its last action)."""
 
 import json
 
@@ -81,12 +81,14 @@ def test_cells_cover_the_six_experiments():
 
 def test_each_keeper_learns_from_its_own_decision_to_its_next():
     team = DQNTeam(2, 3, 3, team="heterogeneous", dqn=dict(keepaway_dqn.CHAMPION, hidden=(4,)))
-    for keeper, cycle in [(0, 0), (0, 1), (1, 9), (0, 20)]:  # keeper 0 holds, passes to 1, gets it back
-        team.decide(keeper, np.full(2, cycle, np.float32), cycle, epsilon=1.0, learn=False)
-    team.end_episode(np.zeros(2, np.float32), 31, terminated=True)
+    # keeper 0 holds, passes to 1 in two kicks (cycles 1 and 2), gets it back; keeper_elapsed counts from the
+    # last kick, the framework's keeperReward
+    for keeper, cycle, elapsed in [(0, 0, None), (0, 1, 1), (1, 9, None), (0, 20, 18)]:
+        team.decide(keeper, np.full(2, cycle, np.float32), elapsed, epsilon=1.0, learn=False)
+    team.end_episode(np.zeros(2, np.float32), [11, 22, None], terminated=True)
     stored = {k: team.agent(k).buffer for k in range(3)}
     assert len(stored[0]) == 3 and len(stored[1]) == 1 and len(stored[2]) == 0
-    np.testing.assert_array_equal(stored[0].rewards[:3], [1, 19, 11])  # cycles 0->1, 1->20, 20->end at 31
+    np.testing.assert_array_equal(stored[0].rewards[:3], [1, 18, 11])  # cycles 0->1, 2->20, 20->end at 31
     np.testing.assert_array_equal(stored[0].terminated[:3], [False, False, True])
     assert stored[1].rewards[0] == 22 and stored[1].terminated[0]  # from cycle 9 to the end
 

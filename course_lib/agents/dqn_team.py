@@ -1,16 +1,17 @@
 """DQN for a keepaway team: the agent of the keepaway thesis ("Deep Reinforcement Learning in Keepaway Soccer",
 master's thesis, Listing 5.1 and Section 6.8), on the semi-Markov decision process of ``KeepawayEnv``.
 
-Each keeper's experience runs from *its own* decision to its next one, as the keepaway framework rewards a keeper
-(``WorldModelKeepaway.cc``): keeper k decided in state ``s`` at cycle ``c_0`` and decides next in ``s'`` at cycle
-``c_1``, so its transition is ``(s, a, r = c_1 - c_0, s')``, and when the episode ends at cycle ``c_E`` every
-keeper's open transition ends there as terminal with ``r = c_E - c_0``. The reward is in cycles (100 ms), as the
-framework's ``keeperReward``, so the return of a keeper's decision is the hold time still to come. (The framework
-counts from the keeper's last *action*, its last follow-through kick of a pass, ``info["keeper_elapsed"]``; counting
-from the decision, as here, makes a keeper's rewards add up to the time it was in the game.) Only
-``info["keeper"]``, ``info["cycle"]`` and ``info["hold_time"]`` are read, so either ``smdp`` mode of the
-environment serves. With ``gamma``
-the bootstrap is discounted by ``gamma ** r`` (:mod:`course_lib.agents.dqn`); the thesis found ``gamma = 1`` best.
+Each keeper's experience runs from *its own* decision to its next one, rewarded as the keepaway framework 0.6
+rewards a keeper: ``WorldModel::keeperReward()`` (``WorldModelKeepaway.cc``) is the cycles since the keeper's
+last *action*, and ``KeepawayPlayer::keeperWithBall()`` makes every follow-through kick of a pass an action
+(``setLastAction``). Keeper k decides in state ``s`` at cycle ``c_0``, kicks for the last time at
+``c_a >= c_0`` (``c_a = c_0`` for a hold or a one-kick pass) and decides next in ``s'`` at cycle ``c_1``, so
+its transition is ``(s, a, r = c_1 - c_a, s')``: ``r`` is ``info["keeper_elapsed"]`` at its next decision.
+When the episode ends at cycle ``c_E`` every keeper's open transition ends there as terminal with
+``r = c_E - c_a`` (``info["final_elapsed"]``). The reward is in cycles (100 ms), as the framework's, so the
+return of a decision is about the hold time still to come (the follow-through kicks' cycles count for nobody).
+The environment gives both counts in either ``smdp`` mode. With ``gamma`` the bootstrap is discounted by
+``gamma ** r`` (:mod:`course_lib.agents.dqn`); the thesis found ``gamma = 1`` best.
 
 At every decision the keeper stores its closed transition, takes one minibatch step and then acts
 epsilon-greedily (Listing 5.1):
@@ -63,7 +64,6 @@ class _Open:
 
     obs: np.ndarray
     action: int
-    cycle: int
 
 
 @dataclass
@@ -76,9 +76,6 @@ class DQNTeam:
         n_keepers: keepers K.
         team: ``"homogeneous"`` (one network and memory) or ``"heterogeneous"`` (one per keeper).
         meta_states: states stacked into the network's input (1: the state alone).
-        per_keeper: True (default): each keeper's transition runs from its own decision to its next one (the
-            framework's reward); False: one transition from each team decision to the next, whoever makes it
-            (what ``python -m course_lib.bench keepaway --learned`` trains; homogeneous only).
         seed: seeds every network (keeper i's with ``seed + i``).
         dqn: ``DQNConfig`` fields for every network (default: :data:`CHAMPION`).
     """
@@ -88,7 +85,6 @@ class DQNTeam:
     n_keepers: int
     team: str = "homogeneous"
     meta_states: int = 1
-    per_keeper: bool = True
     seed: int = 0
     dqn: dict = field(default_factory=lambda: dict(CHAMPION))
     agents: list[DQN] = field(init=False)
@@ -98,8 +94,6 @@ class DQNTeam:
             raise ValueError(f"team must be one of {TEAMS}, got {self.team!r}")
         if not isinstance(self.meta_states, int) or self.meta_states < 1:
             raise ValueError(f"meta_states must be an int >= 1, got {self.meta_states!r}")
-        if self.team == "heterogeneous" and not self.per_keeper:
-            raise ValueError("a heterogeneous team learns from each keeper's own transitions: per_keeper=True")
         size = self.n_keepers if self.team == "heterogeneous" else 1
         self.agents = [DQN(self.obs_dim * self.meta_states, self.n_actions, seed=self.seed + i, **self.dqn)
                        for i in range(size)]
@@ -114,41 +108,48 @@ class DQNTeam:
         self._open: dict[int, _Open] = {}
         self._seen: dict[int, list[np.ndarray]] = {}
 
-    def decide(self, keeper: int, obs: np.ndarray, cycle: int, epsilon: float, learn: bool) -> int:
-        """Keeper ``keeper`` decides in state ``obs`` at ``cycle``: its last transition ends here and is stored,
-        one minibatch step follows if ``learn``, then the epsilon-greedy macro-action is returned."""
-        slot = keeper if self.per_keeper else 0
-        self._seen.setdefault(slot, []).append(np.asarray(obs, dtype=np.float32))
-        state = meta_state(self._seen[slot], self.meta_states)
+    def decide(self, keeper: int, obs: np.ndarray, elapsed: int | None, epsilon: float, learn: bool) -> int:
+        """Keeper ``keeper`` decides in state ``obs``, ``elapsed`` cycles after its last action
+        (``info["keeper_elapsed"]``; None at its first decision): its open transition ends here with reward
+        ``elapsed`` and is stored, one minibatch step follows if ``learn``, then the epsilon-greedy
+        macro-action is returned."""
+        state = self._remember(keeper, obs)
+        if keeper in self._open:
+            self._store(keeper, self._open.pop(keeper), state, elapsed, terminated=False, truncated=False)
         agent = self.agent(keeper)
-        if slot in self._open:
-            self._store(keeper, self._open.pop(slot), state, cycle, terminated=False, truncated=False)
         if learn:
             agent.learn(1)
         action = int(agent.epsilon_greedy(state, epsilon))
-        self._open[slot] = _Open(state, action, cycle)
+        self._open[keeper] = _Open(state, action)
         return action
 
-    def end_episode(self, obs: np.ndarray, cycle: int, terminated: bool) -> None:
-        """The episode ended at ``cycle`` (``terminated``: the ball was lost; else cut by the time limit, and
-        the open transitions bootstrap from ``obs``): every open transition ends here."""
-        for slot, decision in self._open.items():
-            history = self._seen[slot] + [np.asarray(obs, dtype=np.float32)]
-            self._store(slot, decision, meta_state(history, self.meta_states), cycle, terminated, not terminated)
+    def end_episode(self, obs: np.ndarray, final_elapsed: list[int | None], terminated: bool) -> None:
+        """The episode ended (``terminated``: the ball was lost; else cut by the time limit, and the open
+        transitions bootstrap from ``obs``): keeper k's open transition ends here with reward
+        ``final_elapsed[k]``, the cycles since its last action (``info["final_elapsed"]``)."""
+        for keeper, decision in self._open.items():
+            history = self._seen[keeper] + [np.asarray(obs, dtype=np.float32)]
+            self._store(keeper, decision, meta_state(history, self.meta_states), final_elapsed[keeper],
+                        terminated, not terminated)
         self.start_episode()
 
-    def _store(self, keeper: int, decision: _Open, next_state: np.ndarray, cycle: int, terminated: bool,
-               truncated: bool) -> None:
-        cycles = cycle - decision.cycle  # the framework's reward: cycles since this keeper's decision
-        self.agent(keeper).observe(Transition(decision.obs, decision.action, float(cycles), next_state,
-                                              terminated, truncated, cycles))
+    def _remember(self, keeper: int, obs: np.ndarray) -> np.ndarray:
+        """Add ``obs`` to ``keeper``'s decision states and return its meta-state."""
+        self._seen.setdefault(keeper, []).append(np.asarray(obs, dtype=np.float32))
+        return meta_state(self._seen[keeper], self.meta_states)
+
+    def _store(self, keeper: int, decision: _Open, next_state: np.ndarray, elapsed: int | None,
+               terminated: bool, truncated: bool) -> None:
+        if elapsed is None or elapsed < 1:
+            raise ValueError(f"keeper {keeper}'s open transition needs its cycles since its last action "
+                             f"(>= 1), got {elapsed!r}")
+        self.agent(keeper).observe(Transition(decision.obs, decision.action, float(elapsed), next_state,
+                                              terminated, truncated, elapsed))
 
     def greedy(self, keeper: int, obs: np.ndarray) -> int:
         """The greedy macro-action of ``keeper`` in state ``obs`` (its meta-state grows as in :meth:`decide`,
         without storing or learning)."""
-        slot = keeper if self.per_keeper else 0
-        self._seen.setdefault(slot, []).append(np.asarray(obs, dtype=np.float32))
-        return int(self.agent(keeper).epsilon_greedy(meta_state(self._seen[slot], self.meta_states), 0.0))
+        return int(self.agent(keeper).epsilon_greedy(self._remember(keeper, obs), 0.0))
 
 
 def play(env, team: DQNTeam, episodes: int, seed: int) -> np.ndarray:
@@ -208,7 +209,9 @@ def train_episodes(env, team: DQNTeam, offset: int, episodes: int, seed: int,
     """Train ``team`` on training episodes ``offset .. offset + episodes - 1`` of ``env`` and return their hold
     times (s). The schedules count from episode 0: episode ``e`` explores with epsilon linear from 1 to
     ``final_epsilon`` over ``exploration_episodes``, and the keepers learn from episode ``learn_after`` on;
-    episode 0 resets ``env`` with ``seed``, the others go on as one game."""
+    episode 0 resets ``env`` with ``seed``, the others go on as one game. The rewards are the environment's
+    counts of the framework's ``keeperReward``: ``info["keeper_elapsed"]`` and, at the end,
+    ``info["final_elapsed"]``."""
     times = []
     for e in range(offset, offset + episodes):
         obs, info = env.reset(seed=seed if e == 0 else None)
@@ -216,10 +219,10 @@ def train_episodes(env, team: DQNTeam, offset: int, episodes: int, seed: int,
         eps = linear_schedule(e, 1.0, final_epsilon, exploration_episodes)
         learn, done, terminated = e >= learn_after, False, False
         while not done:
-            action = team.decide(info["keeper"], obs, info["cycle"], eps, learn)
+            action = team.decide(info["keeper"], obs, info["keeper_elapsed"], eps, learn)
             obs, _, terminated, truncated, info = env.step(action)
             done = terminated or truncated
-        team.end_episode(obs, info["cycle"], terminated)
+        team.end_episode(obs, info["final_elapsed"], terminated)
         times.append(float(info["hold_time"]))
     return times
 

@@ -15,17 +15,16 @@ wall-clock time (lower on a shared machine).
 (``KeepawayEnv(world_models=True)``, see ``envs.keepaway.perception``), with the players' say/hear communication
 unless ``--no-communication``; ``--sense-step`` sets the see interval. ``--policies`` runs a subset.
 
-``--learned N`` calibrates with a learned policy instead: it trains the keepaway thesis' champion DQN (Table
-6.8 and Listing B.1: 13-200-30-3, minibatch 64, memory 10 000, gamma 1, epsilon linear from 1 to 0.005 over
-15 000 episodes, DeepMind RMSProp with learning rate 1e-4 and rho 0.9, squared error without clipping, no target
-network, learning from episode 300 on, one minibatch step per decision) for N episodes, with the keepaway
-framework's transitions (each keeper's from its own decision to its next one, rewarded with the cycles since its
-last action, ``keeperReward`` in ``WorldModelKeepaway.cc``: ``info["keeper_elapsed"]``, and at the end
-``info["final_elapsed"]``; ``--smdp team``: from each team decision to the next) and one network and memory for
-the team (the thesis' homogeneous team), on the raw state variables (``scale_obs=False``: the thesis
-describes no scaling of the network's inputs), then evaluates it greedily over ``--episodes`` episodes
-(300 is the issue's choice) and flags a mean above 40 s as a likely exploit of the simulator. The thesis' champion
-held 18.4 s +- 1.3 after 25 000 episodes, over 17 s from 6 000 on.
+``--learned N`` calibrates with a learned policy instead: it trains the keepaway thesis' champion DQN
+(Table 6.8 and Listing B.1: 13-200-30-3, minibatch 64, memory 10 000, gamma 1, epsilon linear from 1 to 0.005
+over 15 000 episodes, DeepMind RMSProp with learning rate 1e-4 and rho 0.9, squared error without clipping, no
+target network, learning from episode 300 on, one minibatch step per decision) for N episodes as the thesis'
+homogeneous team, one network and memory for the keepers (``course_lib.agents.dqn_team``: each keeper's
+transitions from its own decision to its next one, rewarded as the keepaway framework's ``keeperReward``), on
+the raw state variables (``scale_obs=False``: the thesis describes no scaling of the network's inputs), then
+evaluates it greedily over ``--episodes`` episodes (300 is the issue's choice) and flags a mean above 40 s as
+a likely exploit of the simulator. The thesis' champion held 18.4 s +- 1.3 after 25 000 episodes, over 17 s
+from 6 000 on.
 """
 
 from __future__ import annotations
@@ -39,11 +38,16 @@ import time
 
 import numpy as np
 
-from course_lib.agents.dqn_team import CHAMPION, EXPLORATION_EPISODES, FINAL_EPSILON, LEARN_AFTER_EPISODES
+from course_lib.agents.dqn_team import (
+    EXPLORATION_EPISODES,
+    FINAL_EPSILON,
+    LEARN_AFTER_EPISODES,
+    DQNTeam,
+    train_episodes,
+)
 from course_lib.envs.keepaway import POLICY_NAMES, PUBLISHED_HOLD_TIMES, KeepawayEnv, hold_times, make_policy
 from course_lib.envs.keepaway.perception import SENSE_STEP
 from course_lib.schedules import linear_schedule
-from course_lib.training import Transition
 
 TOLERANCE = 0.20
 THROUGHPUT_TARGET = 10_000
@@ -68,8 +72,6 @@ def main(argv: list[str]) -> int:
                         help="which benchmark policies to run (default: all)")
     parser.add_argument("--speed-episodes", type=int, default=200, metavar="N",
                         help="Hand-coded episodes per perception mode for the throughput lines (default 200; 0: none)")
-    parser.add_argument("--smdp", choices=("keeper", "team"), default="keeper",
-                        help="with --learned: each keeper's own transitions (the framework's, default) or the team's")
     parser.add_argument("--learned", type=int, default=0, metavar="N",
                         help="instead: train the thesis' champion DQN for N episodes, evaluate it over --episodes")
     args = parser.parse_args(argv)
@@ -89,7 +91,7 @@ def main(argv: list[str]) -> int:
           f"policy, seed {args.seed}")
     print(f"{datetime.datetime.now().isoformat(timespec='seconds')}, {platform.node()}, "
           f"{platform.processor() or platform.machine()}, python {platform.python_version()}")
-    make_env = functools.partial(KeepawayEnv, world_models=args.world_models, smdp=args.smdp,
+    make_env = functools.partial(KeepawayEnv, world_models=args.world_models,
                                  communication=not args.no_communication, sense_step=args.sense_step)
     if args.learned:  # the thesis' network read the raw state variables (metres, degrees)
         return learned_calibration(functools.partial(make_env, scale_obs=False), args.learned, args.episodes,
@@ -146,51 +148,18 @@ class _Tally:
         return action
 
 
-def train_champion(env: KeepawayEnv, episodes: int, seed: int):
-    """Train the thesis' champion DQN on ``env`` for ``episodes`` episodes (epsilon per episode, module
-    docstring); returns the agent and each training episode's hold time in seconds.
-
-    With ``env.smdp == "keeper"`` each keeper's transition runs from its decision to its own next one (reward
-    ``info["keeper_elapsed"]`` cycles; at the end every keeper's open one, ``info["final_elapsed"]``); with
-    ``"team"`` from each decision to the next one, whoever makes it (``info["elapsed"]`` cycles)."""
-    from course_lib.agents.dqn import DQN
-
-    agent = DQN(env.observation_space.shape[0], env.action_space.n, seed=seed, **CHAMPION)
-    times = np.empty(episodes)
-    for e in range(episodes):
-        obs, info = env.reset(seed=seed if e == 0 else None)
-        epsilon = linear_schedule(e, 1.0, FINAL_EPSILON, EXPLORATION_EPISODES)
-        open_decisions: dict[int, tuple[np.ndarray, int]] = {}  # keeper -> its decision awaiting its next one
-        done = terminated = truncated = False
-        while not done:
-            keeper = info["keeper"] if env.smdp == "keeper" else 0  # "team": one chain of decisions
-            if keeper in open_decisions:  # the keeper's own transition (or the team's) ends at this decision
-                cycles = info["keeper_elapsed"] if env.smdp == "keeper" else info["elapsed"]
-                before, action = open_decisions.pop(keeper)
-                agent.observe(Transition(before, action, float(cycles), obs, False, False, cycles))
-            if e >= LEARN_AFTER_EPISODES:
-                agent.learn(1)
-            action = agent.epsilon_greedy(obs, epsilon)
-            open_decisions[keeper] = (obs, action)
-            obs, _, terminated, truncated, info = env.step(action)
-            done = terminated or truncated
-        for keeper, (before, action) in open_decisions.items():  # every keeper's last transition ends here
-            cycles = info["final_elapsed"][keeper] if env.smdp == "keeper" else info["elapsed"]
-            agent.observe(Transition(before, action, float(cycles), obs, terminated, truncated, cycles))
-        times[e] = info["hold_time"]
-    return agent, times
-
-
 def learned_calibration(make_env, episodes: int, eval_episodes: int, seed: int) -> int:
     """Train the champion for ``episodes`` episodes, evaluate it greedily, print both against the thesis."""
     import torch
 
     torch.set_num_threads(1)
     start_cpu = time.process_time()
-    agent, train_times = train_champion(make_env(), episodes, seed)
+    env = make_env()
+    team = DQNTeam(env.observation_space.shape[0], env.action_space.n, env.n_keepers, seed=seed)
+    train_times = np.array(train_episodes(env, team, 0, episodes, seed, learn_after=LEARN_AFTER_EPISODES))
     cpu = time.process_time() - start_cpu
     env = make_env()
-    tally = _Tally(agent, env.action_space.n)
+    tally = _Tally(team.agent(0), env.action_space.n)  # a homogeneous team of single states: one network
     times, causes = hold_times(env, tally, eval_episodes, seed + 1_000_000)
     mean, std = float(times.mean()), float(times.std(ddof=1)) if len(times) > 1 else 0.0
     last = train_times[-min(100, episodes):]

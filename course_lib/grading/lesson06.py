@@ -4,7 +4,8 @@ and the meta-state.
 
 The references state the library's formulas as functions of plain arrays: :func:`distance_variables` and
 :func:`open_angle` are ``course_lib.envs.keepaway.state.state_variables`` without perception noise,
-:func:`keeper_rewards` is what :class:`course_lib.agents.dqn_team.DQNTeam` stores, and :func:`smdp_target` is
+:func:`keeper_rewards` is what :class:`course_lib.agents.dqn_team.DQNTeam` stores when every pass is one kick
+(the framework counts from a keeper's last kick), and :func:`smdp_target` is
 :func:`course_lib.agents.dqn.td_target` with the discount ``gamma ** cycles`` (``tests/test_checks_06.py``
 compares them with the library).
 """

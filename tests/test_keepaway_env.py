@@ -251,6 +251,27 @@ def test_render_marks_the_holder():
     assert KeepawayEnv().render() is None
 
 
+@pytest.mark.parametrize("world_models", [False, True])
+def test_positions_are_the_simulators_by_role(world_models):
+    env = KeepawayEnv(world_models=world_models)
+    with pytest.raises(RuntimeError, match="reset"):
+        env.positions()
+    policy = RandomPolicy(3, seed=0)
+    obs, info = env.reset(seed=3)
+    for _ in range(15):
+        sim, (keepers, takers, ball) = env._sim, env.positions()
+        np.testing.assert_array_equal(keepers, [(sim.px[i], sim.py[i]) for i in info["keepers"]])
+        x1, y1 = keepers[0]  # K1
+        near, far = sorted((3, 4), key=lambda j: math.hypot(sim.px[j] - x1, sim.py[j] - y1))
+        np.testing.assert_array_equal(takers, [(sim.px[near], sim.py[near]), (sim.px[far], sim.py[far])])
+        np.testing.assert_array_equal(ball, [sim.bx, sim.by])
+        ball += 1.0  # a copy: the simulator's ball does not move
+        assert (sim.bx, sim.by) == tuple(env.positions().ball)
+        obs, _, terminated, truncated, info = env.step(policy.act(obs))
+        if terminated or truncated:
+            break
+
+
 def run_recording_holders(env, seed, policy):
     """Play one episode; return each step's (reward, info) and, per keeper, the cycles in which it gave K1's
     command (its decisions and the kicks that follow a pass through), read from the simulator's cycle loop."""

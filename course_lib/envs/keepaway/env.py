@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import fields
-from typing import Any, ClassVar
+from typing import Any, ClassVar, NamedTuple
 
 import gymnasium as gym
 import numpy as np
@@ -24,6 +24,15 @@ from course_lib.envs.keepaway.state import StateLayout, state_variables
 CYCLE_SECONDS = 0.1
 SMDP_MODES = ("keeper", "team")
 _PARAM_NAMES = {f.name for f in fields(ServerParams)}
+
+
+class Positions(NamedTuple):
+    """The players' and the ball's true positions at one moment (metres; the region's centre is the
+    origin)."""
+
+    keepers: np.ndarray  # (K, 2): K1, K2, ..., KK in the order of the last observation (info["keepers"])
+    takers: np.ndarray   # (T, 2): T1, T2, ... by their true distance to K1
+    ball: np.ndarray     # (2,)
 
 
 class KeepawayEnv(gym.Env):
@@ -78,7 +87,9 @@ class KeepawayEnv(gym.Env):
     | 9-10 | min over takers of dist(K2, T), dist(K3, T) | 32 m | 28.3 m |
     | 11-12 | min over takers of the angle K2-K1-T, K3-K1-T (vertex at K1) | 128 degrees | 180 degrees |
 
-    ``env.layout`` (a ``state.StateLayout``) gives the blocks for other team sizes.
+    ``env.layout`` (a ``state.StateLayout``) gives the blocks for other team sizes, and ``env.positions()``
+    the true positions they are computed from, by role (``Positions``: keepers K1..KK, takers T1..TT, the
+    ball).
 
     ## Rewards
 
@@ -339,6 +350,17 @@ class KeepawayEnv(gym.Env):
         if self.render_mode != "rgb_array" or self._sim is None:
             return None
         return draw_field(self._sim, self.region_size, self.n_keepers, self._decider if not self._done else -1)
+
+    def positions(self) -> Positions:
+        """The true positions now, the players by role (:class:`Positions`), for pictures and checks; the
+        learner sees only the state variables."""
+        if self._sim is None:
+            raise RuntimeError("call reset() before positions()")
+        sim = self._sim
+        keepers = np.array([(sim.px[i], sim.py[i]) for i in self._order])
+        takers = np.array([(sim.px[j], sim.py[j]) for j in range(self.n_keepers, sim.n)])
+        takers = takers[np.argsort(np.hypot(*(takers - keepers[0]).T))]
+        return Positions(keepers, takers, np.array([sim.bx, sim.by]))
 
     # ------------------------------------------------------------------ internals
 

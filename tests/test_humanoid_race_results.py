@@ -135,5 +135,6 @@ def test_comparison_reads_each_finding_from_the_runs():
         finding = humanoid_race.comparison({"ppo": ppo, "ddpg": ddpg}, baseline)[0]
         assert finding[2].startswith("870 +- 581 vs ") and finding[2].endswith(f"p = {p:.3f}")
         assert finding[3].startswith(agree) and (p < 0.05) == (agree == "yes")
-    reversed_order = humanoid_race.comparison({"ppo": ppo, "ddpg": [_run(0.0, 2000.0), _run(0.0, 2100.0)]}, baseline)
-    assert reversed_order[0][3] == "no"
+    for ddpg_returns, agree in (((2000.0, 2100.0), "no, DDPG better"), ((900.0, 1000.0), "no, no clear difference")):
+        reversed_order = humanoid_race.comparison({"ppo": ppo, "ddpg": [_run(0.0, r) for r in ddpg_returns]}, baseline)
+        assert reversed_order[0][3].startswith(agree)

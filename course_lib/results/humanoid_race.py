@@ -292,7 +292,10 @@ def comparison(groups: dict[str, list[dict]], baseline: dict, steps: int = STEPS
         a, b = ([r["final"]["summary"]["mean_return"] for r in g] for g in (ppo, ddpg))
         (ma, ha), (mb, hb) = mean_ci(a), mean_ci(b)
         _, p = welch_t_test(a, b)
-        agree = "yes" if ma > mb and p < 0.05 else f"direction only (p = {p:.3f})" if ma > mb else "no"
+        if ma > mb:
+            agree = "yes" if p < 0.05 else f"direction only (p = {p:.3f})"
+        else:
+            agree = "no, DDPG better" if p < 0.05 else f"no, no clear difference (p = {p:.3f})"
         rows.append(("PPO better than DDPG (final greedy return)", "yes, clearly",
                      f"{ma:.0f} +- {ha:.0f} vs {mb:.0f} +- {hb:.0f}, p = {p:.3f}", agree))
     else:

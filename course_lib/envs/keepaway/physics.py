@@ -291,7 +291,8 @@ class Simulator(World):
         u = self.uniform
         noise = self.noise
         body, stamina, effort = self.body, self.stamina, self.effort
-        max_power, dash_rate, extra = p.max_power, p.dash_power_rate, p.extra_stamina
+        max_power, max_moment = p.max_power, p.max_moment
+        dash_rate, extra = p.dash_power_rate, p.extra_stamina
         # kicks first, from the start-of-cycle positions and bodies; accelerations add up
         bax = bay = 0.0
         acc_x = [0.0] * n
@@ -300,17 +301,22 @@ class Simulator(World):
         for i in range(n):
             kind, a1, a2 = commands[i]
             if kind == DASH:
-                power = min(max(a1, -max_power), max_power)
+                # min(max(a1, -max_power), max_power), written out (cheaper than the calls, the same result)
+                power = -max_power if a1 < -max_power else a1
+                power = max_power if power > max_power else power
                 # the stamina a dash needs (twice the power backwards), at most stamina + extra_stamina
-                cost = min(power if power >= 0.0 else -2.0 * power, stamina[i] + extra)
-                stamina[i] = max(0.0, stamina[i] - cost)
+                need, most = (power if power >= 0.0 else -2.0 * power), stamina[i] + extra
+                cost = most if most < need else need
+                left = stamina[i] - cost
+                stamina[i] = left if left > 0.0 else 0.0
                 power = cost if power >= 0.0 else -0.5 * cost
                 acc = power * dash_rate * effort[i]
                 b = body[i]
                 acc_x[i] = acc * math.cos(b)
                 acc_y[i] = acc * math.sin(b)
-            elif kind == TURN:
-                turns.append((i, min(max(a1, -p.max_moment), p.max_moment)))
+            elif kind == TURN:  # the moment clamped to [-max_moment, max_moment], as for the dash power
+                moment = -max_moment if a1 < -max_moment else a1
+                turns.append((i, max_moment if moment > max_moment else moment))
             elif kind == KICK:
                 rate = self.kick_rate(i)
                 if rate > 0.0:
@@ -327,7 +333,8 @@ class Simulator(World):
             if noise:
                 moment *= 1.0 + p.player_rand * u.next()
             speed = math.hypot(self.vx[i], self.vy[i])
-            body[i] = normalize_angle(body[i] + moment * DEG / (1.0 + p.inertia_moment * speed))
+            turned = body[i] + moment * DEG / (1.0 + p.inertia_moment * speed)
+            body[i] = (turned + math.pi) % TWO_PI - math.pi   # normalize_angle, inline
 
         # move the ball
         a = math.hypot(bax, bay)
@@ -337,10 +344,10 @@ class Simulator(World):
         s = math.hypot(ux, uy)
         if s > p.ball_speed_max:
             ux, uy, s = ux * p.ball_speed_max / s, uy * p.ball_speed_max / s, p.ball_speed_max
-        cos, sin, hypot, nxt = math.cos, math.sin, math.hypot, u.next
+        cos, sin, hypot, nxt, pi = math.cos, math.sin, math.hypot, u.next, math.pi
         if noise and s > 0.0:  # polar_noise(ball_rand * s), inline
             length = 0.5 * (nxt() + 1.0) * (p.ball_rand * s)
-            direction = math.pi * nxt()
+            direction = pi * nxt()
             ux += length * cos(direction)
             uy += length * sin(direction)
         self.bx += ux
@@ -352,16 +359,17 @@ class Simulator(World):
         amax, smax, decay, prand = p.player_accel_max, p.player_speed_max, p.player_decay, p.player_rand
         for i in range(n):
             ax, ay = acc_x[i], acc_y[i]
-            a = hypot(ax, ay)
-            if a > amax:
-                ax, ay = ax * amax / a, ay * amax / a
+            if ax or ay:  # (no dash: nothing to cap)
+                a = hypot(ax, ay)
+                if a > amax:
+                    ax, ay = ax * amax / a, ay * amax / a
             ux, uy = vx[i] + ax, vy[i] + ay
             s = hypot(ux, uy)
             if s > smax:
                 ux, uy, s = ux * smax / s, uy * smax / s, smax
             if noise and s > 0.0:  # polar_noise(player_rand * s), inline
                 length = 0.5 * (nxt() + 1.0) * (prand * s)
-                direction = math.pi * nxt()
+                direction = pi * nxt()
                 ux += length * cos(direction)
                 uy += length * sin(direction)
             px[i] += ux
@@ -394,15 +402,20 @@ class Simulator(World):
         for _ in range(10):
             pairs = []  # (a, b, sum of radii); index n is the ball
             bx, by = self.bx, self.by
+            # dx^2 + dy^2 < r^2 needs |dx| < r (also in floating point), so most pairs stop at dx
             for i in range(n):
-                dx, dy = px[i] - bx, py[i] - by
-                if dx * dx + dy * dy < rb2:
-                    pairs.append((n, i, rb))
-                    touched[i] = True
+                dx = px[i] - bx
+                if -rb < dx < rb:
+                    dy = py[i] - by
+                    if dx * dx + dy * dy < rb2:
+                        pairs.append((n, i, rb))
+                        touched[i] = True
             for i, j in self._player_pairs:
-                dx, dy = px[j] - px[i], py[j] - py[i]
-                if dx * dx + dy * dy < rp2:
-                    pairs.append((i, j, rp))
+                dx = px[j] - px[i]
+                if -rp < dx < rp:
+                    dy = py[j] - py[i]
+                    if dx * dx + dy * dy < rp2:
+                        pairs.append((i, j, rp))
             if not pairs:
                 break
             xs, ys = [*px, self.bx], [*py, self.by]
@@ -458,9 +471,10 @@ class Simulator(World):
                     recovery[i] = max(p.recover_min, recovery[i] - p.recover_dec)
                 if s <= tired:
                     effort[i] = max(p.effort_min, effort[i] - p.effort_dec)
-            if s < smax:
-                inc = min(p.stamina_inc_max * recovery[i], smax - s)
+            if s < smax:  # min() written out
+                gain, room = p.stamina_inc_max * recovery[i], smax - s
+                inc = room if room < gain else gain
                 if limited:
-                    inc = min(inc, capacity[i])
+                    inc = capacity[i] if capacity[i] < inc else inc
                     capacity[i] -= inc
                 stamina[i] = s + inc

@@ -94,6 +94,7 @@ class HandCoded:
         if obs_scale is not None and np.shape(obs_scale) != (layout.size,):
             raise ValueError(f"obs_scale must have shape ({layout.size},), got {np.shape(obs_scale)}")
         self.obs_scale = None if obs_scale is None else np.asarray(obs_scale, dtype=np.float64)
+        self._scale = None if obs_scale is None else self.obs_scale.tolist()
         self.layout = layout
         self.hold_distance = hold_distance
         self.hold_score = hold_score
@@ -102,12 +103,12 @@ class HandCoded:
     def act(self, obs: np.ndarray, explore: bool = False) -> int:
         """The hand-coded rule's macro-action for one observation of shape ``(layout.size,)``; ``explore`` is
         ignored."""
-        obs = np.asarray(obs, dtype=np.float64)
+        obs = np.asarray(obs)
         if obs.shape != (self.layout.size,):
             raise ValueError(f"expected an observation of shape ({self.layout.size},), got {obs.shape}")
-        if self.obs_scale is not None:
-            obs = obs * self.obs_scale
         x = obs.tolist()  # plain floats: cheaper than numpy for a dozen values, and the same doubles
+        if self._scale is not None:
+            x = [v * s for v, s in zip(x, self._scale)]
         layout = self.layout
         if min(x[layout.taker_dist]) > self.hold_distance:
             return 0

@@ -38,6 +38,7 @@ from course_lib.envs.keepaway.physics import (
     KICK,
     NO_COMMAND,
     TURN,
+    TWO_PI,
     ServerParams,
     World,
     normalize_angle,
@@ -96,19 +97,29 @@ class Skills:
         self.world = world
         self.p: ServerParams = world.p
         self.k, self.t = n_keepers, n_takers
+        self.keepers, self.takers = range(n_keepers), range(n_keepers, n_keepers + n_takers)
         self.half_x, self.half_y = half_x, half_y
         self.pass_end_speed = pass_end_speed
         p = self.p
         (self.reach, self.reach_ka2, self.roll, self.grid_row, self.grid_x_list,
          self.grid_y_list) = _tables(p, half_x, half_y)
         self.ka = p.kickable_area
+        self.rest_roll = 1.0 / (1.0 - p.player_decay)   # distance to rest from a speed of 1: 1 / (1 - decay)
         self.ball_still = False
         self._cycle = -1
         self._intercepts: dict[int, tuple[int, float, float]] = {}
         self._fastest: dict[range, tuple[int, int]] = {}
         self.ball_dist: list[float] = []
-        self._open: list[list[int]] | None = None   # per-cycle grid orders by congestion, one per player
-        self._by_ball: tuple[list[int], int] | None = None  # per-cycle takers by ball distance, closest player
+        self._congestion: np.ndarray | None = None   # per-cycle congestion[j, g] of player j at grid point g
+        self._least: list[int] = []                  # per-cycle least congested grid point of each player
+        # per-cycle numpy buffers: the players' positions x + iy (filled through views of the real and
+        # imaginary parts), grid point minus player, 1 / distance
+        self._players = np.empty((world.n, 1), dtype=complex)
+        self._players_x, self._players_y = self._players.real[:, 0], self._players.imag[:, 0]
+        self._diff = np.empty((world.n, self.grid_row.shape[1]), dtype=complex)
+        self._inv = np.empty(self._diff.shape)
+        self._by_ball: list[int] | None = None   # per-cycle takers by ball distance
+        self.closest = -1                         # per-cycle player nearest the ball
         self.ball_x: list[float] = []
         self.ball_y: list[float] = []
         self._bound: list[float] | None = None   # per-cycle lower bound on the reach needed, see intercept
@@ -122,11 +133,13 @@ class Skills:
         self._cycle = sim.cycle
         self._intercepts = {}
         self._fastest = {}
-        self._open = None
+        self._congestion = None
         self._by_ball = None
         x, y, vx, vy = sim.bx, sim.by, sim.bvx, sim.bvy
-        self.ball_dist = [math.hypot(x - px, y - py) for px, py in zip(sim.px, sim.py)]
-        self.ball_still = min(self.ball_dist) <= self.ka or (vx == 0.0 and vy == 0.0)
+        hypot = math.hypot
+        dist = self.ball_dist = [hypot(x - px, y - py) for px, py in zip(sim.px, sim.py)]
+        closest = self.closest = dist.index(min(dist))   # the player nearest the ball (the first)
+        self.ball_still = dist[closest] <= self.ka or (vx == 0.0 and vy == 0.0)
         if self.ball_still:  # a ball under a player's control stays with that player
             self.ball_x, self.ball_y = [x] * len(self.roll), [y] * len(self.roll)
             self._bound = self.reach
@@ -154,9 +167,9 @@ class Skills:
         result = (INTERCEPT_HORIZON, bxs[-1], bys[-1])
         # no t' can work while |b_t - p| - kickable_area > reach[t'] + |b_t' - b_t| for a t already tried (the
         # triangle inequality; |b_t' - b_t| = speed (roll[t'] - roll[t])): with bound[t] = reach[t] + speed roll[t],
-        # the search starts at the first t with bound[t] >= |b_0 - p| - kickable_area, and from a t far off the
-        # ball (beyond twice its reach) jumps to the first t' with bound[t'] >= |b_t - p| - kickable_area +
-        # speed roll[t] (less 1e-9 m, far above the rounding error, so that no t' that works is jumped over)
+        # the search starts at the first t with bound[t] >= |b_0 - p| - kickable_area, and from a t out of
+        # reach jumps to the first t' with bound[t'] >= |b_t - p| - kickable_area + speed roll[t] (less
+        # 1e-9 m, far above the rounding error, so that no t' that works is jumped over)
         if self._bound is None:
             speed = math.hypot(sim.bvx, sim.bvy)
             self._bound = [r + speed * c for r, c in zip(reach, self.roll)]
@@ -165,16 +178,14 @@ class Skills:
         while t <= INTERCEPT_HORIZON:
             dx, dy = bxs[t] - px, bys[t] - py
             d2 = dx * dx + dy * dy
-            r2 = reach2[t]
-            if d2 > r2:
-                if d2 > 4.0 * r2:
-                    t = max(t + 1, bisect.bisect_left(bound, math.sqrt(d2) - ka + bound[t] - reach[t] - 1e-9))
-                else:
-                    t += 1
+            if d2 > reach2[t]:
+                jump = bisect.bisect_left(bound, math.sqrt(d2) - ka + bound[t] - reach[t] - 1e-9)
+                t = jump if jump > t else t + 1
                 continue
             gap = math.sqrt(d2) - ka
             if gap > 0.0:
-                diff = abs(normalize_angle(math.atan2(dy, dx) - body))
+                # the angle to b_t off the body direction (normalize_angle, inline)
+                diff = abs((math.atan2(dy, dx) - body + math.pi) % TWO_PI - math.pi)
                 if diff >= WHEN_TO_TURN:
                     speed = math.hypot(sim.vx[i], sim.vy[i])
                     turns = 1 if diff <= p.max_moment * DEG / (1.0 + p.inertia_moment * speed) else 2
@@ -195,11 +206,13 @@ class Skills:
             return hit
         best, best_key = -1, (INTERCEPT_HORIZON + 2, 0.0)
         dist = self.ball_dist
-        closest = min(players, key=dist.__getitem__)
+        closest = self.closest if self.closest in players else min(players, key=dist.__getitem__)
         if dist[closest] <= self.p.kickable_area:  # one of them has the ball: 0 cycles
             self._fastest[players] = (closest, 0)
             return closest, 0
         for i in players:
+            if best_key[0] < INTERCEPT_HORIZON and self._bound[best_key[0]] < dist[i] - self.ka:
+                continue  # its search (see intercept) starts after best_key[0] cycles: it cannot come first
             key = (self.intercept(i)[0], dist[i])
             if key < best_key:
                 best, best_key = i, key
@@ -212,10 +225,13 @@ class Skills:
         """Turn the body towards (x, y) as seen from the next cycle's position, undoing the inertia factor."""
         sim, p = self.world, self.p
         nx, ny = sim.px[i] + sim.vx[i], sim.py[i] + sim.vy[i]
-        ang = normalize_angle(math.atan2(y - ny, x - nx) - sim.body[i])
+        # the angle to (x, y) off the body direction (normalize_angle, inline)
+        ang = (math.atan2(y - ny, x - nx) - sim.body[i] + math.pi) % TWO_PI - math.pi
         speed = math.hypot(sim.vx[i], sim.vy[i])
         moment = ang / DEG * (1.0 + p.inertia_moment * speed)
-        return (TURN, max(-p.max_moment, min(p.max_moment, moment)), 0.0)
+        limit = p.max_moment  # clamp to [-limit, limit] as max(-limit, min(limit, moment)) would
+        moment = moment if moment < limit else limit
+        return (TURN, moment if moment > -limit else -limit, 0.0)
 
     def dash_to_point(self, i: int, x: float, y: float) -> tuple[int, float, float]:
         """Dash along the body with the power that brings the player closest to (x, y) next cycle."""
@@ -224,7 +240,9 @@ class Skills:
         along = (x - sim.px[i]) * c + (y - sim.py[i]) * s
         v_along = sim.vx[i] * c + sim.vy[i] * s
         power = (along - v_along) / (p.dash_power_rate * sim.effort[i])
-        return (DASH, max(-p.max_power, min(p.max_power, power)), 0.0)
+        limit = p.max_power  # clamp to [-limit, limit] as max(-limit, min(limit, power)) would
+        power = power if power < limit else limit
+        return (DASH, power if power > -limit else -limit, 0.0)
 
     def move_to(self, i: int, x: float, y: float, when_to_turn: float = WHEN_TO_TURN) -> tuple[int, float, float]:
         """Dash to (x, y) when it lies within ``when_to_turn`` radians of the body direction, else turn to it.
@@ -232,9 +250,10 @@ class Skills:
         The direction is measured from where the player will come to rest, p + v / (1 - player_decay).
         """
         sim = self.world
-        roll = 1.0 / (1.0 - self.p.player_decay)
+        roll = self.rest_roll
         fx, fy = sim.px[i] + sim.vx[i] * roll, sim.py[i] + sim.vy[i] * roll
-        ang = normalize_angle(math.atan2(y - fy, x - fx) - sim.body[i])
+        # the angle to (x, y) off the body direction (normalize_angle, inline)
+        ang = (math.atan2(y - fy, x - fx) - sim.body[i] + math.pi) % TWO_PI - math.pi
         if abs(ang) < when_to_turn:
             return self.dash_to_point(i, x, y)
         return self.turn_to_point(i, x, y)
@@ -404,17 +423,25 @@ class Skills:
 
     # ------------------------------------------------------------------ positioning
 
-    def _congestion_order(self, i: int) -> list[int]:
-        """Grid point indices sorted by congestion for keeper i: sum over the other players of 1 / distance."""
+    def _least_congested(self, i: int) -> int:
+        """The least congested grid point for keeper i (the first of :meth:`_congestion_order`), where the
+        congestion of a point is the sum over the other players of 1 / distance."""
         if self._cycle != self.world.cycle:
             self._refresh()
-        if self._open is None:  # every player's order at once: a few numpy calls per cycle
-            sim = self.world
-            players = np.array([complex(x, y) for x, y in zip(sim.px, sim.py)])[:, None]
-            inv = 1.0 / (np.abs(self.grid_row - players) + 1e-9)   # inv[j, g] = 1 / |grid point g - player j|
-            congestion = np.add.reduce(inv, axis=0) - inv
-            self._open = congestion.argsort(axis=1, kind="stable").tolist()
-        return self._open[i]
+        if self._congestion is None:  # every player's congestion at once: a few numpy calls per cycle
+            sim, inv = self.world, self._inv
+            self._players_x[:], self._players_y[:] = sim.px, sim.py
+            np.abs(np.subtract(self.grid_row, self._players, out=self._diff), out=inv)
+            inv += 1e-9
+            np.divide(1.0, inv, out=inv)   # inv[j, g] = 1 / (|grid point g - player j| + 1e-9)
+            self._congestion = np.add.reduce(inv, axis=0) - inv
+            self._least = self._congestion.argmin(axis=1).tolist()
+        return self._least[i]
+
+    def _congestion_order(self, i: int) -> list[int]:
+        """Grid point indices sorted by congestion for keeper i, least congested first (ties by index)."""
+        self._least_congested(i)
+        return self._congestion[i].argsort(kind="stable").tolist()
 
     def lane_is_open(self, from_x: float, from_y: float, x: float, y: float) -> bool:
         """Whether no taker stands in the pass lane from (from_x, from_y) to (x, y).
@@ -427,7 +454,7 @@ class Skills:
         sim = self.world
         sx, sy = x - from_x, y - from_y
         ss = sx * sx + sy * sy
-        for j in range(self.k, self.k + self.t):
+        for j in self.takers:
             wx, wy = sim.px[j] - from_x, sim.py[j] - from_y
             dot = wx * sx + wy * sy
             if 0.0 <= dot <= ss and abs(sx * wy - sy * wx) < CONE_WIDTH * dot and wx * wx + wy * wy < ss:
@@ -436,9 +463,13 @@ class Skills:
 
     def open_point(self, i: int, from_x: float, from_y: float) -> tuple[float, float]:
         """GetOpen()'s target for keeper i: the least congested grid point with an open lane from (from_x, from_y)
-        (the region's centre if there is none)."""
+        (the region's centre if there is none). The least congested point is most often open: the whole order
+        is sorted only when it is not."""
         gx, gy = self.grid_x_list, self.grid_y_list
-        for g in self._congestion_order(i):
+        g = self._least_congested(i)
+        if self.lane_is_open(from_x, from_y, gx[g], gy[g]):
+            return gx[g], gy[g]
+        for g in self._congestion_order(i)[1:]:
             if self.lane_is_open(from_x, from_y, gx[g], gy[g]):
                 return gx[g], gy[g]
         return 0.0, 0.0
@@ -471,7 +502,7 @@ class Skills:
         from where the fastest keeper will meet the ball."""
         if self._cycle != self.world.cycle:
             self._refresh()
-        fastest, cycles = self.fastest(range(self.k))
+        fastest, cycles = self.fastest(self.keepers)
         if fastest == i:
             return self.go_to_ball(i)
         return self.get_open(i, self.ball_x[cycles], self.ball_y[cycles])
@@ -482,14 +513,13 @@ class Skills:
         another taker has it; any other taker blocks the pass to the most open keeper."""
         if self._cycle != self.world.cycle:
             self._refresh()
-        sim, k, t, dist = self.world, self.k, self.t, self.ball_dist
-        takers = range(k, k + t)
+        sim, k, t, dist, takers = self.world, self.k, self.t, self.ball_dist, self.takers
         if self._by_ball is None:
-            self._by_ball = (sorted(takers, key=dist.__getitem__), min(range(k + t), key=dist.__getitem__))
-        by_ball, closest_player = self._by_ball
+            self._by_ball = sorted(takers, key=dist.__getitem__)
+        by_ball, closest_player = self._by_ball, self.closest
         ka = self.ka
         if j == by_ball[0] and dist[j] <= ka:
-            return self.hold_ball(j, HOLD_RATIO_TAKER, range(k))
+            return self.hold_ball(j, HOLD_RATIO_TAKER, self.keepers)
         if j not in by_ball[:2] and (t <= 2 or self.fastest(takers)[0] != j):
             return self.block_pass(j, self._most_open_keeper())
         if closest_player != j and closest_player >= k and dist[closest_player] < ka:
@@ -506,7 +536,7 @@ class Skills:
                 continue
             a_i = math.atan2(sim.py[i] - sim.by, sim.px[i] - sim.bx)
             angle = min(abs(normalize_angle(math.atan2(sim.py[j] - sim.by, sim.px[j] - sim.bx) - a_i))
-                        for j in range(k, k + self.t))
+                        for j in self.takers)
             if angle > best_angle:
                 best, best_angle = i, angle
         return best

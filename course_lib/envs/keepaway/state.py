@@ -86,7 +86,7 @@ def state_variables(sim: World, k1: int, n_keepers: int, n_takers: int,
         n_takers: T.
         quantize_step: the log-quantisation step of seen distances (0 for exact perception).
     """
-    px, py, hypot, atan2 = sim.px, sim.py, math.hypot, math.atan2
+    px, py, hypot, atan2, exp, log = sim.px, sim.py, math.hypot, math.atan2, math.exp, math.log
     x0, y0 = px[k1], py[k1]
     n = n_keepers + n_takers
     sx, sy, sd = [0.0] * n, [0.0] * n, [0.0] * n   # each player as K1 sees it, relative to K1, and its distance
@@ -94,16 +94,15 @@ def state_variables(sim: World, k1: int, n_keepers: int, n_takers: int,
         dx, dy = px[i] - x0, py[i] - y0
         d = hypot(dx, dy)
         if i != k1 and d > 0.0 and quantize_step > 0.0:   # scaled to seen_distance(d, quantize_step), inline
-            scale = round(math.exp(round(math.log(d + EPS) / quantize_step) * quantize_step) / 0.1) * 0.1 / d
+            scale = round(exp(round(log(d + EPS) / quantize_step) * quantize_step) / 0.1) * 0.1 / d
             dx, dy = dx * scale, dy * scale
-        sx[i], sy[i], sd[i] = dx, dy, hypot(dx, dy)
-    keepers = [k1, *sorted((i for i in range(n_keepers) if i != k1), key=sd.__getitem__)]
+            d = hypot(dx, dy)
+        sx[i], sy[i], sd[i] = dx, dy, d
+    keepers = [k1, *sorted([i for i in range(n_keepers) if i != k1], key=sd.__getitem__)]
     takers = sorted(range(n_keepers, n), key=sd.__getitem__)
     others = keepers[1:]
-    out = [hypot(x0 + sx[i], y0 + sy[i]) for i in keepers]
-    out += [hypot(x0 + sx[j], y0 + sy[j]) for j in takers]
-    out += [sd[i] for i in others]
-    out += [sd[j] for j in takers]
+    out = [hypot(x0 + sx[i], y0 + sy[i]) for i in (*keepers, *takers)]
+    out += [sd[i] for i in (*others, *takers)]
     out += [min([hypot(sx[i] - sx[j], sy[i] - sy[j]) for j in takers]) for i in others]
     pi, two_pi = math.pi, 2 * math.pi
     taker_dirs = [atan2(sy[j], sx[j]) for j in takers]

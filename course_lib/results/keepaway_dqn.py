@@ -21,7 +21,7 @@ Protocol, beside the thesis' (Section 6.1; :func:`protocol` gives the same rows 
 | evaluation | 100 greedy episodes every 500, 1000 at the end | the same |
 
 The thesis' champion held over 17 s after about 6000 episodes (its Fig. 6.7); in this simulator the champion
-learns faster (lesson 06's live run: a greedy 28 s after 1500 episodes with epsilon falling over 900), so 4000
+learns faster (lesson 06's live run: a greedy 27 s after 1500 episodes with epsilon falling over 900), so 4000
 episodes cover the learning, with a faster schedule. A configuration that learns slowly (target freezing every
 10 000 steps, the heterogeneous team, whose networks each learn a third as often) is at a disadvantage here that
 it was not there.

@@ -19,9 +19,9 @@ The best PPO run's final policy (by finish rate, then mean return over the 20 ra
 short re-evaluation (:data:`CHECK_STEPS` steps of race :data:`CHECK_SEED`) recorded for the test that replays it.
 
 Size: 3 seeds of 500 000 steps per algorithm, against the thesis' five runs of 10^6, so that the grid fits about
-two hours of a 2-core machine: measured on the course's 2-core machine under load (CPU time), a PPO run costs
-about 1.9 ms per step with its evaluations (about 1000 s per run) and a DDPG run about 7 ms per step once it
-learns (about 3500 s per run).
+two hours of a 2-core machine. Measured on the course's 2-core machine under load (CPU time, December 2026, the
+runs' cached timings): a PPO run took 800-890 s (about 1.7 ms per step with its evaluations), a DDPG run
+2560-3050 s (about 5-6 ms per step: one gradient step per environment step); the whole grid 10 740 s of CPU.
 
 Settings, the thesis' Appendix A: PPO with ``PPOConfig``'s defaults (2048 steps per batch, 10 epochs,
 minibatch 64, GAE lambda 0.95, Adam 3e-4, gamma 0.99, clip 0.2); DDPG with ``DDPGConfig``'s defaults for batch 64,

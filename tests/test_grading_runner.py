@@ -1,6 +1,7 @@
 """The check runner turns every learner-side failure into a failed check and never takes the process down."""
 
 import os
+import subprocess
 import sys
 
 import numpy as np
@@ -85,6 +86,16 @@ def test_check_prints_a_verdict_and_records_it(capsys):
     out = capsys.readouterr().out
     assert "[PASS] 00.discounted_return: 1/1" in out and "[FAIL] 00.discounted_return: 0/1" in out
     assert score("00") == (0, 1)  # the last attempt counts
+
+
+def test_score_loads_only_the_checked_lessons():
+    """score() in lesson 00 stays light: it does not import the checks (and torch) of the later lessons."""
+    code = ("import sys\nfrom course_lib.grading import check, score\nfrom course_lib.returns import discounted_return\n"
+            "check('00.discounted_return', discounted_return)\nassert score() == (1, 1)\n"
+            "print(sorted(m for m in ('torch', 'course_lib.grading.lesson04') if m in sys.modules))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip().splitlines()[-1] == "[]", done.stdout
 
 
 def test_unknown_exercise_is_reported_not_raised(capsys):

@@ -87,6 +87,12 @@ def all_exercises() -> list[Exercise]:
     return [_REGISTRY[k] for k in sorted(_REGISTRY)]
 
 
+def exercises_of(lesson: str) -> list[Exercise]:
+    """The exercises of one lesson ("01"), sorted by id; loads only that lesson's checks."""
+    _load_lesson(lesson)
+    return [_REGISTRY[k] for k in sorted(_REGISTRY) if _REGISTRY[k].lesson == lesson]
+
+
 def _load_lesson(lesson: str) -> None:
     try:
         importlib.import_module(f"course_lib.grading.lesson{lesson}")

@@ -6,7 +6,7 @@ itself, see :mod:`course_lib.grading.worker`).
 
 from __future__ import annotations
 
-from course_lib.grading.registry import all_exercises
+from course_lib.grading.registry import exercises_of
 from course_lib.grading.runner import CheckResult, run_check
 
 _results: dict[str, CheckResult] = {}
@@ -27,7 +27,7 @@ def check(exercise_id: str, fn) -> bool:
 def score(lesson: str | None = None) -> tuple[int, int]:
     """Print the points of this session's checks (of one lesson, e.g. "01", or of every lesson checked so far)."""
     lessons = {lesson} if lesson else {ex_id.split(".")[0] for ex_id in _results}
-    exercises = [ex for ex in all_exercises() if ex.lesson in lessons]
+    exercises = [ex for name in sorted(lessons) for ex in exercises_of(name)]  # only these lessons' checks load
     if not exercises:
         print("No checks have run yet in this session.")
         return 0, 0

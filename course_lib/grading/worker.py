@@ -30,7 +30,7 @@ from nbclient import NotebookClient
 from nbclient.exceptions import CellTimeoutError, DeadKernelError
 
 from course_lib.grading import sandbox, wire
-from course_lib.grading.registry import Exercise, all_exercises
+from course_lib.grading.registry import Exercise, exercises_of
 from course_lib.grading.remote import CallEnded, RemoteFunction
 from course_lib.grading.runner import _evaluate, _failed
 
@@ -50,7 +50,7 @@ def error_row(notebook: str, message: str) -> dict:
 def lesson_exercises(name: str) -> list[Exercise]:
     """The exercises of the lesson named by the file's two-digit prefix (``04_dqn.ipynb`` -> lesson 04)."""
     match = re.match(r"(\d{2})[_\W]", Path(name).name)
-    return [ex for ex in all_exercises() if match and ex.lesson == match.group(1)]
+    return exercises_of(match.group(1)) if match else []
 
 
 def case_seed(run_seed: int, exercise_id: str, notebook: str) -> int:

@@ -93,7 +93,7 @@ def test_score_loads_only_the_checked_lessons():
     code = ("import sys\nfrom course_lib.grading import check, score\nfrom course_lib.returns import discounted_return\n"
             "check('00.discounted_return', discounted_return)\nassert score() == (1, 1)\n"
             "print(sorted(m for m in ('torch', 'course_lib.grading.lesson04') if m in sys.modules))")
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=False)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip().splitlines()[-1] == "[]", done.stdout
 

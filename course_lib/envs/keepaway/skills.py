@@ -110,14 +110,16 @@ class Skills:
         self._intercepts: dict[int, tuple[int, float, float]] = {}
         self._fastest: dict[range, tuple[int, int]] = {}
         self.ball_dist: list[float] = []
-        self._congestion: np.ndarray | None = None   # per-cycle congestion[j, g] of player j at grid point g
-        self._least: list[int] = []                  # per-cycle least congested grid point of each player
+        self._least: list[int] | None = None   # per-cycle least congested grid point of each player
         # per-cycle numpy buffers: the players' positions x + iy (filled through views of the real and
-        # imaginary parts), grid point minus player, 1 / distance
+        # imaginary parts), grid point minus player, 1 / distance, its sum over the players, and
+        # congestion[j, g] of player j at grid point g
         self._players = np.empty((world.n, 1), dtype=complex)
         self._players_x, self._players_y = self._players.real[:, 0], self._players.imag[:, 0]
         self._diff = np.empty((world.n, self.grid_row.shape[1]), dtype=complex)
         self._inv = np.empty(self._diff.shape)
+        self._total = np.empty(self._diff.shape[1])
+        self._congestion = np.empty(self._diff.shape)
         self._by_ball: list[int] | None = None   # per-cycle takers by ball distance
         self.closest = -1                         # per-cycle player nearest the ball
         self.ball_x: list[float] = []
@@ -133,7 +135,7 @@ class Skills:
         self._cycle = sim.cycle
         self._intercepts = {}
         self._fastest = {}
-        self._congestion = None
+        self._least = None
         self._by_ball = None
         x, y, vx, vy = sim.bx, sim.by, sim.bvx, sim.bvy
         hypot = math.hypot
@@ -428,13 +430,14 @@ class Skills:
         congestion of a point is the sum over the other players of 1 / distance."""
         if self._cycle != self.world.cycle:
             self._refresh()
-        if self._congestion is None:  # every player's congestion at once: a few numpy calls per cycle
-            sim, inv = self.world, self._inv
+        if self._least is None:  # every player's congestion at once: a few numpy calls per cycle, in buffers
+            sim, diff, inv = self.world, self._diff, self._inv
             self._players_x[:], self._players_y[:] = sim.px, sim.py
-            np.abs(np.subtract(self.grid_row, self._players, out=self._diff), out=inv)
-            inv += 1e-9
-            np.divide(1.0, inv, out=inv)   # inv[j, g] = 1 / (|grid point g - player j| + 1e-9)
-            self._congestion = np.add.reduce(inv, axis=0) - inv
+            np.subtract(self.grid_row, self._players, out=diff)
+            np.abs(diff, out=inv)
+            np.add(inv, 1e-9, out=inv)
+            np.reciprocal(inv, out=inv)   # inv[j, g] = 1 / (|grid point g - player j| + 1e-9)
+            np.subtract(np.add.reduce(inv, axis=0, out=self._total), inv, out=self._congestion)
             self._least = self._congestion.argmin(axis=1).tolist()
         return self._least[i]
 

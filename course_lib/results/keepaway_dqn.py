@@ -202,8 +202,9 @@ def run_grid(cells: dict[str, dict], seeds: list[int], champion_seeds: list[int]
         return dict(cell=cell, seed=seed, episodes=episodes, eval_every=eval_every, eval_episodes=eval_episodes,
                     final_episodes=final_episodes, learn_after=learn_after)
 
-    groups = [({n: c for n, c in cells.items() if n not in CHAMPION_CELLS}, seeds),
-              ({n: c for n, c in cells.items() if n in CHAMPION_CELLS}, champion_seeds)]
+    # the champion cells first: the lesson's main comparison (champion against Hand-coded) rests on them
+    groups = [({n: c for n, c in cells.items() if n in CHAMPION_CELLS}, champion_seeds),
+              ({n: c for n, c in cells.items() if n not in CHAMPION_CELLS}, seeds)]
     runs: dict[str, list[dict]] = {}
     for group, group_seeds in groups:
         if group:

@@ -1,6 +1,10 @@
 """The keepaway benchmark: its fixed-policy table and the champion DQN's short training path (the team's
 training itself is tested in test_dqn_team.py)."""
 
+import pytest
+import torch
+
+from course_lib.agents.dqn_team import DQNTeam
 from course_lib.bench import keepaway as bench
 
 
@@ -11,8 +15,20 @@ def test_fixed_policy_rows_name_both_hand_coded_thresholds(capsys):
     assert "true-world mode" in out and "world-model mode" in out and "simulated cycles per CPU second" in out
 
 
-def test_learned_calibration_prints_the_comparison(capsys, monkeypatch):
+def test_learned_calibration_prints_the_comparison_and_saves_the_network(capsys, monkeypatch, tmp_path):
     monkeypatch.setattr(bench, "LEARN_AFTER_EPISODES", 1)
-    assert bench.main(["--learned", "2", "--episodes", "2"]) == 0
+    path = tmp_path / "champion.pt"
+    assert bench.main(["--learned", "2", "--episodes", "2", "--save", str(path)]) == 0
     out = capsys.readouterr().out
     assert "greedy evaluation over 2 episodes" in out and "thesis' champion: 18.4" in out
+    saved = torch.load(path, weights_only=True)["q_net"]
+    fresh = DQNTeam(13, 3, 3, seed=1).agent(0)  # another seed's initial network, until it loads the saved one
+    assert not all(torch.equal(tensor, saved[name]) for name, tensor in fresh.q_net.state_dict().items())
+    fresh.load(path)
+    assert all(torch.equal(tensor, saved[name]) for name, tensor in fresh.q_net.state_dict().items())
+
+
+def test_save_without_learned_is_rejected(capsys):
+    with pytest.raises(SystemExit):
+        bench.main(["--save", "x.pt"])
+    assert "give --learned N too" in capsys.readouterr().err

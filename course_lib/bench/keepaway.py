@@ -24,7 +24,9 @@ transitions from its own decision to its next one, rewarded as the keepaway fram
 the raw state variables (``scale_obs=False``: the thesis describes no scaling of the network's inputs), then
 evaluates it greedily over ``--episodes`` episodes (300 is the issue's choice) and flags a mean above 40 s as
 a likely exploit of the simulator. The thesis' champion held 18.4 s +- 1.3 after 25 000 episodes, over 17 s
-from 6 000 on.
+from 6 000 on. On the course's 2-core VM 6000 episodes take 2-4 CPU minutes and the whole 25 000 about 107 (the
+README gives the figures); ``--save PATH`` writes the trained network (``DQN.save``) so that it can be inspected
+without training it again.
 """
 
 from __future__ import annotations
@@ -74,6 +76,8 @@ def main(argv: list[str]) -> int:
                         help="Hand-coded episodes per perception mode for the throughput lines (default 200; 0: none)")
     parser.add_argument("--learned", type=int, default=0, metavar="N",
                         help="instead: train the thesis' champion DQN for N episodes, evaluate it over --episodes")
+    parser.add_argument("--save", metavar="PATH",
+                        help="with --learned: write the trained network to PATH (DQN.save) before evaluating it")
     args = parser.parse_args(argv)
     if args.episodes < 1:
         parser.error(f"--episodes must be >= 1, got {args.episodes}")
@@ -83,6 +87,8 @@ def main(argv: list[str]) -> int:
         parser.error(f"--speed-episodes must be >= 0, got {args.speed_episodes}")
     if args.learned < 0:
         parser.error(f"--learned must be >= 0 episodes, got {args.learned}")
+    if args.save and not args.learned:
+        parser.error("--save writes the network that --learned N trains: give --learned N too")
     talk = "no communication" if args.no_communication else "say/hear every cycle"
     perception = (f"players' world models (see every {args.sense_step:g} cycles, {talk})" if args.world_models
                   else "players read the true world")
@@ -95,7 +101,7 @@ def main(argv: list[str]) -> int:
                                  communication=not args.no_communication, sense_step=args.sense_step)
     if args.learned:  # the thesis' network read the raw state variables (metres, degrees)
         return learned_calibration(functools.partial(make_env, scale_obs=False), args.learned, args.episodes,
-                                   args.seed)
+                                   args.seed, args.save)
     print(f"{'policy':<16} {'mean (s)':>9} {'95% CI':>7} {'std (s)':>8} {'published':>12} {'mean diff':>10} "
           f"{'ends o/t':>10}  within 20%")
     all_ok = True
@@ -148,8 +154,9 @@ class _Tally:
         return action
 
 
-def learned_calibration(make_env, episodes: int, eval_episodes: int, seed: int) -> int:
-    """Train the champion for ``episodes`` episodes, evaluate it greedily, print both against the thesis."""
+def learned_calibration(make_env, episodes: int, eval_episodes: int, seed: int, save: str | None = None) -> int:
+    """Train the champion for ``episodes`` episodes, evaluate it greedily, print both against the thesis;
+    ``save``: a path for the trained network (the homogeneous team's one :class:`DQN`), to inspect it later."""
     import torch
 
     torch.set_num_threads(1)
@@ -158,6 +165,9 @@ def learned_calibration(make_env, episodes: int, eval_episodes: int, seed: int) 
     team = DQNTeam(env.observation_space.shape[0], env.action_space.n, env.n_keepers, seed=seed)
     train_times = np.array(train_episodes(env, team, 0, episodes, seed, learn_after=LEARN_AFTER_EPISODES))
     cpu = time.process_time() - start_cpu
+    if save:
+        team.agent(0).save(save)
+        print(f"trained network written to {save} (load it with DQN.load)")
     env = make_env()
     tally = _Tally(team.agent(0), env.action_space.n)  # a homogeneous team of single states: one network
     times, causes = hold_times(env, tally, eval_episodes, seed + 1_000_000)

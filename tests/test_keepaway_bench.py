@@ -28,7 +28,10 @@ def test_learned_calibration_prints_the_comparison_and_saves_the_network(capsys,
     assert all(torch.equal(tensor, saved[name]) for name, tensor in fresh.q_net.state_dict().items())
 
 
-def test_save_without_learned_is_rejected(capsys):
+def test_save_without_learned_or_into_a_missing_folder_is_rejected(capsys, tmp_path):
     with pytest.raises(SystemExit):
         bench.main(["--save", "x.pt"])
     assert "give --learned N too" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        bench.main(["--learned", "2", "--save", str(tmp_path / "missing" / "x.pt")])
+    assert "does not exist" in capsys.readouterr().err

@@ -37,6 +37,7 @@ import functools
 import math
 import platform
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -89,6 +90,8 @@ def main(argv: list[str]) -> int:
         parser.error(f"--learned must be >= 0 episodes, got {args.learned}")
     if args.save and not args.learned:
         parser.error("--save writes the network that --learned N trains: give --learned N too")
+    if args.save and not Path(args.save).parent.is_dir():  # checked before hours of training, not after
+        parser.error(f"--save {args.save}: the folder {Path(args.save).parent} does not exist")
     talk = "no communication" if args.no_communication else "say/hear every cycle"
     perception = (f"players' world models (see every {args.sense_step:g} cycles, {talk})" if args.world_models
                   else "players read the true world")

@@ -20,7 +20,9 @@ def test_learned_calibration_prints_the_comparison_and_saves_the_network(capsys,
     path = tmp_path / "champion.pt"
     assert bench.main(["--learned", "2", "--episodes", "2", "--save", str(path)]) == 0
     out = capsys.readouterr().out
-    assert "greedy evaluation over 2 episodes" in out and "thesis' champion: 18.4" in out
+    assert "greedy evaluation over 2 episodes with players reading the true world (as trained)" in out
+    assert "greedy evaluation over 2 episodes with the players' world models:" in out  # the other perception
+    assert "thesis' champion: 18.4" in out
     saved = torch.load(path, weights_only=True)["q_net"]
     fresh = DQNTeam(13, 3, 3, seed=1).agent(0)  # another seed's initial network, until it loads the saved one
     assert not all(torch.equal(tensor, saved[name]) for name, tensor in fresh.q_net.state_dict().items())

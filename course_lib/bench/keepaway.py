@@ -21,9 +21,12 @@ over 15 000 episodes, DeepMind RMSProp with learning rate 1e-4 and rho 0.9, squa
 target network, learning from episode 300 on, one minibatch step per decision) for N episodes as the thesis'
 homogeneous team, one network and memory for the keepers (``course_lib.agents.dqn_team``: each keeper's
 transitions from its own decision to its next one, rewarded as the keepaway framework's ``keeperReward``), on
-the raw state variables (``scale_obs=False``: the thesis describes no scaling of the network's inputs), then
-evaluates it greedily over ``--episodes`` episodes (300 is the issue's choice) and flags a mean above 40 s as
-a likely exploit of the simulator. The thesis' champion held 18.4 s +- 1.3 after 25 000 episodes, over 17 s
+the raw state variables (``scale_obs=False``: the thesis describes no scaling of the network's inputs), in the
+perception mode that ``--world-models`` picks, then evaluates it greedily over ``--episodes`` episodes (300 is
+the issue's choice) in that mode and in the other one, and flags a mean above 40 s (in the mode it trained in)
+as a likely exploit of the simulator. The thesis' keepers perceived through their own world models, so
+``--learned N --world-models`` is the like-for-like comparison; the second evaluation shows how much of a
+learned team's hold time rests on perfect perception. The thesis' champion held 18.4 s +- 1.3 after 25 000 episodes, over 17 s
 from 6 000 on. On the course's 2-core VM 6000 episodes take 2-4 CPU minutes and the whole 25 000 about 107 (the
 README gives the figures); ``--save PATH`` writes the trained network (``DQN.save``) so that it can be inspected
 without training it again.
@@ -158,31 +161,45 @@ class _Tally:
 
 
 def learned_calibration(make_env, episodes: int, eval_episodes: int, seed: int, save: str | None = None) -> int:
-    """Train the champion for ``episodes`` episodes, evaluate it greedily, print both against the thesis;
-    ``save``: a path for the trained network (the homogeneous team's one :class:`DQN`), to inspect it later."""
+    """Train the champion for ``episodes`` episodes on ``make_env()``, evaluate it greedily in the perception mode it
+    trained in and in the other one (``make_env(world_models=...)``), print both against the thesis; ``save``: a
+    path for the trained network (the homogeneous team's one :class:`DQN`), to inspect it later."""
     import torch
 
     torch.set_num_threads(1)
     start_cpu = time.process_time()
     env = make_env()
+    trained_with_models = env.world_models
     team = DQNTeam(env.observation_space.shape[0], env.action_space.n, env.n_keepers, seed=seed)
     train_times = np.array(train_episodes(env, team, 0, episodes, seed, learn_after=LEARN_AFTER_EPISODES))
     cpu = time.process_time() - start_cpu
     if save:
         team.agent(0).save(save)
         print(f"trained network written to {save} (load it with DQN.load)")
-    env = make_env()
-    tally = _Tally(team.agent(0), env.action_space.n)  # a homogeneous team of single states: one network
-    times, causes = hold_times(env, tally, eval_episodes, seed + 1_000_000)
-    mean, std = float(times.mean()), float(times.std(ddof=1)) if len(times) > 1 else 0.0
     last = train_times[-min(100, episodes):]
-    share = tally.counts / max(tally.counts.sum(), 1)
-    print(f"champion DQN: {episodes} training episodes in {cpu / 60:.1f} CPU minutes "
-          f"(epsilon at the end {linear_schedule(episodes, 1.0, FINAL_EPSILON, EXPLORATION_EPISODES):.3f}); "
+    print(f"champion DQN: {episodes} training episodes with {_perception(trained_with_models)} in {cpu / 60:.1f} CPU "
+          f"minutes (epsilon at the end {linear_schedule(episodes, 1.0, FINAL_EPSILON, EXPLORATION_EPISODES):.3f}); "
           f"training hold time over the last {len(last)}: {last.mean():.2f} s")
-    print(f"greedy evaluation over {eval_episodes} episodes: {mean:.2f} s +-{1.96 * std / math.sqrt(len(times)):.2f} "
-          f"(95% CI), std {std:.2f}, ends o/t {np.mean(causes == 'o'):.2f}/{np.mean(causes == 't'):.2f}, "
-          f"decisions hold {share[0]:.1%} / pass {1 - share[0]:.1%}")
+    means = {}
+    for with_models in (trained_with_models, not trained_with_models):
+        env = make_env(world_models=with_models)
+        tally = _Tally(team.agent(0), env.action_space.n)  # a homogeneous team of single states: one network
+        times, causes = hold_times(env, tally, eval_episodes, seed + 1_000_000)
+        mean, std = float(times.mean()), float(times.std(ddof=1)) if len(times) > 1 else 0.0
+        means[with_models] = mean
+        share = tally.counts / max(tally.counts.sum(), 1)
+        print(f"greedy evaluation over {eval_episodes} episodes with {_perception(with_models)}"
+              f"{' (as trained)' if with_models == trained_with_models else ''}: {mean:.2f} s "
+              f"+-{1.96 * std / math.sqrt(len(times)):.2f} (95% CI), std {std:.2f}, ends o/t "
+              f"{np.mean(causes == 'o'):.2f}/{np.mean(causes == 't'):.2f}, decisions hold {share[0]:.1%} / pass "
+              f"{1 - share[0]:.1%}")
+    mean = means[trained_with_models]
+    flag = (f"LIKELY EXPLOIT: above {EXPLOIT_HOLD_TIME:g} s" if mean > EXPLOIT_HOLD_TIME
+            else f"no exploit flag (<= {EXPLOIT_HOLD_TIME:g} s)")
     print(f"thesis' champion: {THESIS_CHAMPION[0]} +- {THESIS_CHAMPION[1]} s after 25 000 episodes (over 17 s from "
-          f"6 000 on); {'LIKELY EXPLOIT: above ' + format(EXPLOIT_HOLD_TIME, 'g') + ' s' if mean > EXPLOIT_HOLD_TIME else 'no exploit flag (<= 40 s)'}")
+          f"6 000 on), its players perceiving through their own world models; as trained here: {flag}")
     return 0
+
+
+def _perception(world_models: bool) -> str:
+    return "the players' world models" if world_models else "players reading the true world"

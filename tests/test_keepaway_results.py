@@ -37,6 +37,10 @@ def test_a_tiny_make_caches_reassembles_and_compares(tiny, tmp_path, capsys):
     assert len(results["runs"]["heterogeneous"][0]["decisions"]) == 3  # one network per keeper
     assert set(results["benchmarks"]) == set(keepaway_dqn.BENCHMARKS)
     assert all(0 < b["mean"] < 60 for b in results["benchmarks"].values())
+    # each run records the environment it played (the players' world models), so a change of perception reruns it
+    cached_run = json.loads(next((tmp_path / "runs").glob("meta-state*.json")).read_text())
+    assert cached_run["params"]["env_kwargs"] == {"scale_obs": False, "world_models": True}
+    assert results["env"] == "KeepawayEnv(**{'scale_obs': False, 'world_models': True})"
     # the cache alone gives the same file, and the runs repeat exactly with their seeds
     again = keepaway_dqn.finished(tmp_path / "runs")
     assert json.loads(json.dumps(again)) == results

@@ -1,7 +1,7 @@
 """Lesson 06's experiments: the keepaway thesis' six DQN experiments on 3 vs 2 keepaway (:func:`make_env`:
-``KeepawayEnv``'s defaults with the raw state variables, metres and degrees, as the thesis' network read them),
-after "Deep Reinforcement Learning in Keepaway Soccer" (master's thesis; its front page names no
-author), Chapter 6.
+``KeepawayEnv`` with the players' own world models and the raw state variables, metres and degrees, as the thesis'
+keepers perceived the game and its network read it), after "Deep Reinforcement Learning in Keepaway Soccer"
+(master's thesis; its front page names no author), Chapter 6.
 
 ``python -m course_lib.results make keepaway_dqn`` trains a :class:`~course_lib.agents.dqn_team.DQNTeam` in every
 cell of :data:`CELLS` (the champion cells for :data:`CHAMPION_SEEDS` seeds, the others for :data:`SEEDS`), on
@@ -19,12 +19,22 @@ Protocol, beside the thesis' (Section 6.1; :func:`protocol` gives the same rows 
 | exploration | epsilon 1 -> 0.01 (champion 0.005) over 15 000 episodes | the same, over 0.6 of the run (2400) |
 | learning starts | after 300 episodes | after 300 episodes |
 | evaluation | 100 greedy episodes every 500, 1000 at the end | the same |
+| perception | each player's own noisy world model, 360 degrees | the same |
 
 The thesis' champion held over 17 s after about 6000 episodes (its Fig. 6.7); in this simulator the champion
 learns faster (lesson 06's live run: a greedy 27 s after 1500 episodes with epsilon falling over 900), so 4000
 episodes cover the learning, with a faster schedule. A configuration that learns slowly (target freezing every
 10 000 steps, the heterogeneous team, whose networks each learn a third as often) is at a disadvantage here that
 it was not there.
+
+Perception: every player decides from its own world model (``KeepawayEnv(world_models=True)``), as the
+framework's players did ("full, 360 degree view angle (but still with random noise)", thesis Section 4.2), not
+from the true world (the environment's default, in which the fixed benchmark policies are calibrated). A learned
+team needs the difference: with perfect perception it times its passes on exact distances, and the thesis' whole
+protocol there held 46.4 s greedy (``python -m course_lib.bench keepaway --learned 25000``, 21 Dec 2026), 2.5 times
+the thesis' 18.4 s; a team trained 1500 episodes with world models held 16.8 s with them and 34.6 s given the true
+world (the same network), one trained with the true world 31.9 s there and 14.2 s with world models. The
+benchmark policies are measured with world models too, so that the grid compares like with like.
 
 Cost (measured on the course machine with one core, ``time.process_time``, 15 Dec 2026, the champion cell):
 about 2 ms of CPU per keeper decision while learning (a minibatch step of 64 and the simulator's cycles), so the
@@ -140,7 +150,10 @@ FINDINGS = [
     ("the heterogeneous team beats the homogeneous one", "heterogeneous", "homogeneous", "higher"),
 ]
 ALPHA = 0.05  # the thesis' t-test level
-ENV_KWARGS = {"scale_obs": False}  # the thesis describes no scaling of the network's inputs (nor does the bench)
+# the thesis describes no scaling of the network's inputs (nor does the bench); its keepers perceived through their
+# own noisy world models (the framework's players: 360 degrees, a see every 150 ms), which a learned team needs
+# (module docstring, "Perception")
+ENV_KWARGS = {"scale_obs": False, "world_models": True}
 make_env = functools.partial(KeepawayEnv, **ENV_KWARGS)
 
 
@@ -152,7 +165,9 @@ def protocol() -> list[tuple[str, str, str]]:
              f"the same, over {exploration_episodes(EPISODES)} episodes"),
             ("learning starts", "after 300 episodes", f"after {LEARN_AFTER_EPISODES} episodes"),
             ("evaluation", "100 greedy episodes every 500, 1000 at the end",
-             f"{EVAL_EPISODES} greedy episodes every {EVAL_EVERY}, {FINAL_EPISODES} at the end")]
+             f"{EVAL_EPISODES} greedy episodes every {EVAL_EVERY}, {FINAL_EPISODES} at the end"),
+            ("perception", "each player's own noisy world model, 360 degrees",
+             "the same" if ENV_KWARGS["world_models"] else "the true world")]
 
 
 def exploration_episodes(episodes: int) -> int:
@@ -161,15 +176,18 @@ def exploration_episodes(episodes: int) -> int:
 
 
 def run_one(cell: dict, seed: int, episodes: int, eval_every: int = EVAL_EVERY, eval_episodes: int = EVAL_EPISODES,
-            final_episodes: int = FINAL_EPISODES, learn_after: int = LEARN_AFTER_EPISODES) -> dict:
+            final_episodes: int = FINAL_EPISODES, learn_after: int = LEARN_AFTER_EPISODES,
+            env_kwargs: dict | None = None) -> dict:
     """One run of a cell (``dqn``: DQNConfig fields; ``team``, ``meta_states``, ``final_epsilon``): training
-    with evaluations (:func:`~course_lib.agents.dqn_team.train_team`), then the final greedy evaluation."""
+    with evaluations (:func:`~course_lib.agents.dqn_team.train_team`), then the final greedy evaluation, on
+    ``KeepawayEnv(**env_kwargs)`` (default :data:`ENV_KWARGS`; the grid records it with each run)."""
+    make = functools.partial(KeepawayEnv, **(ENV_KWARGS if env_kwargs is None else env_kwargs))
     with torch_settings():
-        env = make_env()
+        env = make()
         team = DQNTeam(env.observation_space.shape[0], env.action_space.n, env.n_keepers,
                        team=cell.get("team", "homogeneous"), meta_states=cell.get("meta_states", 1), seed=seed,
                        dqn=cell["dqn"])
-        out = train_team(make_env, team, episodes, seed, eval_every, eval_episodes,
+        out = train_team(make, team, episodes, seed, eval_every, eval_episodes,
                          exploration_episodes=exploration_episodes(episodes), final_epsilon=cell["final_epsilon"],
                          learn_after=learn_after)
         final = play(env, team, final_episodes, seed + 2 * 10**6)
@@ -181,9 +199,10 @@ def run_one(cell: dict, seed: int, episodes: int, eval_every: int = EVAL_EVERY, 
             "decisions": [a.env_steps for a in team.agents]}
 
 
-def run_benchmark(policy: str, episodes: int, seed: int) -> dict:
-    """A benchmark policy's greedy hold times over ``episodes`` episodes: mean, std and 95% CI half-width."""
-    env = make_env()
+def run_benchmark(policy: str, episodes: int, seed: int, env_kwargs: dict | None = None) -> dict:
+    """A benchmark policy's greedy hold times over ``episodes`` episodes on ``KeepawayEnv(**env_kwargs)`` (default
+    :data:`ENV_KWARGS`): mean, std and 95% CI half-width."""
+    env = KeepawayEnv(**(ENV_KWARGS if env_kwargs is None else env_kwargs))
     times, _ = hold_times(env, make_policy(policy, env, seed=seed), episodes, seed)
     mean, half = mean_ci(times)
     return {"mean": round(float(mean), 3), "std": round(float(times.std(ddof=1)), 3), "ci": round(float(half), 3),
@@ -200,7 +219,7 @@ def run_grid(cells: dict[str, dict], seeds: list[int], champion_seeds: list[int]
     names the others."""
     def params(name, cell, seed):
         return dict(cell=cell, seed=seed, episodes=episodes, eval_every=eval_every, eval_episodes=eval_episodes,
-                    final_episodes=final_episodes, learn_after=learn_after)
+                    final_episodes=final_episodes, learn_after=learn_after, env_kwargs=ENV_KWARGS)
 
     # the champion cells first: the lesson's main comparison (champion against Hand-coded) rests on them
     groups = [({n: c for n, c in cells.items() if n in CHAMPION_CELLS}, champion_seeds),
@@ -210,7 +229,8 @@ def run_grid(cells: dict[str, dict], seeds: list[int], champion_seeds: list[int]
         if group:
             runs.update(grid.run_cells(run_one, group, group_seeds, params, cache_dir, finished_only=finished_only,
                                        **options))
-    bench_runs = {f"benchmark {name}": dict(policy=name, episodes=benchmark_episodes, seed=0) for name in BENCHMARKS}
+    bench_runs = {f"benchmark {name}": dict(policy=name, episodes=benchmark_episodes, seed=0, env_kwargs=ENV_KWARGS)
+                  for name in BENCHMARKS}
     if finished_only:
         benchmarks = grid.cached(bench_runs, cache_dir)
     else:

@@ -21,28 +21,26 @@ Protocol, beside the thesis' (Section 6.1; :func:`protocol` gives the same rows 
 | evaluation | 100 greedy episodes every 500, 1000 at the end | the same |
 | perception | each player's own noisy world model, 360 degrees | the same |
 
-The thesis' champion held over 17 s after about 6000 episodes (its Fig. 6.7); in this simulator the champion
-learns faster (lesson 06's live run: a greedy 27 s after 1500 episodes with epsilon falling over 900), so 4000
-episodes cover the learning, with a faster schedule. A configuration that learns slowly (target freezing every
+The thesis' champion held over 17 s after about 6000 episodes (its Fig. 6.7); with a faster schedule the
+champion learns in fewer (lesson 06's live run: a greedy 15.7 s after 1500 episodes with epsilon falling over
+900; the first grid run 19.7 s after 4000), so 4000 episodes cover most of the learning. A configuration that learns slowly (target freezing every
 10 000 steps, the heterogeneous team, whose networks each learn a third as often) is at a disadvantage here that
 it was not there.
 
 Perception: every player decides from its own world model (``KeepawayEnv(world_models=True)``), as the
 framework's players did ("full, 360 degree view angle (but still with random noise)", thesis Section 4.2), not
 from the true world (the environment's default, in which the fixed benchmark policies are calibrated). A learned
-team needs the difference: with perfect perception it times its passes on exact distances, and the thesis' whole
-protocol there held 46.4 s greedy (``python -m course_lib.bench keepaway --learned 25000``, 21 Dec 2026), 2.5 times
-the thesis' 18.4 s; a team trained 1500 episodes with world models held 16.8 s with them and 34.6 s given the true
-world (the same network), one trained with the true world 31.9 s there and 14.2 s with world models. The
-benchmark policies are measured with world models too, so that the grid compares like with like.
+team needs the difference. ``python -m course_lib.bench keepaway --learned 25000 --world-models`` (the thesis'
+whole protocol with its perception, seed 0, 54 CPU minutes, 22 Dec 2026) held 18.37 s +- 1.52 greedy, the
+thesis' 18.4 s; the same network given the true world held 38.38 s. Trained with the true world
+(``--learned 25000``, 21 Dec 2026) the champion held 46.4 s, 2.5 times the thesis'. The benchmark policies are
+measured with world models too, so that the grid compares like with like.
 
-Cost (measured on the course machine with one core, ``time.process_time``, 15 Dec 2026, the champion cell):
-about 2 ms of CPU per keeper decision while learning (a minibatch step of 64 and the simulator's cycles), so the
-cost grows with the hold time: 6 s per 1000 episodes before learning starts, 32 s per 1000 at a 5 s hold time,
-85 s per 1000 at 8.8 s; the live run's 1500 episodes took 185 s (123 s per 1000). Estimated from these, a
-4000-episode run with its evaluations takes about 16 CPU minutes (more with minibatch 128 or the deepest network),
-an experiment of 6 cells x 4 runs about 6.5 CPU hours (3 hours of a 2-core machine), the whole grid (72 runs)
-about 20 CPU hours.
+Cost (measured on the course's 2-core VM with one core per run, ``time.process_time``, 22 Dec 2026): the first
+champion run (homogeneous, seed 0) took 416 s of CPU (331 s training, the rest evaluating), about 2 ms per keeper
+decision while learning (a minibatch step and the simulator's cycles), so the cost grows with the hold time. At
+that rate the champion cells (16 runs) take about 2 CPU hours and the whole grid (72 runs) 8-10 (more with
+minibatch 128 or the deepest network); each run's cache file records its own CPU and wall time.
 
 Cells (the thesis' base settings are Table 6.2's: gamma 1, learning rate 1e-4, RMSProp rho 0.9, memory 10 000,
 final epsilon 0.01, no target network; each experiment changes what its section says):

@@ -26,10 +26,10 @@ perception mode that ``--world-models`` picks, then evaluates it greedily over `
 the issue's choice) in that mode and in the other one, and flags a mean above 40 s (in the mode it trained in)
 as a likely exploit of the simulator. The thesis' keepers perceived through their own world models, so
 ``--learned N --world-models`` is the like-for-like comparison; the second evaluation shows how much of a
-learned team's hold time rests on perfect perception. The thesis' champion held 18.4 s +- 1.3 after 25 000 episodes, over 17 s
-from 6 000 on. On the course's 2-core VM 6000 episodes take 2-4 CPU minutes and the whole 25 000 about 107 (the
-README gives the figures); ``--save PATH`` writes the trained network (``DQN.save``) so that it can be inspected
-without training it again.
+learned team's hold time rests on perfect perception. The thesis' champion held 18.4 s +- 1.3 after 25 000
+episodes, over 17 s from 6 000 on. On the course's 2-core VM 6000 episodes take 2-5 CPU minutes and the whole
+25 000 about 107 with the true world and 54 with world models (the README gives the figures); ``--save PATH``
+writes the trained network (``DQN.save``) so that it can be inspected without training it again.
 """
 
 from __future__ import annotations

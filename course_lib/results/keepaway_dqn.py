@@ -219,7 +219,14 @@ def run_grid(cells: dict[str, dict], seeds: list[int], champion_seeds: list[int]
         return dict(cell=cell, seed=seed, episodes=episodes, eval_every=eval_every, eval_episodes=eval_episodes,
                     final_episodes=final_episodes, learn_after=learn_after, env_kwargs=ENV_KWARGS)
 
-    # the champion cells first: the lesson's main comparison (champion against Hand-coded) rests on them
+    # the benchmarks (minutes) and the champion cells first: the lesson's main comparison (champion against
+    # Hand-coded) rests on them
+    bench_runs = {f"benchmark {name}": dict(policy=name, episodes=benchmark_episodes, seed=0, env_kwargs=ENV_KWARGS)
+                  for name in BENCHMARKS}
+    if finished_only:
+        benchmarks = grid.cached(bench_runs, cache_dir)
+    else:
+        benchmarks = grid.run_grid(run_benchmark, bench_runs, cache_dir, **options)
     groups = [({n: c for n, c in cells.items() if n in CHAMPION_CELLS}, champion_seeds),
               ({n: c for n, c in cells.items() if n not in CHAMPION_CELLS}, seeds)]
     runs: dict[str, list[dict]] = {}
@@ -227,12 +234,6 @@ def run_grid(cells: dict[str, dict], seeds: list[int], champion_seeds: list[int]
         if group:
             runs.update(grid.run_cells(run_one, group, group_seeds, params, cache_dir, finished_only=finished_only,
                                        **options))
-    bench_runs = {f"benchmark {name}": dict(policy=name, episodes=benchmark_episodes, seed=0, env_kwargs=ENV_KWARGS)
-                  for name in BENCHMARKS}
-    if finished_only:
-        benchmarks = grid.cached(bench_runs, cache_dir)
-    else:
-        benchmarks = grid.run_grid(run_benchmark, bench_runs, cache_dir, **options)
     return {
         "episodes": episodes, "seeds": list(seeds), "champion_seeds": list(champion_seeds),
         "eval_every": eval_every, "eval_episodes": eval_episodes, "final_episodes": final_episodes,

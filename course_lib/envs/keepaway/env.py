@@ -187,7 +187,10 @@ class KeepawayEnv(gym.Env):
     see message every ``sense_step`` cycles and dead reckoning in between, as the keepaway framework's players
     do.
     The default, False, lets the players' skills read the true world, so that perception noise reaches only
-    the learner's state variables.
+    the learner's state variables; the benchmark policies are calibrated there. A learned team gains much more
+    from the true world than the fixed policies do (the thesis' champion protocol: 18.4 s with world models, as
+    in the thesis, about twice that with the true world; README, "Keepaway"), so results to compare with the
+    thesis' learners use ``world_models=True``, as lesson 06 and its grid do.
     With ``communication`` the players say and hear the ball's state and nearby opponents within the server's
     message limits (``perception``).
     The quantisation step is rcssserver's ``quantize_step`` for the ball and players, and the sense step its

@@ -37,10 +37,11 @@ thesis' 18.4 s; the same network given the true world held 38.38 s. Trained with
 measured with world models too, so that the grid compares like with like.
 
 Cost (measured on the course's 2-core VM with one core per run, ``time.process_time``, 22 Dec 2026): the first
-champion run (homogeneous, seed 0) took 416 s of CPU (331 s training, the rest evaluating), about 2 ms per keeper
-decision while learning (a minibatch step and the simulator's cycles), so the cost grows with the hold time. At
-that rate the champion cells (16 runs) take about 2 CPU hours and the whole grid (72 runs) 8-10 (more with
-minibatch 128 or the deepest network); each run's cache file records its own CPU and wall time.
+five champion runs (homogeneous, seeds 0-4) took 338-833 s of CPU each, 587 s on average (the first: 331 s
+training, the rest evaluating), about 2 ms per keeper decision while learning (a minibatch step and the
+simulator's cycles), so the cost grows with the hold time. At that rate the champion cells (16 runs) take about
+2.6 CPU hours and the whole grid (72 runs) about 12 (more with minibatch 128 or the deepest network); each run's
+cache file records its own CPU and wall time.
 
 Cells (the thesis' base settings are Table 6.2's: gamma 1, learning rate 1e-4, RMSProp rho 0.9, memory 10 000,
 final epsilon 0.01, no target network; each experiment changes what its section says):

@@ -724,5 +724,6 @@ __all__ = [
     "FlappyVectorEnv",
     "PipeSchedule",
     "draw_frame",
+    "fixed_gaps",
     "pipe_schedule",
 ]

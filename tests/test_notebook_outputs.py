@@ -1,4 +1,4 @@
-"""The committed outputs of lessons 00-05 and 07-09 and their solutions read right when a notebook is opened
+"""The committed outputs of lessons 00-10 and their solutions read right when a notebook is opened
 without running it.
 
 Readers see the stored outputs first: on a course website, on GitHub, in JupyterLab before they press Run. So a
@@ -8,7 +8,7 @@ full-mode run (the sizes its text talks about). The helpers that make this so ar
 ``course_lib.budget.progress`` (a bar that leaves its final line in a saved notebook), ``plotting.slider_panel``
 (a stored text that says what the panel is), and the private ``XDG_RUNTIME_DIR`` that ``course_lib.budget`` sets.
 
-These rules hold for lessons 00-05 and 07-09; a later lesson joins the list below once its outputs follow them.
+These rules hold for every lesson, 00-10 (``COVERED``); a later lesson joins once its outputs follow them.
 """
 
 from __future__ import annotations

@@ -78,6 +78,7 @@ def test_cells_cover_the_six_experiments():
     cells = keepaway_dqn.CELLS
     assert all(name in cells for names in keepaway_dqn.EXPERIMENTS.values() for name in names)
     assert all(a in cells and b in cells for _, a, b, _ in keepaway_dqn.FINDINGS)
+    assert set(keepaway_dqn.THESIS) == set(keepaway_dqn.THESIS_MINUTES) == set(cells)  # every cell's thesis row
     assert cells["memory 1, minibatch 1"]["dqn"]["buffer_size"] == 1
     assert cells["13-400-200-100-50-25-3"]["dqn"]["hidden"] == (400, 200, 100, 50, 25)
     assert cells["heterogeneous"]["dqn"] == keepaway_dqn.CHAMPION

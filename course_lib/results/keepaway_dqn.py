@@ -125,6 +125,12 @@ THESIS = {"memory 1, minibatch 1": (8.3, 1.5), "minibatch 1": (6.2, 0.7), "minib
           "target 10000": (16.1, 1.4), "13-200-50-3": (18.1, 2.2), "13-400-200-100-50-25-3": (16.2, 5.0),
           "meta-state 2": (12.0, 2.2), "meta-state 4": (9.4, 2.1), "homogeneous": (18.4, 1.3),
           "heterogeneous": (19.6, 1.1)}
+# the thesis' learning time per run in minutes of real time (one i7-950 CPU), the same tables (target 10000: 30 000
+# episodes, its footnote)
+THESIS_MINUTES = {"memory 1, minibatch 1": 192, "minibatch 1": 154, "minibatch 8": 344, "minibatch 32": 500,
+                  "minibatch 64": 750, "minibatch 128": 620, "deepmind": 520, "target 100": 546, "target 1000": 526,
+                  "target 10000": 795, "13-200-50-3": 502, "13-400-200-100-50-25-3": 673, "meta-state 2": 425,
+                  "meta-state 4": 260, "homogeneous": 860, "heterogeneous": 813}
 # the thesis' table of previous work (3 vs 2, 20 m x 20 m): hold time mean (std) in s and simulated hours of training
 PUBLISHED_METHODS = [("Always Hold", 2.9, 1.0, None), ("Random", 5.3, 1.8, None),
                      ("SARSA + neural network", 10.1, 0.3, "30"), ("Hand-coded", 13.3, 8.3, None),
@@ -346,5 +352,5 @@ def _champion_row(results: dict | None) -> dict:
 
 
 __all__ = ["BENCHMARKS", "CELLS", "CHAMPION_CELLS", "CHAMPION_SEEDS", "ENV_KWARGS", "EPISODES", "EXPERIMENTS",
-           "FINDINGS", "PUBLISHED_METHODS", "SEEDS", "THESIS", "cell_summary", "comparison", "curves", "finished",
+           "FINDINGS", "PUBLISHED_METHODS", "SEEDS", "THESIS", "THESIS_MINUTES", "cell_summary", "comparison", "curves", "finished",
            "load", "make", "make_env", "protocol", "results_file", "run_benchmark", "run_grid", "run_one"]

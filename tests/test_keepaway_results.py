@@ -106,3 +106,12 @@ def test_meta_state_repeats_the_first_state_then_slides():
         meta_state([], 2)
     with pytest.raises(ValueError, match="team must be one of"):
         DQNTeam(2, 3, 3, team="mixed")
+
+
+def test_a_no_gain_finding_says_when_the_variant_is_significantly_worse():
+    def cell(values):
+        return {"mean": float(np.mean(values)), "values": np.array(values, dtype=float)}
+    base, same, worse = cell([16.0, 15.5, 16.5, 15.8]), cell([15.9, 16.2, 15.4, 16.1]), cell([7.5, 8.0, 7.2, 7.9])
+    assert keepaway_dqn._verdict(base, same, "no gain")[0] == "yes"
+    assert keepaway_dqn._verdict(base, worse, "no gain")[0] == "yes; the variant is significantly worse"
+    assert keepaway_dqn._verdict(worse, base, "no gain")[0] == "no: the variant is significantly better"

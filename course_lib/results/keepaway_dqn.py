@@ -314,7 +314,9 @@ def _verdict(a: dict, b: dict, claim: str) -> tuple[str, float]:
         return ("same direction, not significant" if higher else
                 "no: opposite direction" + ("" if significant else ", not significant")), p
     if claim == "no gain":
-        return ("no: the variant is significantly better" if significant and not higher else "yes"), p
+        if significant:  # the thesis' "no gain" rows also found no significant loss: say which way it went
+            return ("yes; the variant is significantly worse" if higher else "no: the variant is significantly better"), p
+        return "yes", p
     return ("yes" if not significant else "no: they differ significantly"), p
 
 

@@ -1,0 +1,218 @@
+"""The course's one rule for comparing a result with a paper: every "agrees with the thesis" comes from here.
+
+A source document makes a **claim** about two settings a and b (for example "replay holds the ball longer than
+online learning, significantly"): its direction (``"higher"``: a > b, ``"lower"``: a < b, ``"none"``: no
+difference) and whether the source called it significant. Our runs give a direction and a p-value, and
+:func:`judge` turns the pair into one of five verdicts:
+
+===================================  ====================================================================
+verdict                              when
+===================================  ====================================================================
+``agrees``                           our direction is the claim's and significant (p < :data:`ALPHA`); or
+                                     the source only reported a direction and ours is the same; or the
+                                     claim is "no difference" and ours is not significant
+``same direction, not significant``  the claim's direction, significant in the source, not significant here
+                                     (the reason gives the smallest difference our runs could detect)
+``opposite direction, not sig...``   the other direction, not significant
+``opposite``                         the other direction, significant
+``not reproduced``                   the claim is "no difference" and ours differ significantly; or a
+                                     number differs from the source's by more than :data:`TOLERANCE`
+===================================  ====================================================================
+
+Three ways to get our direction and p-value, all judged by the same rule:
+
+- :func:`compare_groups`: two groups of runs, Welch's t-test (unequal variances);
+- :func:`compare_trend`: a monotone trend over an ordered setting (2, 3, 4, 8, 16 actions, say), Spearman's
+  rank correlation over all runs;
+- :func:`compare_value`: one of our numbers against the source's, agreeing within a relative :data:`TOLERANCE`.
+
+A table that tests several claims at once corrects its p-values for the number of tests with Holm's step-down
+method (:func:`holm`); :func:`compare_table` does both.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+from scipy import stats
+
+ALPHA = 0.05
+"""Significance level of every comparison, the theses' alpha."""
+TOLERANCE = 0.20
+"""Relative tolerance of a numeric match: ours within 20 % of the source's number."""
+POWER = 0.8
+"""The power at which :func:`detectable_difference` reports the smallest difference a test could find."""
+
+DIRECTIONS = ("higher", "lower", "none")
+VERDICTS = ("agrees", "same direction, not significant", "opposite direction, not significant", "opposite",
+            "not reproduced")
+
+
+@dataclass(frozen=True)
+class Claim:
+    """What the source says of a against b: ``direction`` ("higher", "lower" or "none") and whether it called
+    the difference ``significant`` (False for a direction read off a table or figure without a test)."""
+
+    direction: str
+    significant: bool = True
+
+    def __post_init__(self) -> None:
+        if self.direction not in DIRECTIONS:
+            raise ValueError(f"a claim's direction is one of {DIRECTIONS}, got {self.direction!r}")
+
+
+@dataclass(frozen=True)
+class Sample:
+    """Per-run results summarised: ``mean``, sample ``std`` (ddof = 1) and the number of runs ``n``."""
+
+    mean: float
+    std: float
+    n: int
+
+    @classmethod
+    def of(cls, values: Sequence[float] | np.ndarray | "Sample") -> "Sample":
+        """The summary of ``values`` (one number per run); a :class:`Sample` is returned as it is."""
+        if isinstance(values, Sample):
+            return values
+        array = np.asarray(values, dtype=float)
+        if array.ndim != 1 or array.size < 2 or not np.all(np.isfinite(array)):
+            raise ValueError(f"expected a 1-D array of at least 2 finite per-run values, got {array!r}")
+        return cls(float(array.mean()), float(array.std(ddof=1)), int(array.size))
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """The outcome of one comparison: the ``verdict`` (one of :data:`VERDICTS`), a ``reason`` with the numbers
+    behind it, and the p-value used (Holm-adjusted in a table; None for a numeric match)."""
+
+    verdict: str
+    reason: str
+    p: float | None = None
+
+    @property
+    def agrees(self) -> bool:
+        return self.verdict == "agrees"
+
+    def __str__(self) -> str:
+        return f"{self.verdict} ({self.reason})"
+
+
+def judge(claim: Claim, ours: str, p: float) -> str:
+    """The rule: the verdict for the source's ``claim`` when our direction is ``ours`` ("higher", "lower" or
+    "none" for exactly equal means) with p-value ``p``."""
+    if ours not in DIRECTIONS:
+        raise ValueError(f"our direction is one of {DIRECTIONS}, got {ours!r}")
+    significant = p < ALPHA
+    if claim.direction == "none":
+        return "not reproduced" if significant else "agrees"
+    if ours == claim.direction:
+        return "agrees" if significant or not claim.significant else "same direction, not significant"
+    return "opposite" if significant else "opposite direction, not significant"
+
+
+def holm(pvalues: Sequence[float]) -> np.ndarray:
+    """Holm's step-down correction of m p-values: sorted ascending, p_(i) becomes
+    max_{j <= i} min(1, (m - j + 1) p_(j)); reject where the adjusted value is below alpha. It keeps the chance of
+    any false "significant" in the table at alpha."""
+    p = np.asarray(pvalues, dtype=float)
+    if p.ndim != 1 or np.any((p < 0) | (p > 1)) or np.any(np.isnan(p)):
+        raise ValueError(f"expected a 1-D array of p-values in [0, 1], got {p!r}")
+    order = np.argsort(p)
+    scaled = np.minimum(1.0, (len(p) - np.arange(len(p))) * p[order])
+    adjusted = np.empty_like(p)
+    adjusted[order] = np.maximum.accumulate(scaled)
+    return adjusted
+
+
+def welch(a: Sample, b: Sample) -> tuple[float, float]:
+    """Welch's t-test from summaries: t = (mean_a - mean_b) / sqrt(s_a^2 / n_a + s_b^2 / n_b) and its two-sided
+    p-value (1.0 when both samples are constant and equal, 0.0 when constant and different)."""
+    if a.std == 0 and b.std == 0:
+        return (0.0, 1.0) if a.mean == b.mean else (float(np.sign(a.mean - b.mean)) * np.inf, 0.0)
+    result = stats.ttest_ind_from_stats(a.mean, a.std, a.n, b.mean, b.std, b.n, equal_var=False)
+    return float(result.statistic), float(result.pvalue)
+
+
+def detectable_difference(a: Sample, b: Sample, alpha: float = ALPHA, power: float = POWER) -> float:
+    """The smallest difference of means Welch's test finds with probability ``power`` at these spreads and run
+    counts: (t_{1 - alpha/2, nu} + t_{power, nu}) sqrt(s_a^2 / n_a + s_b^2 / n_b), with nu the
+    Welch-Satterthwaite degrees of freedom."""
+    va, vb = a.std ** 2 / a.n, b.std ** 2 / b.n
+    if va + vb == 0:
+        return 0.0
+    nu = (va + vb) ** 2 / (va ** 2 / (a.n - 1) + vb ** 2 / (b.n - 1))
+    return float((stats.t.ppf(1 - alpha / 2, nu) + stats.t.ppf(power, nu)) * np.sqrt(va + vb))
+
+
+def _direction(difference: float) -> str:
+    return "higher" if difference > 0 else "lower" if difference < 0 else "none"
+
+
+def compare_groups(claim: Claim, a, b, p: float | None = None) -> Verdict:
+    """The claim about a against b judged on our runs (arrays of per-run values or :class:`Sample`), by Welch's
+    t-test; ``p`` replaces the test's p-value (a table passes its Holm-adjusted one)."""
+    sa, sb = Sample.of(a), Sample.of(b)
+    raw = welch(sa, sb)[1]
+    p = raw if p is None else p
+    verdict = judge(claim, _direction(sa.mean - sb.mean), p)
+    reason = (f"{sa.mean:.3g} +- {sa.std:.2g} vs {sb.mean:.3g} +- {sb.std:.2g} (mean +- std, "
+              f"{sa.n} and {sb.n} runs), Welch p = {p:.3f}" + (" (Holm)" if p != raw else ""))
+    if p >= ALPHA:
+        reason += f"; the test could detect a difference of {detectable_difference(sa, sb):.2g}"
+    return Verdict(verdict, reason, p)
+
+
+def trend(xs: Sequence[float], groups: Sequence) -> tuple[float, float]:
+    """Spearman's rank correlation rho between the setting x and every run's value, over all runs of all
+    groups (``groups[i]`` holds the runs at ``xs[i]``), and its two-sided p-value."""
+    if len(xs) != len(groups) or len(xs) < 3:
+        raise ValueError(f"a trend needs one group of runs per setting and at least 3 settings, got {len(xs)} "
+                         f"settings and {len(groups)} groups")
+    x = np.concatenate([np.full(len(g), x, dtype=float) for x, g in zip(xs, groups)])
+    y = np.concatenate([np.asarray(g, dtype=float) for g in groups])
+    if np.all(y == y[0]):
+        return 0.0, 1.0
+    result = stats.spearmanr(x, y)
+    return float(result.statistic), float(result.pvalue)
+
+
+def compare_trend(claim: Claim, xs: Sequence[float], groups: Sequence, p: float | None = None) -> Verdict:
+    """A claim that the value rises ("higher") or falls ("lower") with the setting x, judged by Spearman's rho
+    over all runs; ``p`` replaces the test's p-value as in :func:`compare_groups`."""
+    rho, raw = trend(xs, groups)
+    p = raw if p is None else p
+    means = ", ".join(f"{np.mean(g):.3g}" for g in groups)
+    reason = (f"means {means} at {', '.join(f'{x:g}' for x in xs)}; Spearman rho = {rho:+.2f}, "
+              f"p = {p:.3f}" + (" (Holm)" if p != raw else ""))
+    return Verdict(judge(claim, _direction(rho), p), reason, p)
+
+
+def compare_value(ours: float, source: float, tolerance: float = TOLERANCE) -> Verdict:
+    """One of our numbers against the source's: "agrees" when |ours - source| <= tolerance |source|."""
+    if not (np.isfinite(ours) and np.isfinite(source)) or source == 0:
+        raise ValueError(f"a numeric match needs finite numbers and a non-zero source value, got {ours}, {source}")
+    off = (ours - source) / abs(source)
+    verdict = "agrees" if abs(off) <= tolerance else "not reproduced"
+    return Verdict(verdict, f"{ours:.3g} vs {source:.3g}: {off:+.0%} (tolerance {tolerance:.0%})")
+
+
+def compare_table(rows: Sequence[tuple]) -> list[Verdict]:
+    """Several claims tested together, each row ``(claim, a, b)`` for :func:`compare_groups` or
+    ``(claim, xs, groups, "trend")`` for :func:`compare_trend`; the p-values are Holm-corrected over the rows."""
+    def is_trend(row: tuple) -> bool:
+        if len(row) not in (3, 4) or (len(row) == 4 and row[3] != "trend"):
+            raise ValueError(f"a row is (claim, a, b) or (claim, xs, groups, 'trend'), got {len(row)} items")
+        return len(row) == 4
+
+    raw = [trend(row[1], row[2])[1] if is_trend(row) else welch(Sample.of(row[1]), Sample.of(row[2]))[1]
+           for row in rows]
+    adjusted = holm(raw) if raw else []
+    return [compare_trend(*row[:3], p) if is_trend(row) else compare_groups(*row, p)
+            for row, p in zip(rows, adjusted)]
+
+
+__all__ = ["ALPHA", "POWER", "TOLERANCE", "VERDICTS", "Claim", "Sample", "Verdict", "compare_groups",
+           "compare_table", "compare_trend", "compare_value", "detectable_difference", "holm", "judge", "trend",
+           "welch"]

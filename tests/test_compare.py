@@ -1,0 +1,123 @@
+"""The comparison rule: every verdict of the rule's table, Holm's correction, the detectable difference, trends
+and numeric matches."""
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from course_lib.compare import (
+    ALPHA, TOLERANCE, Claim, Sample, compare_groups, compare_table, compare_trend, compare_value,
+    detectable_difference, holm, judge, welch,
+)
+
+HIGH = np.array([10.0, 11.0, 12.0, 11.5])
+LOW = np.array([5.0, 6.0, 5.5, 6.5])
+NEAR = np.array([10.5, 11.0, 11.8, 12.2])
+
+
+@pytest.mark.parametrize("claim, ours, p, expected", [
+    (Claim("higher"), "higher", 0.01, "agrees"),
+    (Claim("higher"), "higher", 0.20, "same direction, not significant"),
+    (Claim("higher"), "lower", 0.20, "opposite direction, not significant"),
+    (Claim("higher"), "lower", 0.01, "opposite"),
+    (Claim("lower"), "lower", 0.01, "agrees"),
+    (Claim("higher", significant=False), "higher", 0.20, "agrees"),
+    (Claim("higher", significant=False), "lower", 0.01, "opposite"),
+    (Claim("none"), "higher", 0.20, "agrees"),
+    (Claim("none"), "lower", 0.01, "not reproduced"),
+])
+def test_the_rule_gives_each_verdict(claim, ours, p, expected):
+    assert judge(claim, ours, p) == expected
+
+
+def test_bad_directions_are_refused():
+    with pytest.raises(ValueError, match="direction"):
+        Claim("up")
+    with pytest.raises(ValueError, match="direction"):
+        judge(Claim("higher"), "up", 0.5)
+
+
+def test_two_groups_agree_when_apart_in_the_claimed_direction():
+    verdict = compare_groups(Claim("higher"), HIGH, LOW)
+    assert verdict.agrees and verdict.p < ALPHA
+    assert verdict.p == pytest.approx(stats.ttest_ind(HIGH, LOW, equal_var=False).pvalue)
+    assert compare_groups(Claim("lower"), HIGH, LOW).verdict == "opposite"
+
+
+def test_close_groups_report_what_the_test_could_detect():
+    verdict = compare_groups(Claim("higher"), NEAR, HIGH)
+    assert verdict.verdict == "same direction, not significant"
+    assert "could detect a difference of" in verdict.reason
+    assert compare_groups(Claim("none"), NEAR, HIGH).agrees
+
+
+def test_welch_from_summaries_equals_scipy_on_the_runs():
+    t, p = welch(Sample.of(HIGH), Sample.of(LOW))
+    reference = stats.ttest_ind(HIGH, LOW, equal_var=False)
+    assert (t, p) == pytest.approx((reference.statistic, reference.pvalue))
+
+
+def test_constant_samples_do_not_give_nan():
+    assert welch(Sample.of([3.0, 3.0]), Sample.of([3.0, 3.0])) == (0.0, 1.0)
+    assert welch(Sample.of([4.0, 4.0]), Sample.of([3.0, 3.0]))[1] == 0.0
+
+
+def test_samples_need_two_finite_runs():
+    with pytest.raises(ValueError, match="at least 2 finite"):
+        Sample.of([1.0])
+    with pytest.raises(ValueError, match="at least 2 finite"):
+        Sample.of([1.0, np.nan])
+
+
+def test_the_detectable_difference_is_found_with_the_stated_power():
+    a, b = Sample(0.0, 1.0, 4), Sample(0.0, 1.0, 4)
+    delta = detectable_difference(a, b)
+    rng = np.random.default_rng(0)
+    found = np.mean([stats.ttest_ind(rng.normal(delta, 1, 4), rng.normal(0, 1, 4), equal_var=False).pvalue < ALPHA
+                     for _ in range(4000)])
+    assert 0.72 < found < 0.88  # the normal-approximation formula at power 0.8, for 4 runs a side
+    assert detectable_difference(Sample(0, 1, 20), Sample(0, 1, 20)) < delta  # more runs detect smaller gaps
+
+
+def test_holm_matches_its_definition():
+    p = np.array([0.01, 0.04, 0.03, 0.005])
+    # sorted 0.005, 0.01, 0.03, 0.04 scaled by 4, 3, 2, 1: 0.02, 0.03, 0.06, 0.04 -> running max 0.02, 0.03, 0.06, 0.06
+    assert holm(p) == pytest.approx([0.03, 0.06, 0.06, 0.02])
+    assert holm([0.5]) == pytest.approx([0.5])
+    with pytest.raises(ValueError, match="p-values"):
+        holm([1.5])
+
+
+def test_a_table_corrects_its_p_values_and_can_lose_significance():
+    rng = np.random.default_rng(1)
+    borderline = (Claim("higher"), HIGH, HIGH - 2.0)
+    alone = compare_groups(*borderline)
+    table = compare_table([borderline] + [(Claim("none"), rng.normal(0, 1, 4), rng.normal(0, 1, 4))
+                                          for _ in range(4)])
+    assert alone.p < table[0].p and "(Holm)" in table[0].reason
+    assert alone.agrees and not table[0].agrees
+
+
+def test_a_trend_follows_spearman_over_all_runs():
+    groups = [np.array([1.0, 2.0]), np.array([2.5, 3.0]), np.array([4.0, 3.5])]
+    verdict = compare_trend(Claim("higher"), [2, 4, 8], groups)
+    rho, p = stats.spearmanr([2, 2, 4, 4, 8, 8], np.concatenate(groups))
+    assert verdict.p == pytest.approx(p) and verdict.agrees
+    assert compare_trend(Claim("lower"), [2, 4, 8], groups).verdict == "opposite"
+    table = compare_table([(Claim("higher"), [2, 4, 8], groups, "trend")])
+    assert table[0].p == pytest.approx(p)
+    with pytest.raises(ValueError, match="trend"):
+        compare_trend(Claim("higher"), [2, 4], groups[:2])
+
+
+def test_a_bad_table_row_is_refused():
+    with pytest.raises(ValueError, match="row is"):
+        compare_table([(Claim("higher"), HIGH, LOW, "other")])
+
+
+def test_numbers_match_within_the_one_tolerance():
+    assert compare_value(0.47, 0.58).agrees and compare_value(0.59, 0.71).agrees  # -19 % and -17 %
+    assert not compare_value(0.40, 0.58).agrees  # -31 %
+    assert compare_value(1 + TOLERANCE, 1.0).agrees and not compare_value(1 + TOLERANCE + 1e-9, 1.0).agrees
+    with pytest.raises(ValueError, match="non-zero"):
+        compare_value(1.0, 0.0)

@@ -30,11 +30,14 @@ command the bounds themselves.
 
 The agent follows the course's loop (:mod:`course_lib.training`): ``act`` samples and remembers what it
 sampled, ``observe`` stores the step, ``update`` learns once every environment has given ``n_steps`` steps.
+That part (:class:`RolloutAgent`) is shared with TRPO (:mod:`course_lib.agents.trpo`), which differs only in
+how it learns from the rollout.
 """
 
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Sequence
@@ -253,10 +256,13 @@ class GaussianPolicy(nn.Module):
         return out[0] if single else out
 
     @classmethod
-    def from_checkpoint(cls, path: str | Path) -> "GaussianPolicy":
-        """The policy stored in a :meth:`PPO.save` checkpoint, without the value function or the optimiser."""
-        state = load_checkpoint(path, CHECKPOINT_FORMAT)
-        cfg = PPOConfig(**state["config"])
+    def from_checkpoint(cls, path: str | Path, agent: type["RolloutAgent"] | None = None) -> "GaussianPolicy":
+        """The policy stored in an agent's ``save`` checkpoint (``agent``: the class that wrote it, default
+        :class:`PPO`; :class:`course_lib.agents.trpo.TRPO` for a TRPO one), without the value function or the
+        optimiser."""
+        agent = PPO if agent is None else agent
+        state = load_checkpoint(path, agent.checkpoint_format)
+        cfg = agent.config_class(**state["config"])
         policy = cls(
             state["obs_dim"],
             state["action_low"],
@@ -369,8 +375,12 @@ class PPOConfig:
             raise ValueError(f"clip_range must be positive or None, got {self.clip_range}")
 
 
-class PPO:
-    """PPO with the options of :class:`PPOConfig`, for flat observations and a continuous (Box) action.
+class RolloutAgent(ABC):
+    """What PPO and TRPO share: the Gaussian policy and the value network, acting with remembered samples, the
+    rollout buffer with GAE, and checkpoints. A subclass names its configuration class (with the fields
+    ``hidden``, ``log_std_init``, ``normalize_obs``, ``n_steps``, ``gamma`` and ``gae_lambda``) and its
+    checkpoint format, builds its optimiser (:meth:`make_optimizer`) and learns from a full rollout
+    (:meth:`learn`).
 
     An :class:`~course_lib.training.Agent` that needs whole rollouts: train it with
     :func:`course_lib.training.train`; it learns every time each environment has given ``n_steps`` steps. It
@@ -380,22 +390,24 @@ class PPO:
     Args:
         obs_dim: length of the observation vector.
         action_low, action_high: the action bounds (the environment's ``action_space.low`` and ``.high``).
-        config: a :class:`PPOConfig`; keyword ``overrides`` replace single fields of it.
+        config: the configuration; keyword ``overrides`` replace single fields of it.
         seed: seeds the initialisation, the action noise and the minibatch order (no global random state).
     """
 
     batched = True
+    config_class: type  # set by each subclass, as is checkpoint_format
+    checkpoint_format: str
 
     def __init__(
         self,
         obs_dim: int,
         action_low,
         action_high,
-        config: PPOConfig | None = None,
+        config=None,
         seed: int = 0,
         **overrides,
     ):
-        self.config = cfg = with_overrides(PPOConfig, config, overrides)
+        self.config = cfg = with_overrides(self.config_class, config, overrides)
         self.obs_dim, self.seed = int(obs_dim), int(seed)
         self.rng = np.random.default_rng(seed)
         self.generator = torch.Generator().manual_seed(seed)
@@ -407,13 +419,20 @@ class PPO:
             self.value_net = mlp([obs_dim, *cfg.hidden, 1], activation=nn.Tanh)
             _orthogonal_init(self.value_net, output_gain=1.0)
         self.action_dim = len(self.policy.action_low)
-        self.optimizer = torch.optim.Adam(
-            [*self.policy.parameters(), *self.value_net.parameters()], lr=cfg.learning_rate, eps=1e-5
-        )
+        self.optimizer = self.make_optimizer()
         self.buffer: RolloutBuffer | None = None
         self.env_steps, self.updates = 0, 0
         self._sampled: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
         self._last_next_obs: np.ndarray | None = None
+
+    @abstractmethod
+    def make_optimizer(self) -> torch.optim.Optimizer:
+        """The optimiser of the agent's parameters (called once, after the networks are built)."""
+
+    @abstractmethod
+    def learn(self) -> dict[str, float]:
+        """Learn from the full rollout (:meth:`rollout_data`), then :meth:`finish_rollout`; return what it
+        measured."""
 
     # -- acting ----------------------------------------------------------------------------------------------
 
@@ -441,7 +460,7 @@ class PPO:
             features = self.policy.features(torch.from_numpy(obs_batch(obs, self.obs_dim)))
             return self.value_net(features).squeeze(-1).numpy().astype(np.float64)
 
-    # -- learning --------------------------------------------------------------------------------------------
+    # -- the rollout -----------------------------------------------------------------------------------------
 
     def observe(self, transition: Transition) -> None:
         """Store one step of ``B`` environments in the rollout.
@@ -449,9 +468,10 @@ class PPO:
         The actions must come from ``act(obs, explore=True)`` on the same observations.
         """
         sampled, self._sampled = self._sampled, None
+        name = type(self).__name__
         if transition.valid is not None:
             raise ValueError(
-                "PPO needs every row of a step to be a transition: use a single environment or a vector "
+                f"{name} needs every row of a step to be a transition: use a single environment or a vector "
                 "environment with autoreset_mode=gymnasium.vector.AutoresetMode.SAME_STEP"
             )
         if sampled is None:
@@ -486,10 +506,10 @@ class PPO:
             return None
         return self.learn()
 
-    def learn(self) -> dict[str, float]:
-        """GAE over the full rollout, then ``n_epochs`` epochs of minibatch steps on the PPO loss; clears the
-        rollout. Returns the last epoch's mean policy loss, value loss, entropy, clip fraction, approximate
-        KL, the explained variance of the value function and the epochs run."""
+    def rollout_data(self) -> tuple[dict[str, torch.Tensor], np.ndarray]:
+        """GAE over the full rollout: the flattened tensors ``features``, ``actions``, ``old_log_probs``,
+        ``advantages`` and ``returns`` (float32, one row per step of each environment), and the returns as
+        float64 ``(T, B)`` for :meth:`finish_rollout`."""
         cfg, buf = self.config, self.buffer
         advantages, returns = buf.advantages(self.values(self._last_next_obs), cfg.gamma, cfg.gae_lambda)
         n = buf.n_steps * buf.n_envs
@@ -500,6 +520,80 @@ class PPO:
             "advantages": torch.from_numpy(advantages.reshape(n)).float(),
             "returns": torch.from_numpy(returns.reshape(n)).float(),
         }
+        return data, returns
+
+    def finish_rollout(self, returns: np.ndarray) -> float:
+        """Clear the rollout, count the update, and return the explained variance of the values it stored,
+        :math:`1 - \\text{Var}(R - V) / \\text{Var}(R)`."""
+        buf = self.buffer
+        explained = 1.0 - np.var(returns - buf.values) / max(np.var(returns), 1e-12)
+        buf.clear()
+        self.updates += 1
+        return float(explained)
+
+    # -- checkpoints -----------------------------------------------------------------------------------------
+
+    def save(self, path: str | Path) -> None:
+        """Write the policy, the value function, the optimiser state, the configuration and the counters."""
+        save_checkpoint(
+            path,
+            self.checkpoint_format,
+            obs_dim=self.obs_dim,
+            action_low=self.policy.action_low.tolist(),
+            action_high=self.policy.action_high.tolist(),
+            config=asdict(self.config),
+            policy=self.policy.state_dict(),
+            value_net=self.value_net.state_dict(),
+            optimizer=self.optimizer.state_dict(),
+            env_steps=self.env_steps,
+            updates=self.updates,
+        )
+
+    @classmethod
+    def from_checkpoint(cls, path: str | Path, seed: int = 0):
+        """A new agent with the configuration, weights and optimiser state stored in ``path``."""
+        state = load_checkpoint(path, cls.checkpoint_format)
+        agent = cls(
+            state["obs_dim"],
+            state["action_low"],
+            state["action_high"],
+            cls.config_class(**state["config"]),
+            seed=seed,
+        )
+        agent.policy.load_state_dict(state["policy"])
+        agent.value_net.load_state_dict(state["value_net"])
+        agent.optimizer.load_state_dict(state["optimizer"])
+        agent.env_steps, agent.updates = int(state["env_steps"]), int(state["updates"])
+        return agent
+
+
+class PPO(RolloutAgent):
+    """PPO with the options of :class:`PPOConfig`, for flat observations and a continuous (Box) action: a
+    :class:`RolloutAgent` (acting, rollout, checkpoints) whose :meth:`learn` runs minibatch epochs on the
+    clipped loss with one Adam over the policy and the value function.
+
+    Args:
+        obs_dim: length of the observation vector.
+        action_low, action_high: the action bounds (the environment's ``action_space.low`` and ``.high``).
+        config: a :class:`PPOConfig`; keyword ``overrides`` replace single fields of it.
+        seed: seeds the initialisation, the action noise and the minibatch order (no global random state).
+    """
+
+    config_class = PPOConfig
+    checkpoint_format = CHECKPOINT_FORMAT
+
+    def make_optimizer(self) -> torch.optim.Optimizer:
+        return torch.optim.Adam(
+            [*self.policy.parameters(), *self.value_net.parameters()], lr=self.config.learning_rate, eps=1e-5
+        )
+
+    def learn(self) -> dict[str, float]:
+        """GAE over the full rollout, then ``n_epochs`` epochs of minibatch steps on the PPO loss; clears the
+        rollout. Returns the last epoch's mean policy loss, value loss, entropy, clip fraction, approximate
+        KL, the explained variance of the value function and the epochs run."""
+        cfg = self.config
+        data, returns = self.rollout_data()
+        n = len(data["advantages"])
         epochs = 0
         for _ in range(cfg.n_epochs):
             epochs += 1
@@ -513,10 +607,8 @@ class PPO:
             stats = {key: float(np.mean([entry[key] for entry in log])) for key in log[0]}
             if cfg.target_kl is not None and stats["approx_kl"] > 1.5 * cfg.target_kl:
                 break
-        explained = 1.0 - np.var(returns - buf.values) / max(np.var(returns), 1e-12)
-        buf.clear()
-        self.updates += 1
-        return {**stats, "explained_variance": float(explained), "epochs": float(epochs)}
+        explained = self.finish_rollout(returns)
+        return {**stats, "explained_variance": explained, "epochs": float(epochs)}
 
     def _minibatch_step(self, batch: dict[str, torch.Tensor]) -> dict[str, float]:
         """One gradient step on the PPO loss of a minibatch."""
@@ -549,41 +641,6 @@ class PPO:
             "approx_kl": kl.item(),
         }
 
-    # -- checkpoints -----------------------------------------------------------------------------------------
-
-    def save(self, path: str | Path) -> None:
-        """Write the policy, the value function, the optimiser state, the configuration and the counters."""
-        save_checkpoint(
-            path,
-            CHECKPOINT_FORMAT,
-            obs_dim=self.obs_dim,
-            action_low=self.policy.action_low.tolist(),
-            action_high=self.policy.action_high.tolist(),
-            config=asdict(self.config),
-            policy=self.policy.state_dict(),
-            value_net=self.value_net.state_dict(),
-            optimizer=self.optimizer.state_dict(),
-            env_steps=self.env_steps,
-            updates=self.updates,
-        )
-
-    @classmethod
-    def from_checkpoint(cls, path: str | Path, seed: int = 0) -> "PPO":
-        """A new agent with the configuration, weights and optimiser state stored in ``path``."""
-        state = load_checkpoint(path, CHECKPOINT_FORMAT)
-        agent = cls(
-            state["obs_dim"],
-            state["action_low"],
-            state["action_high"],
-            PPOConfig(**state["config"]),
-            seed=seed,
-        )
-        agent.policy.load_state_dict(state["policy"])
-        agent.value_net.load_state_dict(state["value_net"])
-        agent.optimizer.load_state_dict(state["optimizer"])
-        agent.env_steps, agent.updates = int(state["env_steps"]), int(state["updates"])
-        return agent
-
 
 def _orthogonal_init(net: nn.Sequential, output_gain: float) -> None:
     """Orthogonal weights (gain sqrt 2 in hidden layers, ``output_gain`` in the last) and zero biases, as in
@@ -599,6 +656,7 @@ __all__ = [
     "GaussianPolicy",
     "ObservationNormalizer",
     "PPOConfig",
+    "RolloutAgent",
     "RolloutBuffer",
     "approx_kl",
     "clipped_surrogate_loss",

@@ -1,4 +1,5 @@
-"""Lesson 10's checks: the references pass, plausible wrong answers are caught with a diagnosing hint."""
+"""Lesson 10's checks (the reward, the track's ends, the action map, the running observation statistics): the
+references pass, plausible wrong answers are caught with a diagnosing hint."""
 
 import numpy as np
 import pytest
@@ -6,6 +7,7 @@ from grading_helpers import assert_diagnosed
 
 from course_lib.envs.humanoid.race import race_end, reward_terms
 from course_lib.envs.humanoid.task import command_from_action
+from course_lib.grading.lesson10 import running_moments
 from course_lib.grading.runner import run_check
 
 # -- 10.reward_terms -------------------------------------------------------------------------------
@@ -128,7 +130,63 @@ def command_flat(a, low, high):
     return (low + (np.clip(a, -1, 1) + 1.0) * (high - low) / 2.0).ravel()
 
 
+# -- 10.running_moments ---------------------------------------------------------------------------
+
+
+def _merge(mean, var, count, batch, ddof=0, cross=True, divide_by_one_less=False):
+    """The parallel merge, written out here on its own, with the switches its mutants flip."""
+    n, batch_mean = len(batch), batch.mean(axis=0)
+    batch_var = batch.var(axis=0, ddof=ddof if n > 1 else 0)
+    delta, total = batch_mean - mean, count + n
+    squares = var * count + batch_var * n + (delta**2 * count * n / total if cross else 0.0)
+    return mean + delta * n / total, squares / (total - 1 if divide_by_one_less else total), count + n
+
+
+def moments(mean, var, count, batch):
+    return _merge(mean, var, count, batch)
+
+
+def moments_equal_means(mean, var, count, batch):
+    new_mean, new_var, total = _merge(mean, var, count, batch)
+    return (mean + batch.mean(axis=0)) / 2, new_var, total
+
+
+def moments_sample_variance(mean, var, count, batch):
+    return _merge(mean, var, count, batch, ddof=1)
+
+
+def moments_no_cross_term(mean, var, count, batch):
+    return _merge(mean, var, count, batch, cross=False)
+
+
+def moments_one_less(mean, var, count, batch):
+    return _merge(mean, var, count, batch, divide_by_one_less=True)
+
+
+def moments_average_variances(mean, var, count, batch):
+    new_mean, _, total = _merge(mean, var, count, batch)
+    return new_mean, (var + batch.var(axis=0)) / 2, total
+
+
+def moments_old_count(mean, var, count, batch):
+    new_mean, new_var, _ = _merge(mean, var, count, batch)
+    return new_mean, new_var, count
+
+
+def moments_pair(mean, var, count, batch):
+    return _merge(mean, var, count, batch)[:2]
+
+
 MUTANTS = {
+    "10.running_moments": [
+        moments_equal_means,
+        moments_sample_variance,
+        moments_no_cross_term,
+        moments_one_less,
+        moments_average_variances,
+        moments_old_count,
+        moments_pair,
+    ],
     "10.reward_terms": [
         reward_forward_squared,
         reward_prose_coefficient,
@@ -150,7 +208,8 @@ MUTANTS = {
 
 @pytest.mark.parametrize(
     "exercise_id,reference",
-    [("10.reward_terms", reward_terms), ("10.race_end", race_end), ("10.command_from_action", command_from_action)],
+    [("10.reward_terms", reward_terms), ("10.race_end", race_end), ("10.command_from_action", command_from_action),
+     ("10.running_moments", moments), ("10.running_moments", running_moments)],
 )
 def test_references_pass(exercise_id, reference):
     result = run_check(exercise_id, reference)
@@ -182,6 +241,13 @@ def test_references_pass(exercise_id, reference):
         ("10.command_from_action", command_not_halved, "forgot to halve"),
         ("10.command_from_action", command_from_unit, "mapped [0, 1]"),
         ("10.command_from_action", command_flat, "the action's shape"),
+        ("10.running_moments", moments_equal_means, "averaged the two means as equals"),
+        ("10.running_moments", moments_sample_variance, "sample variance (ddof = 1)"),
+        ("10.running_moments", moments_no_cross_term, "left out delta^2 count n"),
+        ("10.running_moments", moments_one_less, "divide by count + n."),
+        ("10.running_moments", moments_average_variances, "averaged the two variances"),
+        ("10.running_moments", moments_old_count, "kept the old count"),
+        ("10.running_moments", moments_pair, "the triple (mean, var, count)"),
     ],
 )
 def test_hints_diagnose(exercise_id, mutant, phrase):

@@ -1,13 +1,15 @@
-"""Lesson 10's result maker (``python -m course_lib.results make humanoid_race``) at a tiny size, the race measures,
-the steering reference in the registered env's conventions, and the shipped best PPO policy when it is there."""
+"""Lesson 10's result maker (``python -m course_lib.results make humanoid_race``) at a tiny size for PPO, TRPO and
+DDPG, the race measures, the steering reference in the registered env's conventions, the comparison with the
+thesis through the course's rule, and the shipped best PPO policies (the pilot grid's, and the full grid's when it
+is there)."""
 
 import json
 
 import gymnasium as gym
 import numpy as np
 import pytest
-from scipy import stats
 
+from course_lib import compare
 from course_lib.envs.humanoid.baseline import GoStraightPolicy, SteeringPolicy
 from course_lib.envs.humanoid.race_stats import run_races, summarize
 from course_lib.results import grid, humanoid_race
@@ -43,14 +45,34 @@ def test_a_tiny_ddpg_run_uses_ou_noise_at_the_race_step():
     assert humanoid_race.ALGORITHMS["ddpg"]["noise_dt"] == 0.016
     assert "policy_state" not in run and len(run["evaluations"]) == 2
     with pytest.raises(ValueError, match="algorithm must be one of"):
-        humanoid_race.run_one("trpo", 0, 10, {}, **TINY)
+        humanoid_race.run_one("a3c", 0, 10, {}, **TINY)
 
 
-def test_the_grid_has_one_run_per_algorithm_and_seed_with_distinct_cache_files():
+def test_a_tiny_trpo_run_keeps_its_gaussian_policy_and_repeats_with_its_seed():
+    config = {**humanoid_race.ALGORITHMS["trpo"], "n_steps": 64}
+    first, second = (humanoid_race.run_one("trpo", 1, 128, config, eval_every=64, **TINY) for _ in range(2))
+    assert first == second and [e["step"] for e in first["evaluations"]] == [64, 128]
+    policy = humanoid_race.policy_from_state(first["policy_state"], "trpo")
+    assert humanoid_race.check_race(policy, TINY["track_length"], TINY["horizon"]) == first["check"]
+    with pytest.raises(RuntimeError, match="size mismatch"):  # PPO's 64-64 network is not TRPO's 32-32
+        humanoid_race.policy_from_state(first["policy_state"], "ppo")
+
+
+def test_the_grid_is_the_thesis_protocol_ppo_and_trpo_first():
     runs = humanoid_race.runs()
-    assert len(runs) == len(humanoid_race.ALGORITHMS) * humanoid_race.SEEDS
+    assert humanoid_race.SEEDS == 5 and humanoid_race.STEPS == 1_000_000
+    assert [params["algorithm"] for params in runs.values()] == ["ppo"] * 5 + ["trpo"] * 5 + ["ddpg"] * 5
     assert len({grid.cache_name(k) for k in runs}) == len(runs)
-    assert humanoid_race.EVAL_EVERY % 2048 == 0  # a block ends on an empty PPO rollout
+    assert humanoid_race.ALGORITHMS["trpo"] == {"max_kl": 0.01, "gae_lambda": 0.98, "n_steps": 1024}  # Table A.4
+    assert humanoid_race.EVAL_EVERY % 2048 == 0  # a block ends on an empty PPO (and TRPO) rollout
+
+
+def test_the_pilot_grid_is_read_as_it_was_committed():
+    pilot = humanoid_race.pilot_runs()
+    assert sorted(pilot) == [f"{name} seed={seed}" for name in ("ddpg", "ppo") for seed in range(3)]
+    groups = humanoid_race.by_algorithm(pilot)
+    assert list(groups) == ["ppo", "ddpg"] and all(len(g) == 3 for g in groups.values())
+    assert max(run["episode_end_steps"][-1] for run in pilot.values()) <= humanoid_race.PILOT_STEPS
 
 
 def test_assemble_keeps_the_best_ppo_policy_and_lists_what_is_missing(tmp_path):
@@ -100,41 +122,71 @@ def test_the_steering_policy_reads_scaled_observations_and_answers_normalized_ac
     scaled.close()
 
 
-def test_the_shipped_best_policy_still_scores_what_its_file_records():
-    path = humanoid_race.results_file()
+@pytest.mark.parametrize("folder", ["pilot_3x500k", "."])
+def test_a_shipped_best_policy_still_scores_what_its_file_records(folder):
+    path = humanoid_race.results_file().parent / folder / "race.json"
     if not path.with_name("policy_ppo_best.pt").exists():
-        pytest.skip("no shipped policy yet: python -m course_lib.results make humanoid_race")
-    check = humanoid_race.load()["best_ppo"]["check"]
-    again = humanoid_race.check_race(humanoid_race.load_best_policy())
+        pytest.skip("the full grid has not finished: python -m course_lib.results make humanoid_race")
+    check = humanoid_race.load(path)["best_ppo"]["check"]
+    again = humanoid_race.check_race(humanoid_race.load_best_policy(path.parent))
     assert again["steps"] == check["steps"]
     assert again["return"] == pytest.approx(check["return"], rel=1e-4)
     assert again["x"] == pytest.approx(check["x"], abs=1e-3)
 
 
-def _run(finish_rate, mean_return, side_bias=0.0, lengths=(100, 900), ends=(1000, 499_000)):
-    summary = dict(finish_rate=finish_rate, mean_return=mean_return, mean_forward_speed=0.6, mean_abs_y=0.5,
-                   mean_y=0.5 * side_bias, side_bias=side_bias)
-    return {"final": {"summary": summary}, "episode_lengths": list(lengths), "episode_end_steps": list(ends)}
+def _run(finish_rate, mean_return, end_return=None, lengths=(100, 900), speed=0.6, mean_y=0.25, mean_abs_y=0.5):
+    """A run's record as the comparison reads it: two training episodes (one early, one at the end), 20 races."""
+    summary = dict(finish_rate=finish_rate, mean_return=mean_return, mean_forward_speed=speed, mean_abs_y=mean_abs_y,
+                   mean_y=mean_y, side_bias=mean_y / mean_abs_y)
+    races = [{"finished": i < round(20 * finish_rate)} for i in range(20)]
+    end_return = mean_return if end_return is None else end_return
+    return {"final": {"summary": summary, "races": races}, "episode_lengths": list(lengths),
+            "episode_returns": [0.0, end_return], "episode_end_steps": [1000, 999_000]}
 
 
-def test_comparison_reads_each_finding_from_the_runs():
-    baseline = {"go straight": {"summary": {"finish_rate": 0.5}}}
-    ppo = [_run(1.0, 1000.0, -1.0), _run(0.0, 600.0), _run(1.0, 1010.0, 0.2, lengths=(900, 100))]
-    rows = {row[0]: row[2:] for row in humanoid_race.comparison({"ppo": ppo}, baseline)}
-    assert rows["PPO better than DDPG (final greedy return)"] == ("not run yet", "-")
-    assert rows["PPO episodes shorter in the first 200k steps"] == (
-        "100 vs 900; 100 vs 900; 900 vs 100 steps (early vs end)", "2 of 3 seeds")
-    assert rows["PPO beats go-straight (finish rate)"] == ("1.00, 0.00, 1.00 vs 0.50", "2 of 3 seeds")
-    assert rows["mean forward speed (best PPO)"] == ("0.60 m/s", "yes")
-    assert rows["biased to one side (side bias, best PPO)"] == ("+0.20 (seeds: -1.00, +0.00, +0.20)", "no")
+BASELINE = {"go straight": {"summary": {"finish_rate": 0.5}, "races": [{"finished": i % 2 == 0} for i in range(20)]}}
 
-    returns = [r["final"]["summary"]["mean_return"] for r in ppo]
-    for ddpg_returns, agree in (((100.0, 120.0, 110.0), "yes"), ((500.0, 700.0, 600.0), "direction only")):
-        p = stats.ttest_ind(returns, ddpg_returns, equal_var=False).pvalue
-        ddpg = [_run(0.0, r) for r in ddpg_returns]
-        finding = humanoid_race.comparison({"ppo": ppo, "ddpg": ddpg}, baseline)[0]
-        assert finding[2].startswith("870 +- 581 vs ") and finding[2].endswith(f"p = {p:.3f}")
-        assert finding[3].startswith(agree) and (p < 0.05) == (agree == "yes")
-    for ddpg_returns, agree in (((2000.0, 2100.0), "no, DDPG better"), ((900.0, 1000.0), "no, no clear difference")):
-        reversed_order = humanoid_race.comparison({"ppo": ppo, "ddpg": [_run(0.0, r) for r in ddpg_returns]}, baseline)
-        assert reversed_order[0][3].startswith(agree)
+
+def test_binned_episodes_and_the_end_of_training_return():
+    run = {"episode_returns": [1.0, 3.0, 5.0, 7.0], "episode_lengths": [10, 20, 30, 40],
+           "episode_end_steps": [10, 50, 95, 100]}
+    np.testing.assert_allclose(humanoid_race.binned_episodes(run, "episode_returns", steps=100, bins=2), [2.0, 6.0])
+    lengths = humanoid_race.binned_episodes(run, "episode_lengths", steps=100, bins=4)
+    np.testing.assert_allclose(lengths[[0, 1, 3]], [10.0, 20.0, 35.0])
+    assert np.isnan(lengths[2])  # no episode ended in steps 51-75
+    assert humanoid_race.end_of_training_return(run, steps=100_050) == pytest.approx(6.0)  # the last 100 000 steps
+    with pytest.raises(ValueError, match="episode_returns"):
+        humanoid_race.binned_episodes(run, "returns")
+
+
+def test_comparison_judges_every_finding_with_the_course_rule():
+    ppo = [_run(1.0, 1000.0), _run(1.0, 1010.0), _run(0.9, 990.0)]
+    not_run = humanoid_race.comparison({"ppo": ppo[:1]}, BASELINE)  # one run: nothing to compare yet
+    assert all(verdict == "not run yet" for *_, verdict in not_run) and len(not_run) == 10
+    ddpg = [_run(0.0, 100.0), _run(0.0, 120.0), _run(0.0, 110.0)]
+    rows = {finding: verdict for finding, _, verdict in humanoid_race.comparison({"ppo": ppo, "ddpg": ddpg}, BASELINE)}
+    groups = [(compare.Claim("higher"), [1000.0, 1010.0, 990.0], [100.0, 120.0, 110.0])] * 2
+    groups += [(compare.Claim("lower", significant=False), [100.0] * 3, [900.0] * 3),
+               (compare.Claim("higher", significant=False), [1.0] * 20, [float(i % 2 == 0) for i in range(20)])]
+    want = [str(v) for v in compare.compare_table(groups)]  # Holm over the four tests that ran
+    assert rows["PPO better than DDPG (training return at the end)"] == want[0]
+    assert rows["PPO better than DDPG (final greedy return)"] == want[1] and want[1].startswith("agrees")
+    assert rows["PPO better than TRPO (final greedy return)"] == "not run yet"
+    assert rows["PPO episodes shorter in the first 200k steps than in the last 100k"] == want[2]
+    assert rows["TRPO episodes shorter in the first 200k steps than in the last 100k"] == "not run yet"
+    assert rows["PPO's best run finishes more of the 20 races than go-straight"] == want[3]
+    assert rows["mean forward speed (m/s), PPO's best run"] == str(compare.compare_value(0.6, 0.59))
+    assert rows["y_mean read as signed: |mean y| (m), PPO's best run"].startswith("not reproduced (0.25 vs 0.47")
+    assert rows["y_mean read as unsigned: mean |y| (m), PPO's best run"].startswith("agrees (0.5 vs 0.47")
+
+
+def test_the_best_algorithm_ends_training_with_the_highest_return_and_ddpg_can_beat_ppo():
+    ppo = [_run(1.0, 1000.0, end_return=500.0), _run(0.0, 600.0, end_return=550.0)]
+    ddpg = [_run(1.0, 1050.0, end_return=900.0, mean_y=-0.4), _run(1.0, 1040.0, end_return=950.0)]
+    groups = {"ppo": ppo, "ddpg": ddpg}
+    assert humanoid_race.best_algorithm(groups) == "ddpg" and humanoid_race.best_run(ddpg) is ddpg[0]
+    rows = {finding: verdict for finding, _, verdict in humanoid_race.comparison(groups, BASELINE)}
+    assert rows["PPO better than DDPG (training return at the end)"].startswith("opposite")
+    assert rows["y_mean read as signed: |mean y| (m), DDPG's best run"].startswith("agrees (0.4 vs 0.47")
+    with pytest.raises(ValueError, match="at least one algorithm"):
+        humanoid_race.best_algorithm({})

@@ -1,10 +1,13 @@
 """Checks of lesson 10 (humanoid racing): the racing reward from its seven terms, the finish and track-exit
-tests, and the map from a normalized action to the walking engine's command."""
+tests, the map from a normalized action to the walking engine's command, and the running observation
+statistics that OpenAI Baselines' policies normalise their inputs with."""
 
 from __future__ import annotations
 
 import numpy as np
+import torch
 
+from course_lib.agents.ppo import ObservationNormalizer
 from course_lib.envs.humanoid import race, task
 from course_lib.grading.expect import (
     CheckFailed,
@@ -244,3 +247,82 @@ def command_from_action(fn, rng):
         expect_close(
             got, want, "the command", hint="a = -1 gives low, a = +1 gives high, linearly in between."
         )
+
+
+def running_moments(mean, var, count, batch):
+    """The library's running statistics (:class:`course_lib.agents.ppo.ObservationNormalizer`) after merging
+    ``batch`` into ``(mean, var, count)``: the reference answer of exercise 10.running_moments."""
+    normalizer = ObservationNormalizer(len(mean))
+    normalizer.mean.copy_(torch.as_tensor(mean, dtype=torch.float64))
+    normalizer.var.copy_(torch.as_tensor(var, dtype=torch.float64))
+    normalizer.count.copy_(torch.as_tensor(float(count), dtype=torch.float64))
+    normalizer.update(np.asarray(batch, dtype=np.float64))
+    return normalizer.mean.numpy().copy(), normalizer.var.numpy().copy(), float(normalizer.count)
+
+
+def _moment_cases(rng):
+    """(mean, var, count, batch): the first from scratch (Baselines' count 1e-4, var 1), then merges of batches
+    of every size, including one observation, into statistics of every weight."""
+    cases = [
+        (np.zeros(3), np.ones(3), 1e-4, np.array([[1.0, 2.0, -1.0], [3.0, 2.0, 1.0]])),
+        (np.array([0.5, -1.0]), np.array([0.25, 4.0]), 10.0, np.array([[2.0, 0.0]])),
+        (np.array([1.0, 1.0]), np.array([1.0, 1.0]), 4.0, np.array([[1.0, 1.0], [1.0, 1.0], [1.0, 1.0]])),
+    ]
+    for _ in range(8):
+        d, n = int(rng.integers(1, 8)), int(rng.integers(2, 70))
+        cases.append((rng.normal(0, 2, d), rng.uniform(0.1, 3.0, d), float(rng.integers(1, 5000)),
+                      rng.normal(rng.normal(0, 3, d), rng.uniform(0.2, 4.0, d), (n, d))))
+    return cases
+
+
+def _moment_mistakes(mean, var, count, batch):
+    """Plausible wrong merges, each with its hint."""
+    n, batch_mean, batch_var = len(batch), batch.mean(axis=0), batch.var(axis=0)
+    sample_var = batch.var(axis=0, ddof=1) if n > 1 else batch_var
+    delta, total = batch_mean - mean, count + n
+    cross = delta**2 * count * n / total
+    return [
+        ((mean + batch_mean) / 2, "mean",
+         "averaged the two means as equals: weight each by its count, mean + delta n / (count + n)."),
+        (batch_mean, "mean", "returned the batch's mean alone: the old statistics carry count observations too."),
+        ((var * count + sample_var * n + cross) / total, "var",
+         "used the batch's sample variance (ddof = 1): the merge pools sums of squares, the batch's variance "
+         "is its mean square deviation (ddof = 0)."),
+        ((var * count + batch_var * n) / total, "var",
+         "pooled the two variances but left out delta^2 count n / (count + n): two groups with different "
+         "means spread more together than either alone."),
+        ((var + batch_var) / 2, "var", "averaged the two variances: weight each by its count and add the term "
+         "for the distance between the means."),
+        ((var * count + batch_var * n + delta**2 * n / total) / total, "var",
+         "the term for the distance between the means is delta^2 count n / (count + n): it needs both counts."),
+        ((var * count + batch_var * n + cross) / (total - 1), "var",
+         "divided the pooled sum of squares by count + n - 1: the running variance is the population one, "
+         "divide by count + n."),
+        (np.full_like(var, count), "count", "kept the old count: the new one is count + n."),
+        (np.full_like(var, n), "count", "returned the batch's size as the count: the new one is count + n."),
+    ]
+
+
+@exercise("10.running_moments", points=2, reference=running_moments)
+def check_running_moments(fn, rng):
+    """Merge a batch into running (mean, var, count): Chan et al.'s parallel update."""
+    for mean, var, count, batch in _moment_cases(rng):
+        out = fn(mean.copy(), var.copy(), count, batch.copy())
+        expect(isinstance(out, (tuple, list)) and len(out) == 3, "return the triple (mean, var, count).")
+        want = running_moments(mean, var, count, batch)
+        where = f" (merging {len(batch)} observation{'s' if len(batch) > 1 else ''} into a count of {count:g})"
+        got_mean = expect_finite(as_array(out[0], "the mean"), "the mean")
+        got_var = expect_finite(as_array(out[1], "the variance"), "the variance")
+        got_count = expect_finite(as_array(out[2], "the count"), "the count")
+        expect(got_mean.shape == mean.shape, f"the mean should have shape {mean.shape}, got {got_mean.shape}.")
+        expect(got_var.shape == var.shape, f"the variance should have shape {var.shape}, got {got_var.shape}.")
+        expect(got_count.size == 1, f"the count should be one number, got shape {got_count.shape}.")
+        mistakes = _moment_mistakes(mean, var, count, batch)
+        got = {"mean": got_mean, "var": got_var, "count": np.full_like(var, float(got_count.reshape(())))}
+        for key, index, what in (("mean", 0, "the mean"), ("var", 1, "the variance"), ("count", 2, "the count")):
+            expect_no_mistake(got[key], np.broadcast_to(want[index], var.shape),
+                              [(value, hint) for value, k, hint in mistakes if k == key], what + where)
+        expect_close(got_mean, want[0], "the mean" + where, hint="mean + (batch mean - mean) n / (count + n).")
+        expect_close(got_var, want[1], "the variance" + where,
+                     hint="(var count + batch var n + delta^2 count n / (count + n)) / (count + n).")
+        expect_close(float(got_count.reshape(())), want[2], "the count" + where, hint="count + n.")

@@ -1,34 +1,39 @@
-"""Lesson 10's full-size experiment: PPO against DDPG on the humanoid's racing track, ``course/HumanoidRace-v0``,
+"""Lesson 10's full-size experiment: PPO, TRPO and DDPG on the humanoid's racing track, ``course/HumanoidRace-v0``,
 as the humanoid racing thesis ran it (Alexandre Muzio, "Deep Reinforcement Learning Applied to Humanoid
 Robots", bachelor's thesis, ITA, 2017, section 6.2, Figures 6.3-6.5: PPO, TRPO and DDPG for 10^6 steps, five
-runs each).
+runs each, episode reward and length as mean +- standard deviation over the five runs).
 
-``python -m course_lib.results make humanoid_race`` trains :data:`ALGORITHMS` for :data:`SEEDS` seeds of
-:data:`STEPS` steps each, on Ray, each run cached under ``runs/`` as it finishes (an interrupted grid resumes),
-and writes ``race.json``:
+``python -m course_lib.results make humanoid_race`` trains :data:`ALGORITHMS` (PPO, then TRPO, then DDPG, the
+order the runs are submitted in) for :data:`SEEDS` seeds of :data:`STEPS` steps each, on Ray, each run cached
+under ``runs/`` as it finishes (an interrupted grid resumes), and writes ``race.json``:
 
-- every training episode's return, length, end step and how it ended (finished, left the track, fell, time);
+- every training episode's return, length, end step and how it ended (finished, left the track, fell, time):
+  Figures 6.3 and 6.4 (:func:`binned_episodes`);
 - every :data:`EVAL_EVERY` steps, :data:`EVAL_RACES` greedy races (seeds 1000..): finish rate, speed, return;
 - the final greedy policy over the 20 seeded races of :data:`FINAL_SEEDS` (the races the baselines run), with
   each race's record and path: finish rate, mean forward speed, mean y, mean |y| and side bias
-  (:mod:`course_lib.envs.humanoid.race_stats`);
+  (:mod:`course_lib.envs.humanoid.race_stats`): the thesis' 20-trajectory analysis, for every run;
 - the two baselines over the same races: the open-loop go-straight controller and the steering reference.
 
 The best PPO run's final policy (by finish rate, then mean return over the 20 races) is
 ``policy_ppo_best.pt``, a ``GaussianPolicy`` state dict (:func:`load_best_policy`, ``weights_only=True``), with a
 short re-evaluation (:data:`CHECK_STEPS` steps of race :data:`CHECK_SEED`) recorded for the test that replays it.
+TRPO's runs keep their ``GaussianPolicy`` too (``policy_state`` in the run's cache file).
 
-Size: 3 seeds of 500 000 steps per algorithm, against the thesis' five runs of 10^6, so that the grid fits about
-two hours of a 2-core machine. Measured on the course's 2-core machine under load (CPU time, December 2026, the
-runs' cached timings): a PPO run took 800-890 s (about 1.7 ms per step with its evaluations), a DDPG run
-2560-3050 s (about 5-6 ms per step: one gradient step per environment step); the whole grid 10 740 s of CPU.
+Settings. PPO: ``PPOConfig``'s defaults, the thesis' Table A.3 (2048 steps per batch, 10 epochs, minibatch 64,
+GAE lambda 0.95, Adam 3e-4, gamma 0.99, clip 0.2). TRPO: Table A.4 (max KL 0.01, GAE lambda 0.98, 1024 steps
+per batch), the rest ``TRPOConfig``'s defaults, OpenAI Baselines' ``trpo_mpi`` (its docstring says which).
+DDPG: Table A.2's batch 64, actor 1e-4 and critic 1e-3 with gamma 0.99; the thesis' DDPG was OpenAI Baselines'
+with adaptive parameter-space noise 0.2, which the course's DDPG does not have, so it explores with
+Ornstein-Uhlenbeck action noise (theta 0.15, sigma 0.2, dt the race's 0.016 s); its other settings (networks,
+tau, critic L2, when learning starts) are ``DDPGConfig``'s defaults, from the humanoid control thesis of lesson
+08. All three see the scaled observations (``scale_observations=True``, each variable mapped from its bounds to
+[-1, 1]) and act in the normalized action space of the registered environment.
 
-Settings, the thesis' Appendix A: PPO with ``PPOConfig``'s defaults (2048 steps per batch, 10 epochs,
-minibatch 64, GAE lambda 0.95, Adam 3e-4, gamma 0.99, clip 0.2); DDPG with ``DDPGConfig``'s defaults for batch 64,
-actor 1e-4, critic 1e-3, gamma 0.99, but Ornstein-Uhlenbeck action noise (theta 0.15, sigma 0.2, dt the race's
-0.016 s) instead of the thesis' parameter-space noise 0.2, which the course's DDPG does not have. Both see
-the scaled observations (``scale_observations=True``, each variable mapped from its bounds to [-1, 1]) and
-act in the normalized action space of the registered environment.
+Cost on the course's 2-core machine (CPU time, December 2026): PPO about 850 s per 500 000 steps, DDPG about
+2 800 s (one gradient step per environment step), so the 15 runs take about 12.5 CPU hours; the grid's
+README records what it took. The earlier, smaller grid (3 seeds of 500 000 steps, PPO and DDPG only) is kept
+unchanged in ``pilot_3x500k/``.
 """
 
 from __future__ import annotations
@@ -44,22 +49,30 @@ import torch
 
 from course_lib.agents.ddpg import DDPG
 from course_lib.agents.ppo import PPO, GaussianPolicy
+from course_lib.agents.trpo import TRPO
+from course_lib.compare import Claim, compare_table, compare_value
 from course_lib.envs.humanoid.baseline import GoStraightPolicy, SteeringPolicy
 from course_lib.envs.humanoid.race_stats import ENV_ID, run_race, run_races, summarize
 from course_lib.envs.humanoid.task import HumanoidTaskConfig
-from course_lib.metrics import mean_ci, welch_t_test
 from course_lib.results import RESULTS_DIR, grid
 from course_lib.training import train
 
-ALGORITHMS: dict[str, dict] = {"ppo": {}, "ddpg": {"noise_dt": 0.016}}
-SEEDS = 3
-STEPS = 500_000
+ALGORITHMS: dict[str, dict] = {
+    "ppo": {},
+    "trpo": {"max_kl": 0.01, "gae_lambda": 0.98, "n_steps": 1024},
+    "ddpg": {"noise_dt": 0.016},
+}
+SEEDS = 5
+STEPS = 1_000_000
+PILOT_SEEDS, PILOT_STEPS = 3, 500_000  # the earlier grid, kept in pilot_3x500k/
 EVAL_EVERY = 24 * 2048  # 49 152 steps: a whole number of PPO rollouts, so training resumes on an empty one
 EVAL_RACES = 5
 EVAL_SEED = 1000
 FINAL_SEEDS = tuple(range(20))
 PATH_EVERY = 25  # the final races' paths: one point per 25 steps (0.4 s)
 CHECK_SEED, CHECK_STEPS = 0, 300
+AGENTS = {"ppo": PPO, "trpo": TRPO, "ddpg": DDPG}
+GAUSSIAN = ("ppo", "trpo")  # the algorithms whose runs keep their final GaussianPolicy
 THESIS_SPEED, THESIS_Y_MEAN = 0.59, 0.47  # section 6.2: v_mean and y_mean over 20 races of its PPO policy
 EARLY_STEPS, END_STEPS = 200_000, 100_000  # the thesis' "first 200000 timesteps"; "the end of training"
 TRACK_LENGTH, HORIZON = 18.0, 2000  # the thesis' track and T
@@ -102,10 +115,10 @@ class EpisodeEnds(gym.Wrapper):
 
 
 def make_agent(algorithm: str, env: gym.Env, seed: int, config: dict):
+    """A fresh PPO, TRPO or DDPG agent for ``env`` with ``config``'s fields replacing its defaults."""
     if algorithm not in ALGORITHMS:
         raise ValueError(f"algorithm must be one of {sorted(ALGORITHMS)}, got {algorithm!r}")
-    agent_class = PPO if algorithm == "ppo" else DDPG
-    return agent_class(
+    return AGENTS[algorithm](
         env.observation_space.shape[0], env.action_space.low, env.action_space.high, seed=seed, **config
     )
 
@@ -125,8 +138,9 @@ def run_one(
     ``eval_races`` greedy races; then the final policy over the races ``final_seeds``.
 
     Each block is one :func:`course_lib.training.train` call seeded ``1000 seed + block``: it starts with a fresh
-    episode (the last, unfinished episode of the block before is dropped from the curves; for PPO the
-    rollout is empty at a block's end, since ``eval_every`` is a multiple of its 2048 steps).
+    episode (the last, unfinished episode of the block before is dropped from the curves; for PPO and TRPO the
+    rollout is empty at every block's end but the last, since ``eval_every`` is a multiple of their 2048 and
+    1024 steps: the last block's unfinished rollout is not learned from).
     """
     torch.set_num_threads(1)
     env, eval_env = EpisodeEnds(make_env(track_length, horizon)), make_env(track_length, horizon)
@@ -150,7 +164,7 @@ def run_one(
         "evaluations": evals,
         "final": {"summary": summarize(final), "races": final},
     }
-    if algorithm == "ppo":
+    if algorithm in GAUSSIAN:
         buffer = io.BytesIO()
         torch.save(agent.policy.state_dict(), buffer)
         result["policy_state"] = base64.b64encode(buffer.getvalue()).decode("ascii")
@@ -190,7 +204,8 @@ def baselines(seeds=FINAL_SEEDS, track_length: float = TRACK_LENGTH, horizon: in
 
 
 def runs(seeds: int = SEEDS, steps: int = STEPS) -> dict[str, dict]:
-    """The grid: one run per algorithm and seed, keyed ``"ppo seed=0"`` etc."""
+    """The grid: one run per algorithm and seed, keyed ``"ppo seed=0"`` etc., algorithm by algorithm in the order
+    of :data:`ALGORITHMS` (the order Ray starts them in)."""
     return {
         f"{name} seed={seed}": {"algorithm": name, "seed": seed, "steps": steps, "config": config}
         for name, config in ALGORITHMS.items()
@@ -224,7 +239,7 @@ def assemble(finished: dict[str, dict], out_dir: Path, baseline: dict | None = N
     for key, run in finished.items():
         run = dict(run)
         state = run.pop("policy_state", None)
-        if state is not None:
+        if state is not None and key.startswith("ppo "):
             ppo[key] = state
         results["runs"][key] = run
     if ppo:
@@ -262,6 +277,27 @@ def finished_runs(cache_dir: Path | None = None) -> dict[str, dict]:
     return grid.cached(runs(), Path(cache_dir or results_file().parent / "runs"))
 
 
+def by_algorithm(finished: dict[str, dict]) -> dict[str, list[dict]]:
+    """Finished runs keyed ``"NAME seed=S"`` grouped by algorithm, in the order of :data:`ALGORITHMS` and of the
+    seeds; an algorithm with no finished run is left out."""
+    groups = {
+        name: [finished[f"{name} seed={seed}"] for seed in range(SEEDS) if f"{name} seed={seed}" in finished]
+        for name in ALGORITHMS
+    }
+    return {name: group for name, group in groups.items() if group}
+
+
+def pilot_runs() -> dict[str, dict]:
+    """The earlier, smaller grid kept in ``pilot_3x500k/``: PPO and DDPG at the same settings, seeds
+    0..:data:`PILOT_SEEDS` - 1 of :data:`PILOT_STEPS` steps (its cache files, read as they are)."""
+    params = {
+        f"{name} seed={seed}": {"algorithm": name, "seed": seed, "steps": PILOT_STEPS, "config": ALGORITHMS[name]}
+        for name in ("ppo", "ddpg")
+        for seed in range(PILOT_SEEDS)
+    }
+    return grid.cached(params, results_file().parent / "pilot_3x500k" / "runs")
+
+
 def _rank(run: dict) -> tuple[float, float]:
     summary = run["final"]["summary"]
     return summary["finish_rate"], summary["mean_return"]
@@ -272,6 +308,24 @@ def best_run(group: list[dict]) -> dict:
     return max(group, key=_rank)
 
 
+def binned_episodes(run: dict, key: str, steps: int = STEPS, bins: int = 20) -> np.ndarray:
+    """Figures 6.3 and 6.4 for one run: the mean ``key`` (``"episode_returns"`` or ``"episode_lengths"``) of
+    the training episodes that ended in each of ``bins`` equal spans of the run's ``steps`` steps (NaN for a
+    span where none ended)."""
+    if key not in ("episode_returns", "episode_lengths"):
+        raise ValueError(f"key must be 'episode_returns' or 'episode_lengths', got {key!r}")
+    values, ends = np.array(run[key], dtype=float), np.array(run["episode_end_steps"])
+    index = np.minimum((ends - 1) * bins // steps, bins - 1)
+    return np.array([values[index == i].mean() if np.any(index == i) else np.nan for i in range(bins)])
+
+
+def end_of_training_return(run: dict, steps: int = STEPS) -> float:
+    """Mean return of the training episodes that ended in the last :data:`END_STEPS` steps: the right end of
+    the thesis' Figure 6.3."""
+    returns, ends = np.array(run["episode_returns"], float), np.array(run["episode_end_steps"])
+    return float(returns[ends > steps - END_STEPS].mean())
+
+
 def episode_lengths_early_and_end(run: dict, steps: int = STEPS) -> tuple[float, float]:
     """Mean length of the training episodes that ended in the first :data:`EARLY_STEPS` steps, and of those that
     ended in the last :data:`END_STEPS` steps of a ``steps``-step run."""
@@ -279,54 +333,63 @@ def episode_lengths_early_and_end(run: dict, steps: int = STEPS) -> tuple[float,
     return float(lengths[ends <= EARLY_STEPS].mean()), float(lengths[ends > steps - END_STEPS].mean())
 
 
-def comparison(groups: dict[str, list[dict]], baseline: dict, steps: int = STEPS) -> list[tuple[str, str, str, str]]:
-    """The thesis' findings of section 6.2 beside the grid's: rows of (finding, thesis, ours, agree?).
+def best_algorithm(groups: dict[str, list[dict]], steps: int = STEPS) -> str:
+    """Of the algorithms with finished runs, the one whose runs end training with the highest mean return
+    (:func:`end_of_training_return`): the thesis analysed the 20 races of its best algorithm's policy."""
+    if not groups:
+        raise ValueError("best_algorithm needs at least one algorithm with finished runs")
+    return max(groups, key=lambda name: np.mean([end_of_training_return(run, steps) for run in groups[name]]))
 
-    ``groups`` maps an algorithm to its finished runs (all seeds, or it counts as not run), ``baseline`` is
-    :func:`baselines`' output. The thesis analysed one PPO policy's 20 races; ours are the best run's
-    (:func:`best_run`), with every seed's figure beside it. PPO against DDPG compares the final greedy returns
-    per seed, mean +- 95 % CI and Welch's t-test (agree only if PPO is higher and p < 0.05)."""
-    ppo, ddpg = groups.get("ppo"), groups.get("ddpg")
-    rows = []
-    if ppo and ddpg and len(ppo) > 1 and len(ddpg) > 1:
-        a, b = ([r["final"]["summary"]["mean_return"] for r in g] for g in (ppo, ddpg))
-        (ma, ha), (mb, hb) = mean_ci(a), mean_ci(b)
-        _, p = welch_t_test(a, b)
-        if ma > mb:
-            agree = "yes" if p < 0.05 else f"direction only (p = {p:.3f})"
-        else:
-            agree = "no, DDPG better" if p < 0.05 else f"no, no clear difference (p = {p:.3f})"
-        rows.append(("PPO better than DDPG (final greedy return)", "yes, clearly",
-                     f"{ma:.0f} +- {ha:.0f} vs {mb:.0f} +- {hb:.0f}, p = {p:.3f}", agree))
-    else:
-        rows.append(("PPO better than DDPG (final greedy return)", "yes, clearly", "not run yet", "-"))
-    if not ppo:
-        for finding, thesis in (("PPO episodes shorter in the first 200k steps", "yes"),
-                                ("PPO beats go-straight (finish rate)", "yes"), ("mean forward speed", "0.59 m/s"),
-                                ("mean lateral offset", "0.47 m"), ("biased to one side", "yes")):
-            rows.append((finding, thesis, "not run yet", "-"))
-        return rows
-    phases = [episode_lengths_early_and_end(run, steps) for run in ppo]
-    shorter = sum(early < end for early, end in phases)
-    rows.append(("PPO episodes shorter in the first 200k steps", "yes",
-                 "; ".join(f"{early:.0f} vs {end:.0f}" for early, end in phases) + " steps (early vs end)",
-                 "yes" if shorter == len(ppo) else "no" if shorter == 0 else f"{shorter} of {len(ppo)} seeds"))
-    finish = [r["final"]["summary"]["finish_rate"] for r in ppo]
-    straight = baseline["go straight"]["summary"]["finish_rate"]
-    beats = sum(f > straight for f in finish)
-    rows.append(("PPO beats go-straight (finish rate)", "yes",
-                 ", ".join(f"{f:.2f}" for f in finish) + f" vs {straight:.2f}",
-                 "yes" if beats == len(ppo) else "no" if beats == 0 else f"{beats} of {len(ppo)} seeds"))
-    best = best_run(ppo)["final"]["summary"]
-    speed = best["mean_forward_speed"]
-    rows.append(("mean forward speed (best PPO)", f"{THESIS_SPEED} m/s", f"{speed:.2f} m/s",
-                 "yes" if abs(speed - THESIS_SPEED) <= 0.1 else "no, faster" if speed > THESIS_SPEED else "no, slower"))
-    offset, ours = best["mean_abs_y"], f"{best['mean_abs_y']:.2f} m (mean y {best['mean_y']:+.2f})"
-    rows.append(("mean lateral offset |y| (best PPO)", f"{THESIS_Y_MEAN} m", ours,
-                 "yes" if abs(offset - THESIS_Y_MEAN) <= 0.15 else "no"))
-    biases = [r["final"]["summary"]["side_bias"] for r in ppo]
-    rows.append(("biased to one side (side bias, best PPO)", "yes", f"{best['side_bias']:+.2f} (seeds: "
-                 + ", ".join(f"{b:+.2f}" for b in biases) + ")", "yes" if abs(best["side_bias"]) >= 0.5 else "no"))
+
+def final_returns(group: list[dict]) -> list[float]:
+    """Each run's final greedy return, the mean over its 20 final races."""
+    return [run["final"]["summary"]["mean_return"] for run in group]
+
+
+def comparison(groups: dict[str, list[dict]], baseline: dict, steps: int = STEPS) -> list[tuple[str, str, str]]:
+    """The thesis' findings of section 6.2 judged on the grid's finished runs by :mod:`course_lib.compare`:
+    rows of (finding, thesis, verdict with its reason), "not run yet" where the runs are missing.
+
+    ``groups`` maps an algorithm to its finished runs (:func:`by_algorithm`; an algorithm needs two runs to be
+    compared), ``baseline`` is :func:`baselines`' output. The group findings form one table, Holm-corrected
+    over its rows: PPO against DDPG and against TRPO on the training return at the end (the thesis' Figure 6.3)
+    and on the final greedy return; episodes shorter in the first 200 000 steps than in the last 100 000 (PPO
+    and TRPO, the thesis' Figure 6.4); the best algorithm's best run finishing more of the 20 races than
+    go-straight (per race, the thesis' Figure 6.5). The numeric findings, that run's speed and lateral offset,
+    are matched within :data:`course_lib.compare.TOLERANCE`; the thesis does not say whether its y_mean is
+    signed, so both readings are judged: the size of our signed mean y (the side follows the walk's drift), and
+    our mean |y|."""
+    groups = {name: group for name, group in groups.items() if len(group) >= 2}
+    measures = {
+        "training return at the end": lambda group: [end_of_training_return(run, steps) for run in group],
+        "final greedy return": final_returns,
+    }
+    table: list[tuple[str, str, tuple]] = []  # (finding, thesis, compare_table row or () when not run yet)
+    for other in ("ddpg", "trpo"):
+        for measure, values in measures.items():
+            row = ()
+            if "ppo" in groups and other in groups:
+                row = (Claim("higher"), values(groups["ppo"]), values(groups[other]))
+            table.append((f"PPO better than {other.upper()} ({measure})", "yes, significantly", row))
+    for name in ("ppo", "trpo"):
+        phases = [episode_lengths_early_and_end(run, steps) for run in groups.get(name, [])]
+        row = (Claim("lower", significant=False), [p[0] for p in phases], [p[1] for p in phases]) if phases else ()
+        table.append((f"{name.upper()} episodes shorter in the first 200k steps than in the last 100k",
+                      "yes (Figure 6.4)", row))
+    best_name = best_algorithm(groups, steps).upper() if groups else "the best algorithm"
+    best = best_run(groups[best_name.lower()]) if groups else None
+    row = ()
+    if best is not None:
+        row = (Claim("higher", significant=False), [float(r["finished"]) for r in best["final"]["races"]],
+               [float(r["finished"]) for r in baseline["go straight"]["races"]])
+    table.append((f"{best_name}'s best run finishes more of the 20 races than go-straight", "yes (Figure 6.5)", row))
+    verdicts = iter(compare_table([row for *_, row in table if row]))
+    rows = [(finding, thesis, str(next(verdicts)) if row else "not run yet") for finding, thesis, row in table]
+    for finding, source, key in (("mean forward speed (m/s)", THESIS_SPEED, "mean_forward_speed"),
+                                 ("y_mean read as signed: |mean y| (m)", THESIS_Y_MEAN, "mean_y"),
+                                 ("y_mean read as unsigned: mean |y| (m)", THESIS_Y_MEAN, "mean_abs_y")):
+        verdict = "not run yet" if best is None else str(compare_value(abs(best["final"]["summary"][key]), source))
+        rows.append((f"{finding}, {best_name}'s best run", f"{source}", verdict))
     return rows
 
 
@@ -338,11 +401,16 @@ def load(path: Path | None = None) -> dict:
     return json.loads(Path(path or results_file()).read_text(encoding="utf-8"))
 
 
-def policy_from_state(state: bytes | str) -> GaussianPolicy:
-    """A race ``GaussianPolicy`` from a saved state dict: its bytes, or the base64 text a run's result holds."""
+def policy_from_state(state: bytes | str, algorithm: str = "ppo", config: dict | None = None) -> GaussianPolicy:
+    """A race ``GaussianPolicy`` from a saved state dict (its bytes, or the base64 text a run's result holds) of
+    a PPO or TRPO run at ``config`` (default: the grid's, :data:`ALGORITHMS`), whose hidden widths it needs."""
+    if algorithm not in GAUSSIAN:
+        raise ValueError(f"algorithm must be one of {GAUSSIAN} (the ones with a GaussianPolicy), got {algorithm!r}")
     data = base64.b64decode(state) if isinstance(state, str) else state
+    settings = AGENTS[algorithm].config_class(**(ALGORITHMS[algorithm] if config is None else config))
     env = make_env()
-    policy = GaussianPolicy(env.observation_space.shape[0], env.action_space.low, env.action_space.high)
+    policy = GaussianPolicy(env.observation_space.shape[0], env.action_space.low, env.action_space.high,
+                            settings.hidden, settings.log_std_init, settings.normalize_obs)
     env.close()
     policy.load_state_dict(torch.load(io.BytesIO(data), weights_only=True))
     return policy
@@ -360,13 +428,19 @@ __all__ = [
     "EpisodeEnds",
     "assemble",
     "baselines",
+    "best_algorithm",
     "best_run",
+    "binned_episodes",
+    "by_algorithm",
     "check_race",
     "comparison",
+    "end_of_training_return",
     "episode_lengths_early_and_end",
+    "final_returns",
     "finished_runs",
     "load",
     "load_best_policy",
+    "pilot_runs",
     "make",
     "make_env",
     "policy_from_state",

@@ -2,13 +2,15 @@
 
 The thesis (Muzio, *Deep Reinforcement Learning Applied to Humanoid Robots*, ITA 2017, section 6.2) runs its
 PPO policy for 20 trajectories and reports the mean forward speed (about 0.59 m/s) and the mean lateral
-offset (y_mean about 0.47), and calls the policy biased to one side. For races i = 1..n of T_i steps of
+offset (y_mean about 0.47), a "working but biased" behaviour (its conclusion: "some bias towards the
+center of the race track"). For races i = 1..n of T_i steps of
 dt = 0.016 s, with the torso at (x_it, y_it) after step t:
 
 - finish rate: the fraction of races that crossed the finish line (likewise the leave and fall rates);
 - forward speed of a race: x_iT / (T_i dt), the distance gained along the track per second; its mean over races;
 - mean y and mean |y|: averages over every step of every race (sum_it y_it / sum_i T_i), so a long race weighs
-  more than one that left the track early; mean y is the thesis' y_mean (its sign says the side, + is left);
+  more than one that left the track early; the sign of mean y says the side (+ is left). The thesis does
+  not say whether its y_mean is signed: the course compares both readings with it;
 - side bias: mean y / mean |y|, from -1 (always on the right) through 0 (balanced) to +1 (always on the left).
 
 A race record (:func:`run_race`) is a plain dict, ready for a JSON results file.

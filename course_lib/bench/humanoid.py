@@ -1,4 +1,5 @@
-"""Humanoid benchmark: ``python -m course_lib.bench humanoid [--runs N] [--steps N] [--seed S] [--engine-checks]``.
+"""Humanoid benchmark: ``python -m course_lib.bench humanoid [--runs N] [--steps N] [--seed S] [--engine-checks]
+[--ddpg-cost [--cost-steps N] [--skip-sb3] [--keep-denormals]]``.
 
 Prints these figures for the course's walking humanoid (see ``course_lib.envs.humanoid``):
 
@@ -22,7 +23,17 @@ Prints these figures for the course's walking humanoid (see ``course_lib.envs.hu
    (``WalkingParams.first_version()``): the fall rate under noisy commands, u = clip((0.8, 0, 0) + sigma z)
    with z ~ N(0, 1) drawn anew every step on some axes (as a Gaussian policy explores), over ``--check-seeds``
    walks of 1200 steps; and the yaw drift per metre walked while side-stepping at u_y = +-0.2 (600 steps, with
-   the engine's placement noise and without it, where only the physics' slip is left).
+   the engine's placement noise and without it, where only the physics' slip is left);
+7. with ``--ddpg-cost``, what dominates lesson 10's race grid: the CPU time per environment step of the course's
+   DDPG at the grid's settings (``humanoid_race.ALGORITHMS["ddpg"]``: Table A.2's batch 64, actor 1e-4 and
+   critic 1e-3; actor 50-50, critic 100-100, tau 1e-3, critic L2 1e-2, OU noise theta 0.15, sigma 0.2, dt
+   0.016 s) beside Stable-Baselines3's ``DDPG`` with the same networks (ReLU, the critic reading observation and
+   action concatenated), batch, tau, gamma 0.99, buffer 1e6, OU noise and one gradient step per environment
+   step, on the race as the grid's agents see it (``humanoid_race.make_env()``), both learning from the start of
+   the measured steps. What SB3 cannot set the same: one learning rate for actor and critic (1e-3; the step
+   size does not change the cost), no critic L2 (ours pays for its penalty). Ours runs first, then SB3, in this
+   process; target: ours' CPU time per step at most SB3's (Stable-Baselines3 is a benchmark-only dependency,
+   see :mod:`course_lib.bench.dqn`; ``--skip-sb3`` measures ours alone).
 """
 
 from __future__ import annotations
@@ -37,6 +48,7 @@ import gymnasium as gym
 import numpy as np
 
 import course_lib  # noqa: F401  (registers course/HumanoidRace-v0)
+from course_lib.bench._common import set_up
 from course_lib.envs.bullet import pybullet
 from course_lib.envs.humanoid.baseline import GoStraightPolicy, SteeringPolicy
 from course_lib.envs.humanoid.race import HumanoidRaceEnv
@@ -192,6 +204,44 @@ def _race_line(name: str, runs: int, r: dict[str, float]) -> str:
             f"{r['leave_rate']:.2f}, fall rate {r['fall_rate']:.2f}")
 
 
+def ddpg_cost(steps: int, warm_up: int, seed: int, with_sb3: bool) -> dict[str, float]:
+    """CPU milliseconds per environment step, learning every step, of our DDPG (``"ours"``) and SB3's
+    (``"sb3"``, when ``with_sb3``) on the race at the grid's settings: ``warm_up`` steps fill the replay
+    memory, then ``steps`` steps are timed (process time, so other processes on a busy machine do not count)."""
+    from course_lib.agents.ddpg import DDPG
+    from course_lib.results import humanoid_race
+    from course_lib.training import train
+
+    def timed(run) -> float:
+        start = time.process_time()
+        run()
+        return 1000.0 * (time.process_time() - start) / steps
+
+    env = humanoid_race.make_env()
+    config = {**humanoid_race.ALGORITHMS["ddpg"], "critic_learning_starts": warm_up, "actor_learning_starts": warm_up}
+    agent = DDPG(env.observation_space.shape[0], env.action_space.low, env.action_space.high, seed=seed, **config)
+    train(agent, env, warm_up, seed=seed)
+    out = {"ours": timed(lambda: train(agent, env, steps, seed=seed + 1))}
+    if with_sb3:
+        from stable_baselines3 import DDPG as SB3DDPG  # imported here: SB3 is optional
+        from stable_baselines3.common.noise import OrnsteinUhlenbeckActionNoise
+
+        ours = agent.config
+        dim = env.action_space.shape[0]
+        noise = OrnsteinUhlenbeckActionNoise(mean=np.zeros(dim), sigma=ours.noise_sigma * np.ones(dim),
+                                             theta=ours.noise_theta, dt=ours.noise_dt)
+        model = SB3DDPG("MlpPolicy", env, action_noise=noise, learning_rate=ours.critic_lr,
+                        batch_size=ours.batch_size, tau=ours.tau, gamma=ours.gamma, buffer_size=ours.buffer_size,
+                        learning_starts=warm_up, train_freq=1, gradient_steps=1, seed=seed, device="cpu",
+                        policy_kwargs=dict(net_arch=dict(pi=list(ours.actor_hidden), qf=list(ours.critic_hidden))))
+        model.learn(warm_up)
+        out["sb3"] = timed(lambda: model.learn(steps, reset_num_timesteps=False))
+        if model.num_timesteps != warm_up + steps:
+            raise RuntimeError(f"SB3 was meant to stop at {warm_up + steps} steps, ran {model.num_timesteps}")
+    env.close()
+    return out
+
+
 def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(prog="python -m course_lib.bench humanoid", description=__doc__.split("\n")[0])
     parser.add_argument("--runs", type=int, default=20, help="open-loop race episodes (default 20)")
@@ -200,7 +250,15 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--engine-checks", action="store_true",
                         help="also measure falls under noisy commands and side-step yaw drift (a few minutes)")
     parser.add_argument("--check-seeds", type=int, default=6, help="walks per engine check (default 6)")
+    parser.add_argument("--ddpg-cost", action="store_true",
+                        help="only measure DDPG's CPU time per step on the race, ours beside SB3's")
+    parser.add_argument("--cost-steps", type=int, default=5000, help="timed steps of --ddpg-cost (default 5000)")
+    parser.add_argument("--skip-sb3", action="store_true", help="--ddpg-cost: measure ours alone")
+    parser.add_argument("--keep-denormals", action="store_true",
+                        help="--ddpg-cost: do not flush denormal floats to zero (the grid's runs do not)")
     args = parser.parse_args(argv)
+    if args.ddpg_cost:
+        return _ddpg_cost_report(args)
     if args.runs < 1 or args.steps < 1 or args.check_seeds < 1:
         parser.error(f"--runs, --steps and --check-seeds must be >= 1, got {args.runs}, {args.steps} and "
                      f"{args.check_seeds}")
@@ -229,4 +287,21 @@ def main(argv: list[str]) -> int:
     print(_race_line("steering reference (yaw and y feedback)", args.runs, steer))
     if args.engine_checks:
         engine_checks(args.check_seeds)
+    return 0
+
+
+def _ddpg_cost_report(args: argparse.Namespace) -> int:
+    peer = set_up("humanoid --ddpg-cost", not args.skip_sb3, args.keep_denormals)
+    if peer is None:
+        return 1
+    warm_up = 1000
+    print(f"DDPG on the race, CPU time per step learning every step: {args.cost_steps} timed steps after {warm_up} "
+          f"to fill the memory; {peer}; denormals {'kept' if args.keep_denormals else 'flushed'}; "
+          f"{time.strftime('%Y-%m-%d %H:%M')}, {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f}")
+    cost = ddpg_cost(args.cost_steps, warm_up, args.seed, not args.skip_sb3)
+    for name, ms in cost.items():
+        print(f"  {name:<4} {ms:.3f} ms per step ({1000 / ms:.0f} steps/s)")
+    if "sb3" in cost:
+        ratio = cost["ours"] / cost["sb3"]
+        print(f"  ours / SB3 = {ratio:.2f} (target <= 1: {'met' if ratio <= 1 else 'NOT met'})")
     return 0

@@ -48,7 +48,7 @@ def framework_rewards(decisions, end, commands, keeper):
 @pytest.mark.parametrize("smdp", ["keeper", "team"])
 def test_each_keepers_rewards_are_the_cycles_since_its_last_kick(smdp):
     team = DQNTeam(13, 3, 3, team="heterogeneous", dqn=SMALL)
-    decisions, end, commands = recorded_episode(KeepawayEnv(smdp=smdp), team, seed=4)
+    decisions, end, commands = recorded_episode(KeepawayEnv(smdp=smdp, world_models=False), team, seed=4)
     follow_through = 0
     for k in range(3):
         since_action, since_decision = framework_rewards(decisions, end, commands, k)

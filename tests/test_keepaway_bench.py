@@ -13,6 +13,7 @@ def test_fixed_policy_rows_name_both_hand_coded_thresholds(capsys):
     out = capsys.readouterr().out
     assert "Hand-coded 10 m" in out and "Hand-coded 5 m" in out and "95% CI" in out
     assert "true-world mode" in out and "world-model mode" in out and "simulated cycles per CPU second" in out
+    assert "throughput ratio, world models / true world" in out and "target 0.75" in out
 
 
 def test_learned_calibration_prints_the_comparison_and_saves_the_network(capsys, monkeypatch, tmp_path):
@@ -20,8 +21,8 @@ def test_learned_calibration_prints_the_comparison_and_saves_the_network(capsys,
     path = tmp_path / "champion.pt"
     assert bench.main(["--learned", "2", "--episodes", "2", "--save", str(path)]) == 0
     out = capsys.readouterr().out
-    assert "greedy evaluation over 2 episodes with players reading the true world (as trained)" in out
-    assert "greedy evaluation over 2 episodes with the players' world models:" in out  # the other perception
+    assert "greedy evaluation over 2 episodes with the players' world models (as trained)" in out  # the default
+    assert "greedy evaluation over 2 episodes with players reading the true world:" in out  # the other perception
     assert "thesis' champion: 18.4" in out
     saved = torch.load(path, weights_only=True)["q_net"]
     fresh = DQNTeam(13, 3, 3, seed=1).agent(0)  # another seed's initial network, until it loads the saved one

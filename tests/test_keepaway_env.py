@@ -174,7 +174,7 @@ def test_constructor_arguments():
     env = KeepawayEnv(n_keepers=4, region_size=25.0, noise=False, ball_decay=0.9)
     assert env.observation_space.shape == (19,) and env.action_space.n == 4
     assert env.params.ball_decay == 0.9 and env.quantize_step == 0.0
-    times, causes = hold_times(env, HandCoded(env.layout), 2, seed=0)
+    times, causes = hold_times(env, HandCoded.for_env(env), 2, seed=0)
     assert (times > 0).all() and set(causes) <= {"o", "t"}
     with pytest.raises(TypeError, match="unknown KeepawayEnv arguments"):
         KeepawayEnv(ball_decayy=0.9)
@@ -182,7 +182,7 @@ def test_constructor_arguments():
         KeepawayEnv(n_keepers=1)
 
 
-POLICY_FACTORIES = [lambda env: AlwaysHold(), lambda env: RandomPolicy(3, seed=1), lambda env: HandCoded(env.layout)]
+POLICY_FACTORIES = [lambda env: AlwaysHold(), lambda env: RandomPolicy(3, seed=1), lambda env: HandCoded.for_env(env)]
 
 
 @pytest.mark.parametrize("policy_factory", POLICY_FACTORIES)
@@ -196,9 +196,9 @@ def test_benchmark_policies_smoke(policy_factory):
 def test_benchmark_policies_follow_the_policy_contract():
     env = KeepawayEnv()
     obs, _ = env.reset(seed=0)
-    for policy in (AlwaysHold(), RandomPolicy(3, seed=1), HandCoded(env.layout)):
+    for policy in (AlwaysHold(), RandomPolicy(3, seed=1), HandCoded.for_env(env)):
         assert policy.act(obs, explore=True) in range(3) and not getattr(policy, "batched", False)
-    hand = HandCoded(env.layout)
+    hand = HandCoded.for_env(env)
     assert hand.act(obs, explore=True) == hand.act(obs)
     a, b = RandomPolicy(3, seed=1), RandomPolicy(3, seed=1)
     first = [a.act(obs) for _ in range(30)]
@@ -208,6 +208,23 @@ def test_benchmark_policies_follow_the_policy_contract():
     assert [b.act(obs) for _ in range(30)] == first
     training = pytest.importorskip("course_lib.training")
     assert all(isinstance(p, training.Policy) for p in (AlwaysHold(), a, hand))
+
+
+def test_hand_coded_takes_the_environments_scale_and_refuses_the_other_kind_of_observation():
+    env = gym.make("course/Keepaway-v1")   # scaled observations, behind wrappers
+    obs, info = env.reset(seed=2)
+    hand = HandCoded.for_env(env)
+    np.testing.assert_array_equal(hand.obs_scale, env.unwrapped.obs_scale)
+    assert hand.act(obs) == HandCoded(env.unwrapped.layout).act(info["raw_obs"])   # the same rule on raw values
+    assert make_policy("hand_coded", env).act(obs) == hand.act(obs)
+    with pytest.raises(ValueError, match="looks scaled.*for_env"):
+        HandCoded(env.unwrapped.layout).act(obs)        # built for raw values: it would read metres as ~1 m
+    with pytest.raises(ValueError, match="looks raw"):
+        hand.act(info["raw_obs"])
+    raw_env = KeepawayEnv(scale_obs=False)               # obs_scale all ones: the policy reads raw values
+    raw_obs, _ = raw_env.reset(seed=2)
+    assert HandCoded.for_env(raw_env).obs_scale is None
+    assert HandCoded.for_env(raw_env).act(raw_obs) == hand.act(obs)
 
 
 def test_hand_coded_rule():

@@ -65,6 +65,23 @@ def test_directions_are_rounded_to_whole_degrees():
     assert math.hypot(model.px[1], model.py[1]) == pytest.approx(10.0)
 
 
+def test_a_ball_seen_at_an_opponents_feet_has_no_velocity():
+    # the framework's calculateStateBall: a ball seen within an opponent's kicking distance (1.085 m), and not
+    # within the owner's, gets velocity 0; near a teammate, or at the owner's own feet, it keeps the seen one.
+    # Owner 0 is a keeper at the origin, 1 a teammate keeper, 2 the taker; the ball rolls along +x at 0.3 m/cycle.
+    near_taker = placed([(0.0, 0.0), (0.0, 8.0), (6.0, 0.0)], ball=(5.0, 0.0), ball_vel=(0.3, 0.0))
+    model = WorldModel(0, near_taker, 2, quantize_step=0.0)
+    assert (model.bx, model.bvx, model.bvy) == (pytest.approx(5.0), 0.0, 0.0)   # 1.0 m from the taker
+    near_teammate = placed([(0.0, 0.0), (6.0, 0.0), (0.0, 8.0)], ball=(5.0, 0.0), ball_vel=(0.3, 0.0))
+    model = WorldModel(0, near_teammate, 2, quantize_step=0.0)
+    assert model.bvx == pytest.approx(0.3)                                       # 0.3 / 5 = 0.06, a whole step
+    at_own_feet = placed([(0.0, 0.0), (0.0, 8.0), (1.5, 0.0)], ball=(0.6, 0.0), ball_vel=(0.3, 0.0))
+    model = WorldModel(0, at_own_feet, 2, quantize_step=0.0)
+    assert model.bvx == pytest.approx(0.3)                                       # 0.3 / 0.6 = 0.5, a whole step
+    taker = WorldModel(2, near_taker, 2, quantize_step=0.0)   # the taker's own model: keepers are its opponents
+    assert taker.bvx == pytest.approx(0.3)                     # at its own feet (1.0 m), 5 m from any keeper
+
+
 def test_sees_arrive_two_cycles_in_three_and_prediction_fills_the_gaps():
     # the ball rolls straight away from the owner: a see reports its position exactly (direction 0, q = 0)
     sim = placed([(0.0, 0.0), (5.0, 5.0)], ball=(2.0, 0.0), ball_vel=(0.5, 0.0))
@@ -154,8 +171,8 @@ def test_bad_perception_arguments_are_rejected():
 
 def test_world_model_episodes_are_seeded_and_short_runs_work():
     env = KeepawayEnv(world_models=True)
-    a, ca = hold_times(env, HandCoded(env.layout), 3, seed=21)
-    b, cb = hold_times(env, HandCoded(env.layout), 3, seed=21)
+    a, ca = hold_times(env, HandCoded.for_env(env), 3, seed=21)
+    b, cb = hold_times(env, HandCoded.for_env(env), 3, seed=21)
     np.testing.assert_array_equal(a, b)
     assert list(ca) == list(cb) and set(ca) <= {"o", "t"} and (a > 0).all()
 
@@ -225,7 +242,7 @@ def test_messages_respect_the_servers_limits(monkeypatch):
 
     monkeypatch.setattr(WorldModel, "hear", spy)
     env = KeepawayEnv(world_models=True)
-    hold_times(env, HandCoded(env.layout), 1, seed=4)
+    hold_times(env, HandCoded.for_env(env), 1, seed=4)
     assert heard
     per_cycle = {}
     for cycle, owner, sender, size in heard:
@@ -234,5 +251,5 @@ def test_messages_respect_the_servers_limits(monkeypatch):
     assert max(per_cycle.values()) <= HEAR_MAX
     quiet = KeepawayEnv(world_models=True, communication=False)
     heard.clear()
-    hold_times(quiet, HandCoded(quiet.layout), 1, seed=4)
+    hold_times(quiet, HandCoded.for_env(quiet), 1, seed=4)
     assert heard == []

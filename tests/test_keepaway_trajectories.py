@@ -6,7 +6,8 @@ the cycle, the deciding keeper, the keepers' order and the end cause. The true-w
 simulator of commit 03fb6a7, before the speed-ups of issue 16 (profiled rewrites of the hot loops that keep every
 floating-point operation and every random draw in the same order), and the speed-ups left them unchanged; the
 world-model digests were recorded again when the players' world models began to stop a predicted ball at an
-opponent's feet (the keepaway framework's dead reckoning, issue 16). A change that alters behaviour on purpose
+opponent's feet (the keepaway framework's dead reckoning, issue 16), and again when a ball *seen* at an
+opponent's feet began to lose its velocity (the framework's calculateStateBall, issue 32). A change that alters behaviour on purpose
 records new digests and says why in its commit.
 """
 
@@ -20,8 +21,8 @@ from course_lib.envs.keepaway import KeepawayEnv, make_policy
 DIGESTS = {
     ("hand_coded", False, 20): "46822a856e8718fed09ea84e5e0eb22d0fa4d653f194a581e511fdb9c75b657a",
     ("random", False, 20): "365d25a1a065e01463a13d842e11364ef187ac9cbaeafd6b457c8da6504722d4",
-    ("hand_coded_5m", True, 8): "4d903e2f275eb35821e3e790eea5b16a0303ce9ee2ecf6cc47b95741701d5608",
-    ("random", True, 8): "2a353ad3739ad94ce29e9936748da1ad489ab1449c22db591286de6cb120d908",
+    ("hand_coded_5m", True, 8): "3975fcea454e217561751ccc73447602e9375eb5659950b82fdf6ee75a69c091",
+    ("random", True, 8): "4932a297c7c4c0592abf8dce83cdda19c4684e84ef5c60d59f2deeb390d2f082",
 }
 
 

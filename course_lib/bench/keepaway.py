@@ -7,13 +7,16 @@ mean hold time with its 95% confidence interval (1.96 standard errors) and stand
 that the keepaway thesis ("Deep Reinforcement Learning in Keepaway Soccer", master's thesis, Table 4.1) quotes
 from Stone et al. (2005), and the share of episodes ending with the ball out ("o") or taken ("t"). Target: every
 mean within 20% of the published one (both Hand-coded versions against 13.3 s). It then prints the simulator's
-throughput in simulated cycles per second on one core with the hand-coded policy (target: 10 000), measured over
-``--speed-episodes`` Hand-coded 10 m episodes in each perception mode (environment, skills, referee and policy
-all included), per second of this process's CPU time (the target, for the default mode) and per second of
-wall-clock time (lower on a shared machine).
-``--world-models`` makes every player decide from its own quantised, possibly stale world model
-(``KeepawayEnv(world_models=True)``, see ``envs.keepaway.perception``), with the players' say/hear communication
-unless ``--no-communication``; ``--sense-step`` sets the see interval. ``--policies`` runs a subset.
+throughput in simulated cycles per second on one core with the hand-coded policy, measured over
+``--speed-episodes`` Hand-coded 10 m episodes in each perception mode, the two modes interleaved in rounds in
+one process so that both meet the same load (environment, skills, referee and policy all included), per second
+of this process's CPU time and per second of wall-clock time (lower on a shared machine), and the ratio of the
+two modes' CPU-time rates. Targets (issue 32): 10 000 cycles per CPU second with the players' world models, and at
+least 0.75 times the true world's rate measured in the same run.
+By default every player decides from its own quantised, possibly stale world model (``KeepawayEnv()``, see
+``envs.keepaway.perception``), with the players' say/hear communication unless ``--no-communication``;
+``--sense-step`` sets the see interval. ``--true-world`` lets the players read the true world instead
+(``KeepawayEnv(world_models=False)``). ``--policies`` runs a subset.
 
 ``--learned N`` calibrates with a learned policy instead: it trains the keepaway thesis' champion DQN
 (Table 6.8 and Listing B.1: 13-200-30-3, minibatch 64, memory 10 000, gamma 1, epsilon linear from 1 to 0.005
@@ -22,11 +25,11 @@ target network, learning from episode 300 on, one minibatch step per decision) f
 homogeneous team, one network and memory for the keepers (``course_lib.agents.dqn_team``: each keeper's
 transitions from its own decision to its next one, rewarded as the keepaway framework's ``keeperReward``), on
 the raw state variables (``scale_obs=False``: the thesis describes no scaling of the network's inputs), in the
-perception mode that ``--world-models`` picks, then evaluates it greedily over ``--episodes`` episodes (300 is
-the issue's choice) in that mode and in the other one, and flags a mean above 40 s (in the mode it trained in)
-as a likely exploit of the simulator. The thesis' keepers perceived through their own world models, so
-``--learned N --world-models`` is the like-for-like comparison; the second evaluation shows how much of a
-learned team's hold time rests on perfect perception. The thesis' champion held 18.4 s +- 1.3 after 25 000
+perception mode that ``--true-world`` picks (world models by default), then evaluates it greedily over
+``--episodes`` episodes (300 is the issue's choice) in that mode and in the other one, and flags a mean above 40 s
+(in the mode it trained in) as a likely exploit of the simulator. The thesis' keepers perceived through their own
+world models, so ``--learned N`` (world models, the default) is the like-for-like comparison; the second
+evaluation shows how much of a learned team's hold time rests on perfect perception. The thesis' champion held 18.4 s +- 1.3 after 25 000
 episodes, over 17 s from 6 000 on. On the course's 2-core VM 6000 episodes take 2-5 CPU minutes and the whole
 25 000 about 107 with the true world and 54 with world models (the README gives the figures); ``--save PATH``
 writes the trained network (``DQN.save``) so that it can be inspected without training it again.
@@ -56,7 +59,8 @@ from course_lib.envs.keepaway.perception import SENSE_STEP
 from course_lib.schedules import linear_schedule
 
 TOLERANCE = 0.20
-THROUGHPUT_TARGET = 10_000
+THROUGHPUT_TARGET = 10_000       # simulated cycles per CPU second, world-model mode (issue 32)
+SPEED_RATIO_TARGET = 0.75        # world-model mode's rate / the true world's, in the same run (issue 32)
 NAMES = {"always_hold": "Always Hold", "random": "Random", "hand_coded": "Hand-coded 10 m",
          "hand_coded_5m": "Hand-coded 5 m"}
 PUBLISHED = {**PUBLISHED_HOLD_TIMES, "hand_coded_5m": PUBLISHED_HOLD_TIMES["hand_coded"]}
@@ -68,12 +72,13 @@ def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(prog="python -m course_lib.bench keepaway", description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=1000, help="episodes per policy (default 1000)")
     parser.add_argument("--seed", type=int, default=0, help="seed of each policy's first episode (the others follow on, as in one server game)")
-    parser.add_argument("--world-models", action="store_true",
-                        help="every player decides from its own noisy world model (KeepawayEnv(world_models=True))")
+    parser.add_argument("--true-world", action="store_true",
+                        help="the players read the true world (KeepawayEnv(world_models=False)) instead of deciding "
+                             "from their own noisy world models (the default)")
     parser.add_argument("--no-communication", action="store_true",
-                        help="with --world-models: the players do not say or hear (KeepawayEnv(communication=False))")
+                        help="with world models: the players do not say or hear (KeepawayEnv(communication=False))")
     parser.add_argument("--sense-step", type=float, default=SENSE_STEP,
-                        help=f"cycles between see messages with --world-models (default {SENSE_STEP})")
+                        help=f"cycles between see messages with world models (default {SENSE_STEP})")
     parser.add_argument("--policies", nargs="+", choices=POLICY_NAMES, default=list(POLICY_NAMES),
                         help="which benchmark policies to run (default: all)")
     parser.add_argument("--speed-episodes", type=int, default=200, metavar="N",
@@ -96,14 +101,14 @@ def main(argv: list[str]) -> int:
     if args.save and not Path(args.save).parent.is_dir():  # checked before hours of training, not after
         parser.error(f"--save {args.save}: the folder {Path(args.save).parent} does not exist")
     talk = "no communication" if args.no_communication else "say/hear every cycle"
-    perception = (f"players' world models (see every {args.sense_step:g} cycles, {talk})" if args.world_models
+    perception = (f"players' world models (see every {args.sense_step:g} cycles, {talk})" if not args.true_world
                   else "players read the true world")
 
     print(f"keepaway benchmark: 3 vs 2, 20 m x 20 m, noise on, {perception}, {args.episodes} episodes per "
           f"policy, seed {args.seed}")
     print(f"{datetime.datetime.now().isoformat(timespec='seconds')}, {platform.node()}, "
           f"{platform.processor() or platform.machine()}, python {platform.python_version()}")
-    make_env = functools.partial(KeepawayEnv, world_models=args.world_models,
+    make_env = functools.partial(KeepawayEnv, world_models=not args.true_world,
                                  communication=not args.no_communication, sense_step=args.sense_step)
     if args.learned:  # the thesis' network read the raw state variables (metres, degrees)
         return learned_calibration(functools.partial(make_env, scale_obs=False), args.learned, args.episodes,
@@ -127,25 +132,37 @@ def main(argv: list[str]) -> int:
     print(f"calibration target (every mean within 20%): {'met' if all_ok else 'NOT met'}; the published Hand-coded "
           f"13.3 s is the 10 m rule's (Stone et al. 2005), the 5 m row is the framework 0.6's rule against it")
     if args.speed_episodes:
-        for world_models in (False, True):
-            speed, speed_wall = throughput(world_models, args.speed_episodes, args.seed)
-            target = (f"target {THROUGHPUT_TARGET:,}: {'met' if speed >= THROUGHPUT_TARGET else 'NOT met'} by CPU "
-                      f"time" if not world_models else "no target")
+        rates = throughput(args.speed_episodes, args.seed)
+        for world_models in (True, False):
+            cpu_rate, wall_rate = rates[world_models]
+            target = (f"target {THROUGHPUT_TARGET:,}: {'met' if cpu_rate >= THROUGHPUT_TARGET else 'NOT met'}"
+                      if world_models else "the reference for the ratio")
             print(f"throughput, {'world-model' if world_models else 'true-world'} mode, Hand-coded 10 m keepers, "
-                  f"one core: {speed:,.0f} simulated cycles per CPU second, {speed_wall:,.0f} per wall-clock "
+                  f"one core: {cpu_rate:,.0f} simulated cycles per CPU second, {wall_rate:,.0f} per wall-clock "
                   f"second ({target})")
+        ratio = rates[True][0] / rates[False][0]
+        print(f"throughput ratio, world models / true world, by CPU time in this run: {ratio:.2f} (target "
+              f"{SPEED_RATIO_TARGET}: {'met' if ratio >= SPEED_RATIO_TARGET else 'NOT met'})")
     return 0
 
 
-def throughput(world_models: bool, episodes: int, seed: int) -> tuple[float, float]:
-    """Simulated cycles per CPU second and per wall-clock second of ``episodes`` Hand-coded 10 m episodes."""
-    env = KeepawayEnv(world_models=world_models)
-    policy = make_policy("hand_coded", env, seed=seed)
-    start, start_cpu = time.perf_counter(), time.process_time()
-    times, _ = hold_times(env, policy, episodes, seed)
-    wall, cpu = time.perf_counter() - start, time.process_time() - start_cpu
-    cycles = float(times.sum() * 10.0)  # hold time in s x 10 cycles/s
-    return cycles / cpu, cycles / wall
+def throughput(episodes: int, seed: int, rounds: int = 4) -> dict[bool, tuple[float, float]]:
+    """Simulated cycles per CPU second and per wall-clock second of ``episodes`` Hand-coded 10 m episodes in each
+    perception mode (``{world_models: (cpu rate, wall rate)}``), run in ``rounds`` interleaved blocks (the same
+    episodes in both modes' block order, one environment per mode) so that a change of the machine's load during
+    the run meets both modes alike."""
+    envs = {mode: KeepawayEnv(world_models=mode) for mode in (True, False)}
+    policies = {mode: make_policy("hand_coded", env, seed=seed) for mode, env in envs.items()}
+    totals = {mode: [0.0, 0.0, 0.0] for mode in envs}   # cycles, CPU seconds, wall seconds
+    sizes = [episodes // rounds + (r < episodes % rounds) for r in range(rounds)]
+    for r, size in enumerate(s for s in sizes if s):
+        for mode in envs:
+            start, start_cpu = time.perf_counter(), time.process_time()
+            times, _ = hold_times(envs[mode], policies[mode], size, seed + r)
+            totals[mode][1] += time.process_time() - start_cpu
+            totals[mode][2] += time.perf_counter() - start
+            totals[mode][0] += float(times.sum() * 10.0)   # hold time in s x 10 cycles/s
+    return {mode: (cycles / cpu, cycles / wall) for mode, (cycles, cpu, wall) in totals.items()}
 
 
 class _Tally:

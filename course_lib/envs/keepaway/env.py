@@ -165,7 +165,7 @@ class KeepawayEnv(gym.Env):
     | ``n_takers`` | None | takers T; None means K - 1 | the thesis, Section 4.2 |
     | ``region_size`` | 20.0 | side of the square region (m) | the thesis, Section 4.2 |
     | ``noise`` | True | the server's motion, turn, kick and perception noise | rcssserver (the thesis, 4.1) |
-    | ``world_models`` | False | with noise: each player decides from its own world model | the course |
+    | ``world_models`` | True | with noise: each player decides from its own world model; False: from the true world | the keepaway framework |
     | ``communication`` | True | with world models: players say and hear every cycle | keepaway framework |
     | ``quantize_step`` | 0.1 | log-quantisation step of perceived distances | rcssserver |
     | ``sense_step`` | 1.5 | cycles between a player's see messages | rcssserver |
@@ -183,14 +183,22 @@ class KeepawayEnv(gym.Env):
     literature.
     ``noise=False`` turns every kind of noise off, and with it ``world_models``, ``communication`` and the
     quantisation.
-    ``world_models=True`` makes every player decide from its own quantised, possibly stale world model, with a
-    see message every ``sense_step`` cycles and dead reckoning in between, as the keepaway framework's players
-    do.
-    The default, False, lets the players' skills read the true world, so that perception noise reaches only
-    the learner's state variables; the benchmark policies are calibrated there. A learned team gains much more
-    from the true world than the fixed policies do (the thesis' champion protocol: 18.4 s with world models, as
-    in the thesis, about twice that with the true world; README, "Keepaway"), so results to compare with the
-    thesis' learners use ``world_models=True``, as lesson 06 and its grid do.
+    Perception comes in two modes:
+
+    - ``world_models=True`` (default): every player decides from its own quantised, possibly stale world model,
+      with a see message every ``sense_step`` cycles and dead reckoning in between, as the keepaway framework's
+      players do (``perception``): the perception of the thesis and of the published benchmarks.
+    - ``world_models=False``: the players' skills read the true world, so that perception noise reaches only the
+      learner's state variables (log-quantised distances from the true positions): a simpler game for teaching.
+      A learned team gains much more from it than the fixed policies do (the thesis' champion protocol: 18.4 s
+      with world models, as in the thesis, about twice that with the true world; README, "Keepaway").
+
+    ``python -m course_lib.bench keepaway`` (world models) and ``--true-world`` measure the benchmark policies
+    against the published figures of Stone et al. (2005) (Always Hold 2.9 s, Random 5.3 s, Hand-coded 13.3 s);
+    over 1000 episodes each (26 Dec 2026, the course's VM):
+
+    MEASURED_TABLE
+
     With ``communication`` the players say and hear the ball's state and nearby opponents within the server's
     message limits (``perception``).
     The quantisation step is rcssserver's ``quantize_step`` for the ball and players, and the sense step its
@@ -209,13 +217,15 @@ class KeepawayEnv(gym.Env):
       ``scale_obs=False``); each keeper's own SMDP by default (``smdp="keeper"``: ``info["keeper_elapsed"]``,
       ``info["final_elapsed"]``; v0's team SMDP with ``smdp="team"``); the simulator as rcssserver 15.2.2 and
       the keepaway framework 0.6 (issue 16: player speed 1.05, stamina 8000 / 3500, polar motion and kick noise,
-      collisions, kept body directions) and faster, with the same trajectories for a seed.
+      collisions, kept body directions) and faster, with the same trajectories for a seed. Later in v1 (issue 32):
+      the players' world models became the default (``world_models=True``), with a ball seen at an opponent's
+      feet given velocity 0 as the framework's world model does.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 10}
 
     def __init__(self, n_keepers: int = 3, n_takers: int | None = None, region_size: float = 20.0,
-                 noise: bool = True, world_models: bool = False, communication: bool = True,
+                 noise: bool = True, world_models: bool = True, communication: bool = True,
                  quantize_step: float = QUANTIZE_STEP,
                  sense_step: float = SENSE_STEP, pass_end_speed: float = 1.2, max_cycles: int = 36000,
                  smdp: str = "keeper", scale_obs: bool = True, params: ServerParams | None = None,

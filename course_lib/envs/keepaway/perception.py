@@ -16,13 +16,22 @@ soccer server manual gives the visual sensor model (quantisation noise model, th
 
 A player's world model (:class:`WorldModel`) is built from those messages the way the keepaway players' UvA
 Trilearn world model builds it: after a see, each object sits where it was seen, with the velocity rebuilt from
-DistChng and DirChng (or, when they were not sent, the previously estimated one); in a cycle without a see, every
+DistChng and DirChng (or, when they were not sent, the previously estimated one), except that a ball seen within an
+opponent's kicking distance, and out of the owner's, gets velocity 0, as the framework's
+``WorldModel::calculateStateBall`` sets it (that opponent controls the ball: the velocity seen now says little
+about where it goes next; measured with Always Hold over 1000 episodes: 3.59 -> 3.26 s, published 2.9 s); in a
+cycle without a see, every
 object is predicted one cycle ahead with the movement model (``p += v``, ``v *= decay``), and the ball's velocity
 also gets the acceleration of the owner's own kick; a ball that hit the owner (its body sensor tells) is put at
 its body with the bounced velocity, as the framework's world model does. The owner's own state (position, velocity, body direction,
 effort) is exact: the body sensor reports it every cycle, and self-localisation from the field's flags uses the
 far finer landmark step (0.01). Simplification: a player always knows who every seen player is (the server hides
 uniform numbers beyond 20 m, and the keepaway framework then matches players to its earlier estimates).
+Two rules of the framework's world model are left out, each measured over 1000 episodes per policy (issue 32):
+predicting the opponent fastest to the ball 0.3 m towards it and the other opponents 0.25-0.5 m along x with the
+ball (``WorldModel::updateDynamicObjectForNextCycle``; with the rule above: Always Hold 3.26 -> 3.38 s,
+Hand-coded 10 m 11.08 -> 10.72 s, both farther from the published figures), and averaging a seen ball velocity
+with the predicted one (``calculateStateBall``; Always Hold 3.59 -> 3.69 s).
 
 Communication (the server's say/hear, as the keepaway player framework of Stone, Sutton & Kuhlmann uses it):
 every cycle each player *says* one message of at most ``SAY_MSG_SIZE`` = 10 characters (the server's
@@ -247,7 +256,8 @@ class WorldModel(World):
                 vy[j] *= decay
 
     def see(self) -> None:
-        """Replace every other object's estimate by what a see message of the true world reports now."""
+        """Replace every other object's estimate by what a see message of the true world reports now; a ball seen
+        within an opponent's kicking distance (and not within the owner's) is given velocity 0."""
         sim, i, n = self.sim, self.owner, self.n
         now = sim.cycle
         ox, oy, ovx, ovy, face = sim.px[i], sim.py[i], sim.vx[i], sim.vy[i], sim.body[i]
@@ -263,10 +273,18 @@ class WorldModel(World):
             body[j] = face + round(((sim.body[j] - face + math.pi) % TWO_PI - math.pi) / DEG) * DEG  # normalized
             seen_at[j] = now
         x, y, tvx, tvy, has_vel = self._observe(ox, oy, ovx, ovy, face, sim.bx, sim.by, sim.bvx, sim.bvy)
-        self.bx, self.by = x, y
         if has_vel:
             self.bvx, self.bvy = tvx, tvy
             self.ball_vel_at = now
+        # a ball seen within an opponent's kicking reach (and out of the owner's) is given velocity 0: that
+        # opponent controls it (the framework's calculateStateBall)
+        ka = self.p.kickable_area
+        if (x - ox) ** 2 + (y - oy) ** 2 > ka * ka:
+            for j in self.opponents:
+                if (px[j] - x) ** 2 + (py[j] - y) ** 2 < ka * ka:
+                    self.bvx = self.bvy = 0.0
+                    break
+        self.bx, self.by = x, y
         self.last_see = now
 
     def _observe(self, ox: float, oy: float, ovx: float, ovy: float, face: float, tx: float, ty: float,

@@ -16,7 +16,11 @@ trained with C4.5 instead). The hold threshold comes in two versions: 10 m in th
 published 13.3 s (:data:`HOLD_DISTANCE_PAPER`, policy name ``"hand_coded"``), and 5 m in the framework 0.6's
 ``HandCodedAgent.cc`` (:data:`HOLD_DISTANCE_FRAMEWORK`, ``"hand_coded_5m"``), for which no figure is published.
 Every policy reads only the observation, so it sees the perception noise a learner sees; the hand-coded rule
-multiplies a scaled observation back to metres and degrees (``obs_scale``).
+multiplies a scaled observation back to metres and degrees (``obs_scale``). ``HandCoded.for_env(env)`` (and
+``make_policy``) takes the environment's scale; a Hand-coded policy refuses an observation that cannot be of the
+kind it was built for (``ValueError``): a scaled one (every value at most :data:`SCALED_LOOKING`) reaching a policy
+for raw ones, or a raw one (some value above :data:`SCALED_MAX`) reaching a policy for scaled ones. Without this
+check a policy for raw values read every scaled taker distance as under a metre and always held the ball.
 
 Each follows the course's policy contract (``course_lib.training.Policy``): ``act(obs, explore=False)`` returns
 the action for one observation; these are fixed policies, so they ignore ``explore``.
@@ -38,6 +42,14 @@ PUBLISHED_HOLD_TIMES = {"always_hold": (2.9, 1.0), "random": (5.3, 1.8), "hand_c
 HOLD_DISTANCE_PAPER = 10.0       # Stone, Sutton & Kuhlmann (2005): hold while no taker is within 10 m
 HOLD_DISTANCE_FRAMEWORK = 5.0    # the keepaway framework 0.6, HandCodedAgent.cc: WB_dist_to_T[0] > 5
 POLICY_NAMES = ("always_hold", "random", "hand_coded", "hand_coded_5m")
+# Scaled observations lie in [0, high / obs_scale]: the scale of each block is the power of two nearest (in log
+# scale) to region_size / sqrt(2) (centre distances, high = 2 sqrt(2) region_size: ratio at most 4 sqrt(2)),
+# region_size sqrt(2) (distances, ratio at most 2 sqrt(2)) or 180 degrees (128: ratio 1.41), so no scaled value
+# exceeds 4 sqrt(2) = 5.66 in any region.
+SCALED_MAX = 4.0 * 2.0 ** 0.5
+# A raw observation with every value at most 2 (every player within 2 m of the centre and of K1, every open angle
+# under 2 degrees) does not happen in play; a scaled one always has its values at most 1.42 inside the region.
+SCALED_LOOKING = 2.0
 
 
 class AlwaysHold:
@@ -84,7 +96,11 @@ class HandCoded:
         dist_weight: metres-to-degrees weight of the teammate's distance to its nearest taker, beta (4, the
             keepaway framework).
         obs_scale: what the environment divided each state variable by (``env.obs_scale``); None: the
-            observations are raw (metres and degrees). The rule multiplies them back, exactly (powers of two).
+            observations are raw (metres and degrees), as with a scale of ones (``scale_obs=False``). The rule
+            multiplies them back, exactly (powers of two). :meth:`for_env` takes it from the environment.
+
+    Raises:
+        ValueError (from :meth:`act`): an observation of the other kind (see the module docstring).
     """
 
     def __init__(self, layout: StateLayout, hold_distance: float = HOLD_DISTANCE_PAPER, hold_score: float = 90.0,
@@ -93,12 +109,21 @@ class HandCoded:
             raise ValueError(f"hold_distance must be >= 0 metres, got {hold_distance!r}")
         if obs_scale is not None and np.shape(obs_scale) != (layout.size,):
             raise ValueError(f"obs_scale must have shape ({layout.size},), got {np.shape(obs_scale)}")
+        if obs_scale is not None and np.all(np.asarray(obs_scale) == 1.0):
+            obs_scale = None   # a scale of ones (scale_obs=False): raw observations
         self.obs_scale = None if obs_scale is None else np.asarray(obs_scale, dtype=np.float64)
         self._scale = None if obs_scale is None else self.obs_scale.tolist()
         self.layout = layout
         self.hold_distance = hold_distance
         self.hold_score = hold_score
         self.dist_weight = dist_weight
+
+    @classmethod
+    def for_env(cls, env, hold_distance: float = HOLD_DISTANCE_PAPER, hold_score: float = 90.0,
+                dist_weight: float = 4.0) -> HandCoded:
+        """The rule for a ``KeepawayEnv`` (or a wrapper of one): its state layout and its observation scale."""
+        base = getattr(env, "unwrapped", env)
+        return cls(base.layout, hold_distance, hold_score, dist_weight, obs_scale=getattr(base, "obs_scale", None))
 
     def act(self, obs: np.ndarray, explore: bool = False) -> int:
         """The hand-coded rule's macro-action for one observation of shape ``(layout.size,)``; ``explore`` is
@@ -107,8 +132,17 @@ class HandCoded:
         if obs.shape != (self.layout.size,):
             raise ValueError(f"expected an observation of shape ({self.layout.size},), got {obs.shape}")
         x = obs.tolist()  # plain floats: cheaper than numpy for a dozen values, and the same doubles
+        top = max(x)
         if self._scale is not None:
+            if top > SCALED_MAX:
+                raise ValueError(f"this HandCoded reads scaled observations (obs_scale given), but this one has a "
+                                 f"value {top:g} > {SCALED_MAX:.2f}, so it looks raw (metres, degrees): build the "
+                                 f"policy with HandCoded.for_env(env), or HandCoded(layout) for raw observations")
             x = [v * s for v, s in zip(x, self._scale)]
+        elif top <= SCALED_LOOKING:
+            raise ValueError(f"this HandCoded reads raw observations (metres, degrees; no obs_scale), but every value "
+                             f"of this one is <= {SCALED_LOOKING:g}, so it looks scaled: build the policy with "
+                             f"HandCoded.for_env(env) or pass obs_scale=env.obs_scale")
         layout = self.layout
         if min(x[layout.taker_dist]) > self.hold_distance:
             return 0
@@ -127,8 +161,7 @@ def make_policy(name: str, env, seed: int | None = None) -> Policy:
     if name == "random":
         return RandomPolicy(base.action_space.n, seed)
     if name in ("hand_coded", "hand_coded_5m"):
-        distance = HOLD_DISTANCE_PAPER if name == "hand_coded" else HOLD_DISTANCE_FRAMEWORK
-        return HandCoded(base.layout, distance, obs_scale=getattr(base, "obs_scale", None))
+        return HandCoded.for_env(base, HOLD_DISTANCE_PAPER if name == "hand_coded" else HOLD_DISTANCE_FRAMEWORK)
     raise ValueError(f"unknown policy {name!r}; expected one of {list(POLICY_NAMES)}")
 
 

@@ -85,6 +85,9 @@ HEARD_BALL_NEAR = 3.0     # m: a ball this close is left to the own sight
 OUR_POS_AGE, OPP_POS_AGE = 1, 2   # how old a heard OurPos / OppPos counts as (cycles)
 
 
+_SEEN_DISTANCES: dict[float, dict[int, float]] = {}   # per quantize_step: log-step index k -> seen distance
+
+
 def quantize(value: float, step: float) -> float:
     """The soccer server's ``Quantize(v, q) = rint(v / q) * q`` (round half to even, like C's rint)."""
     return round(value / step) * step
@@ -108,6 +111,20 @@ def encode(value: float, low: float, high: float) -> float:
     cell = (high - low) / CODE_CHARS
     index = min(max(int((value - low) / cell), 0), CODE_CHARS - 1)
     return low + index * cell
+
+
+FIELD_X, FIELD_Y, SPEED = 53.0, 34.0, 2.7   # the code's ranges: x in [-53, 53), y in [-34, 34), velocities [-2.7, 2.7)
+_LAST = CODE_CHARS - 1
+
+
+def encode_pair(x: float, y: float, half_x: float, half_y: float) -> tuple[float, float]:
+    """``(encode(x, -half_x, half_x), encode(y, -half_y, half_y))`` in one call (the same operations)."""
+    cx, cy = 2.0 * half_x / CODE_CHARS, 2.0 * half_y / CODE_CHARS
+    i = int((x + half_x) / cx)
+    j = int((y + half_y) / cy)
+    i = 0 if i < 0 else (_LAST if i > _LAST else i)
+    j = 0 if j < 0 else (_LAST if j > _LAST else j)
+    return -half_x + i * cx, -half_y + j * cy
 
 
 class Message(NamedTuple):
@@ -165,6 +182,7 @@ class WorldModel(World):
         keeper = owner < n_keepers
         self.opponents = range(n_keepers, sim.n) if keeper else range(n_keepers)
         self.quantize_step = float(quantize_step)
+        self._distances = _SEEN_DISTANCES.setdefault(self.quantize_step, {})   # log-step index -> seen distance
         self.sense_step = float(sense_step)
         self.next_see = sim.cycle + phase * sense_step
         self.last_see = sim.cycle
@@ -256,25 +274,57 @@ class WorldModel(World):
                 vy[j] *= decay
 
     def see(self) -> None:
-        """Replace every other object's estimate by what a see message of the true world reports now; a ball seen
-        within an opponent's kicking distance (and not within the owner's) is given velocity 0."""
-        sim, i, n = self.sim, self.owner, self.n
-        now = sim.cycle
+        """Replace every other object's estimate by what a see message of the true world reports now (module
+        docstring); a ball seen within an opponent's kicking distance (and not within the owner's) is given
+        velocity 0."""
+        sim, i, n, now = self.sim, self.owner, self.n, self.sim.cycle
         ox, oy, ovx, ovy, face = sim.px[i], sim.py[i], sim.vx[i], sim.vy[i], sim.body[i]
         px, py, vx, vy, body, seen_at = self.px, self.py, self.vx, self.vy, self.body, self.seen_at
-        for j in range(n):
+        # every object in one loop, the ball last (index n)
+        txs, tys, tvxs, tvys = sim.px + [sim.bx], sim.py + [sim.by], sim.vx + [sim.bvx], sim.vy + [sim.bvy]
+        q, table = self.quantize_step, self._distances
+        sqrt, log, atan2, cos, sin, pi, uniform = math.sqrt, math.log, math.atan2, math.cos, math.sin, math.pi, \
+            self.sim.uniform
+        x = y = wvx = wvy = 0.0
+        for j in range(n + 1):
             if j == i:
                 continue
-            x, y, tvx, tvy, has_vel = self._observe(ox, oy, ovx, ovy, face, sim.px[j], sim.py[j], sim.vx[j],
-                                                    sim.vy[j])
-            px[j], py[j] = x, y
-            if has_vel:
-                vx[j], vy[j] = tvx, tvy
-            body[j] = face + round(((sim.body[j] - face + math.pi) % TWO_PI - math.pi) / DEG) * DEG  # normalized
-            seen_at[j] = now
-        x, y, tvx, tvy, has_vel = self._observe(ox, oy, ovx, ovy, face, sim.bx, sim.by, sim.bvx, sim.bvy)
+            dx, dy = txs[j] - ox, tys[j] - oy
+            dd = dx * dx + dy * dy
+            has_vel = True
+            if dd < 1e-18:   # on top of the owner: nothing to quantise
+                x, y, wvx, wvy = txs[j], tys[j], tvxs[j], tvys[j]
+            else:
+                d = sqrt(dd)
+                if q > 0.0:  # Quantize(exp(Quantize(ln(d + EPS), q)), 0.1), by the log step's index
+                    k = round(log(d + EPS) / q)
+                    dist = table.get(k)
+                    if dist is None:
+                        dist = table[k] = round(math.exp(k * q) / 0.1) * 0.1
+                else:
+                    dist = d
+                a = face + round(((atan2(dy, dx) - face + pi) % TWO_PI - pi) / DEG) * DEG   # whole degrees
+                c, s = cos(a), sin(a)
+                x, y = ox + dist * c, oy + dist * s
+                if dist > VEL_FAR and (dist >= VEL_TOO_FAR or
+                                       0.5 * (uniform.next() + 1.0) < (dist - VEL_FAR) / (VEL_TOO_FAR - VEL_FAR)):
+                    has_vel = False   # too far for the distance and direction change to be sent
+                else:
+                    rvx, rvy = tvxs[j] - ovx, tvys[j] - ovy
+                    dist_chg = dist * round((rvx * dx + rvy * dy) / (dd * DIST_CHG_STEP)) * DIST_CHG_STEP
+                    dir_chg = (rvy * dx - rvx * dy) / dd / DEG
+                    dir_chg = round(dir_chg / DIR_CHG_STEP) * DIR_CHG_STEP * DEG if dir_chg != 0.0 else 0.0
+                    # relative velocity = DistChng along the seen direction + DirChng (rad/cycle) x distance across
+                    wvx = ovx + dist_chg * c - dir_chg * dist * s
+                    wvy = ovy + dist_chg * s + dir_chg * dist * c
+            if j < n:
+                px[j], py[j] = x, y
+                if has_vel:
+                    vx[j], vy[j] = wvx, wvy
+                body[j] = face + round(((sim.body[j] - face + pi) % TWO_PI - pi) / DEG) * DEG  # whole degrees
+                seen_at[j] = now
         if has_vel:
-            self.bvx, self.bvy = tvx, tvy
+            self.bvx, self.bvy = wvx, wvy
             self.ball_vel_at = now
         # a ball seen within an opponent's kicking reach (and out of the owner's) is given velocity 0: that
         # opponent controls it (the framework's calculateStateBall)
@@ -286,30 +336,6 @@ class WorldModel(World):
                     break
         self.bx, self.by = x, y
         self.last_see = now
-
-    def _observe(self, ox: float, oy: float, ovx: float, ovy: float, face: float, tx: float, ty: float,
-                 tvx: float, tvy: float) -> tuple[float, float, float, float, bool]:
-        """Seen position and rebuilt velocity of an object at (tx, ty) moving with (tvx, tvy); whether the velocity
-        was sent."""
-        dx, dy = tx - ox, ty - oy
-        dd = dx * dx + dy * dy
-        if dd < 1e-18:
-            return tx, ty, tvx, tvy, True
-        d = math.sqrt(dd)
-        q = self.quantize_step
-        dist = round(math.exp(round(math.log(d + EPS) / q) * q) / 0.1) * 0.1 if q > 0.0 else d
-        a = face + round(((math.atan2(dy, dx) - face + math.pi) % (2.0 * math.pi) - math.pi) / DEG) * DEG
-        c, s = math.cos(a), math.sin(a)
-        x, y = ox + dist * c, oy + dist * s
-        if dist > VEL_FAR and (dist >= VEL_TOO_FAR or
-                               0.5 * (self.sim.uniform.next() + 1.0) < (dist - VEL_FAR) / (VEL_TOO_FAR - VEL_FAR)):
-            return x, y, 0.0, 0.0, False
-        rvx, rvy = tvx - ovx, tvy - ovy
-        dist_chg = dist * round((rvx * dx + rvy * dy) / (dd * DIST_CHG_STEP)) * DIST_CHG_STEP
-        dir_chg = (rvy * dx - rvx * dy) / dd / DEG
-        dir_chg = round(dir_chg / DIR_CHG_STEP) * DIR_CHG_STEP * DEG if dir_chg != 0.0 else 0.0
-        # relative velocity = DistChng along the seen direction + DirChng (rad/cycle) x distance across it
-        return x, y, ovx + dist_chg * c - dir_chg * dist * s, ovy + dist_chg * s + dir_chg * dist * c, True
 
     # ------------------------------------------------------------------ communication
 
@@ -338,17 +364,16 @@ class WorldModel(World):
                 bx, by, bvx, bvy, age = *after, 0
             else:                                            # the ball stays at the owner's feet
                 bx, by, bvx, bvy, age = self.bx, self.by, 0.0, 0.0, 1
-            ball = (encode(bx, -53.0, 53.0), encode(by, -34.0, 34.0), encode(bvx, -2.7, 2.7),
-                    encode(bvy, -2.7, 2.7), age)
+            ball = (*encode_pair(bx, by, FIELD_X, FIELD_Y), *encode_pair(bvx, bvy, SPEED, SPEED), age)
         opponent = None
         if seen_now:
             best_d = VISIBLE_DISTANCE
             for j in self.opponents:
                 d = math.hypot(self.px[j] - self.px[i], self.py[j] - self.py[i])
                 if d < best_d:
-                    best_d, opponent = d, (j, encode(self.px[j], -53.0, 53.0), encode(self.py[j], -34.0, 34.0))
+                    best_d, opponent = d, (j, *encode_pair(self.px[j], self.py[j], FIELD_X, FIELD_Y))
         used = BALL_INFO_COST * (ball is not None) + OPP_POS_COST * (opponent is not None)
-        own = (encode(nx, -53.0, 53.0), encode(ny, -34.0, 34.0)) if used <= OWN_POS_ROOM else None
+        own = encode_pair(nx, ny, FIELD_X, FIELD_Y) if used <= OWN_POS_ROOM else None
         return Message(i, ball, opponent, own)
 
     def hear(self, message: Message) -> None:

@@ -122,8 +122,8 @@ class Skills:
         self._congestion = np.empty(self._diff.shape)
         self._by_ball: list[int] | None = None   # per-cycle takers by ball distance
         self.closest = -1                         # per-cycle player nearest the ball
-        self.ball_x: list[float] = []
-        self.ball_y: list[float] = []
+        # per-cycle predicted ball: b_t = (ball_x + ball_vx roll[t], ball_y + ball_vy roll[t]) (velocity 0 while still)
+        self.ball_x = self.ball_y = self.ball_vx = self.ball_vy = 0.0
         self._bound: list[float] | None = None   # per-cycle lower bound on the reach needed, see intercept
 
     # ------------------------------------------------------------------ predictions
@@ -142,12 +142,12 @@ class Skills:
         dist = self.ball_dist = [hypot(x - px, y - py) for px, py in zip(sim.px, sim.py)]
         closest = self.closest = dist.index(min(dist))   # the player nearest the ball (the first)
         self.ball_still = dist[closest] <= self.ka or (vx == 0.0 and vy == 0.0)
+        self.ball_x, self.ball_y = x, y
         if self.ball_still:  # a ball under a player's control stays with that player
-            self.ball_x, self.ball_y = [x] * len(self.roll), [y] * len(self.roll)
+            self.ball_vx = self.ball_vy = 0.0
             self._bound = self.reach
         else:
-            self.ball_x = [x + vx * c for c in self.roll]
-            self.ball_y = [y + vy * c for c in self.roll]
+            self.ball_vx, self.ball_vy = vx, vy
             self._bound = None
 
     def intercept(self, i: int) -> tuple[int, float, float]:
@@ -165,8 +165,9 @@ class Skills:
             return hit
         sim, p = self.world, self.p
         px, py, body = sim.px[i], sim.py[i], sim.body[i]
-        ka, reach, reach2, bxs, bys = p.kickable_area, self.reach, self.reach_ka2, self.ball_x, self.ball_y
-        result = (INTERCEPT_HORIZON, bxs[-1], bys[-1])
+        ka, reach, reach2, roll = p.kickable_area, self.reach, self.reach_ka2, self.roll
+        bx, by, bvx, bvy = self.ball_x, self.ball_y, self.ball_vx, self.ball_vy
+        result = (INTERCEPT_HORIZON, bx + bvx * roll[-1], by + bvy * roll[-1])
         # no t' can work while |b_t - p| - kickable_area > reach[t'] + |b_t' - b_t| for a t already tried (the
         # triangle inequality; |b_t' - b_t| = speed (roll[t'] - roll[t])): with bound[t] = reach[t] + speed roll[t],
         # the search starts at the first t with bound[t] >= |b_0 - p| - kickable_area, and from a t out of
@@ -178,7 +179,7 @@ class Skills:
         bound = self._bound
         t = bisect.bisect_left(bound, self.ball_dist[i] - ka)
         while t <= INTERCEPT_HORIZON:
-            dx, dy = bxs[t] - px, bys[t] - py
+            dx, dy = bx + bvx * roll[t] - px, by + bvy * roll[t] - py
             d2 = dx * dx + dy * dy
             if d2 > reach2[t]:
                 jump = bisect.bisect_left(bound, math.sqrt(d2) - ka + bound[t] - reach[t] - 1e-9)
@@ -194,7 +195,7 @@ class Skills:
                     if t < turns or gap > reach[t - turns]:
                         t += 1
                         continue
-            result = (t, bxs[t], bys[t])
+            result = (t, bx + bvx * roll[t], by + bvy * roll[t])
             break
         self._intercepts[i] = result
         return result
@@ -385,7 +386,9 @@ class Skills:
         w, p = self.world, self.p
         rate = p.dash_power_rate * w.effort[i]
         reach = 0.95 * p.kickable_area
-        dx, dy = self.ball_x[1] - w.px[i] - w.vx[i], self.ball_y[1] - w.py[i] - w.vy[i]
+        roll = self.roll[1]
+        dx = self.ball_x + self.ball_vx * roll - w.px[i] - w.vx[i]
+        dy = self.ball_y + self.ball_vy * roll - w.py[i] - w.vy[i]
         if dx * dx + dy * dy > (reach + p.max_power * rate) ** 2:  # out of one dash's reach: no need to look
             return None
         c, s = math.cos(w.body[i]), math.sin(w.body[i])
@@ -508,7 +511,8 @@ class Skills:
         fastest, cycles = self.fastest(self.keepers)
         if fastest == i:
             return self.go_to_ball(i)
-        return self.get_open(i, self.ball_x[cycles], self.ball_y[cycles])
+        roll = self.roll[cycles]
+        return self.get_open(i, self.ball_x + self.ball_vx * roll, self.ball_y + self.ball_vy * roll)
 
     def taker_command(self, j: int) -> tuple[int, float, float]:
         """Hand-coded-T for taker j: the taker nearest the ball holds it when it can kick it; the two takers

@@ -183,7 +183,7 @@ def train(
             ``wall_time``.
         eval_every: steps between evaluations (needed with ``eval_env``).
         eval_episodes: episodes per evaluation.
-        progress: show a tqdm progress bar.
+        progress: show a progress bar while training; it leaves a one-line summary (:func:`course_lib.budget.progress`).
     """
     if total_steps < 0:
         raise ValueError(f"total_steps must be non-negative, got {total_steps}")
@@ -338,7 +338,7 @@ def _read_elapsed(info: dict, n: int) -> np.ndarray:
 
 
 def _progress_bar(total: int, enabled: bool):
-    return progress(total=total, disable=not enabled, unit="step", leave=False)
+    return progress(total=total, disable=not enabled, unit="step")
 
 
 __all__ = [

@@ -1,14 +1,16 @@
-"""The committed outputs of lessons 00-10 and their solutions read right when a notebook is opened
+"""The committed outputs of lessons 00-10, their solutions and exercises read right when a notebook is opened
 without running it.
 
 Readers see the stored outputs first: on a course website, on GitHub, in JupyterLab before they press Run. So a
-stored output must not be a widget's text repr (``interactive(children=...)``), the first frame of a progress
-bar, environment noise (``XDG_RUNTIME_DIR``), a traceback or a warning, and a lesson's outputs must come from a
-full-mode run (the sizes its text talks about). The helpers that make this so are tested here too:
-``course_lib.budget.progress`` (a bar that leaves its final line in a saved notebook), ``plotting.slider_panel``
-(a stored text that says what the panel is), and the private ``XDG_RUNTIME_DIR`` that ``course_lib.budget`` sets.
+stored output must not be a widget's text repr (``interactive(children=...)``), a progress bar (finished or not:
+a loop leaves its one-line summary), an empty output (a blank ``display_data``), environment noise
+(``XDG_RUNTIME_DIR``), a traceback or a warning, and a lesson's outputs must come from a full-mode run (the sizes
+its text talks about). The helpers that make this so are tested here too: ``course_lib.budget.progress`` (a bar
+that leaves only its summary line in a saved notebook), ``plotting.slider_panel`` (a stored text that says what the
+panel is), and the private ``XDG_RUNTIME_DIR`` that ``course_lib.budget`` sets.
 
-These rules hold for every lesson, 00-10 (``COVERED``); a later lesson joins once its outputs follow them.
+These rules hold for every notebook in ``lessons/``, ``solutions/`` and ``exercises/`` (``NOTEBOOKS``); the
+exercises are committed without outputs, so for them the rules hold trivially until someone commits one.
 """
 
 from __future__ import annotations
@@ -26,11 +28,12 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 COVERED = re.compile(r"^(0[0-9]|10)_")
-NOTEBOOKS = sorted(p for folder in ("lessons", "solutions") for p in (ROOT / folder).glob("*.ipynb")
+NOTEBOOKS = sorted(p for folder in ("lessons", "solutions", "exercises") for p in (ROOT / folder).glob("*.ipynb")
                    if COVERED.match(p.name))
 FIX = {
     "widget": "show sliders with course_lib.plotting.slider_panel and draw a static figure under them",
-    "bar": "loop with course_lib.budget.progress (its saved line is the finished bar)",
+    "bar": "loop with course_lib.budget.progress (it leaves a one-line summary, not the bar) and re-run the notebook",
+    "empty": "a disabled or never-drawn bar must display nothing (course_lib.budget.progress); re-run the notebook",
     "noise": "silence it at its source (course_lib.budget gives SDL a private XDG_RUNTIME_DIR)",
     "stderr": "print to stdout, or silence the library that writes to stderr",
     "error": "fix the cell and re-run the notebook in full mode",
@@ -51,6 +54,14 @@ def _texts(output) -> list[str]:
     return [str(value) for key, value in data.items() if key.startswith("text/")]
 
 
+def _is_empty(output) -> bool:
+    """A ``display_data`` that shows nothing: no data, or only blank texts."""
+    if output.output_type != "display_data":
+        return False
+    data = output.get("data", {})
+    return all(key.startswith("text/") and not str(value).strip() for key, value in data.items())
+
+
 def _problems(path: Path) -> list[str]:
     notebook = nbformat.read(path, as_version=4)
     found = []
@@ -58,9 +69,11 @@ def _problems(path: Path) -> list[str]:
         if cell.cell_type != "code":
             continue
         where = f"{path.parent.name}/{path.name} cell {index}"
-        if cell.execution_count is None and cell.source.strip():
+        if cell.execution_count is None and cell.source.strip() and path.parent.name != "exercises":
             found.append(f"{where}: never executed; {FIX['error']}")
         for output in cell.outputs:
+            if _is_empty(output):
+                found.append(f"{where}: an empty display_data output; {FIX['empty']}")
             if output.output_type == "error":
                 found.append(f"{where}: an error output ({output.ename}); {FIX['error']}")
             if output.output_type == "stream" and output.name == "stderr":
@@ -72,8 +85,8 @@ def _problems(path: Path) -> list[str]:
                     if int(done) < int(total):
                         found.append(f"{where}: an unfinished progress bar {done}/{total}; {FIX['bar']}")
                 for percent in TQDM_PERCENT.findall(text):
-                    if int(percent) < 100:
-                        found.append(f"{where}: a progress bar at {percent}%; {FIX['bar']}")
+                    state = "a finished progress bar" if int(percent) == 100 else f"a progress bar at {percent}%"
+                    found.append(f"{where}: {state}; {FIX['bar']}")
                 if "XDG_RUNTIME_DIR" in text:
                     found.append(f"{where}: environment noise about XDG_RUNTIME_DIR; {FIX['noise']}")
                 if "Traceback (most recent call last)" in text:
@@ -109,6 +122,8 @@ def test_the_checker_finds_each_kind_of_problem(tmp_path):
     cell.outputs = [
         nbformat.v4.new_output("display_data", data={"text/plain": "interactive(children=(FloatSlider(),))"}),
         nbformat.v4.new_output("display_data", data={"text/plain": "runs:   0%|          | 0/50 [00:00<?, ?it/s]"}),
+        nbformat.v4.new_output("display_data", data={"text/plain": "runs: 100%|##########| 50/50 [00:12<00:00, 4.0it/s]"}),
+        nbformat.v4.new_output("display_data", data={"text/plain": ""}),
         nbformat.v4.new_output("stream", name="stderr", text="error: XDG_RUNTIME_DIR is invalid or not set\n"),
         nbformat.v4.new_output("stream", name="stdout", text="/x.py:3: UserWarning: careful\n"),
         nbformat.v4.new_output("error", ename="ValueError", evalue="bad", traceback=["Traceback (most recent call last)"]),
@@ -117,37 +132,55 @@ def test_the_checker_finds_each_kind_of_problem(tmp_path):
     path.parent.mkdir()
     nbformat.write(nbformat.v4.new_notebook(cells=[cell]), path)
     problems = "\n".join(_problems(path))
-    for phrase in ("text repr", "at 0%", "0/50", "XDG_RUNTIME_DIR", "stderr", "UserWarning", "error output",
-                   "traceback"):
+    for phrase in ("text repr", "at 0%", "0/50", "a finished progress bar", "an empty display_data", "XDG_RUNTIME_DIR",
+                   "stderr", "UserWarning", "error output", "traceback"):
         assert phrase in problems, phrase
 
 
-def test_a_finished_bar_is_fine():
+def test_the_checker_passes_a_summary_line_and_a_figure(tmp_path):
     cell = nbformat.v4.new_code_cell("x = 1", execution_count=1)
-    cell.outputs = [nbformat.v4.new_output(
-        "display_data", data={"text/plain": "runs: 100%|##########| 50/50 [00:12<00:00,  4.01it/s]"})]
-    text = _texts(cell.outputs[0])[0]
-    assert not TQDM_COUNT.findall(text) or all(int(a) == int(b) for a, b in TQDM_COUNT.findall(text))
+    cell.outputs = [nbformat.v4.new_output("display_data", data={"text/plain": "runs: 50 runs in 41 s (0.8 s each)"}),
+                    nbformat.v4.new_output("display_data", data={"text/plain": "", "image/png": "iVBORw0KGgo="})]
+    path = tmp_path / "solutions" / "00_probe.ipynb"
+    path.parent.mkdir()
+    nbformat.write(nbformat.v4.new_notebook(cells=[cell]), path)
+    assert _problems(path) == []
 
 
-def test_progress_leaves_its_final_line_in_a_headless_run(tmp_path):
+def _run_in_a_kernel(tmp_path, *sources: str) -> list:
+    """The outputs of each cell after a headless run (nbclient, as ``jupyter nbconvert --execute`` runs them)."""
     from nbclient import NotebookClient
 
-    source = "from course_lib.budget import progress\nfor _ in progress(range(40), desc='episodes'):\n    pass"
-    notebook = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(source)])
+    notebook = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(source) for source in sources])
     notebook.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
     NotebookClient(notebook, timeout=120, resources={"metadata": {"path": str(tmp_path)}}).execute()
-    texts = [text for output in notebook.cells[0].outputs for text in _texts(output)]
-    assert texts and all("100%" in text and "40/40" in text for text in texts), texts
-    assert all(output.output_type == "display_data" and "application/vnd.jupyter.widget-view+json" not in output.data
-               for output in notebook.cells[0].outputs)
+    return [cell.outputs for cell in notebook.cells]
 
 
-def test_progress_outside_a_notebook_is_plain_tqdm(capsys):
-    from course_lib.budget import progress
-
-    assert sum(progress(range(5), desc="steps")) == 10
-    assert "5/5" in capsys.readouterr().err
+def test_progress_leaves_only_its_summary_in_a_headless_run(tmp_path):
+    finished, stopped, disabled, training = _run_in_a_kernel(
+        tmp_path,
+        "import time\nfrom course_lib.budget import progress\n"
+        "for _ in progress(range(40), desc='episodes', unit='episode', mininterval=0):\n    time.sleep(0.005)",
+        "for i in progress(range(10), desc='runs', unit='run'):\n    if i == 3:\n        break",
+        "for _ in progress(range(5), disable=True):\n    pass",
+        "import gymnasium as gym\nfrom course_lib.training import train\n"
+        "class Still:\n    batched = True\n"
+        "    def act(self, obs, explore=False):\n        return [0] * len(obs)\n"
+        "    def observe(self, transition):\n        pass\n"
+        "    def update(self):\n        return {}\n"
+        "history = train(Still(), gym.make('CartPole-v1'), 30, seed=0, progress=True)\n"
+        "history = train(Still(), gym.make('CartPole-v1'), 30, seed=0)",
+    )
+    texts = [[text for output in outputs for text in _texts(output)] for outputs in (finished, stopped, training)]
+    assert [len(t) for t in texts] == [1, 1, 1], texts
+    assert re.fullmatch(r"episodes: 40 episodes in \d+\.\d s \([\d,.]+ per second\)", texts[0][0]), texts[0]
+    assert texts[1][0].startswith("runs: stopped after 3 of 10 runs"), texts[1]
+    assert re.fullmatch(r"30 steps in .*", texts[2][0]), texts[2]
+    assert disabled == []
+    for outputs in (finished, stopped, training):
+        assert all(output.output_type == "display_data" and not _is_empty(output) for output in outputs)
+        assert all("application/vnd.jupyter.widget-view+json" not in output.data for output in outputs)
 
 
 def test_slider_panel_stores_a_sentence_not_the_widget_repr():

@@ -1,22 +1,27 @@
 """The course as a learner sees it: JupyterLab in a real browser (Playwright driving the system's Chromium).
 
-The test starts ``jupyter lab`` on a free port with a token, serving copies of ``lessons/00_welcome.ipynb`` and
-``exercises/00_welcome.ipynb`` from a scratch folder (so nothing it runs is saved into the repository), runs every
-cell in quick mode, and checks what a learner would see: no error output, the discount slider drawn as a slider that
-redraws its figure when moved, the check cells' PASS/FAIL verdicts, a visible figure, and in the exercise notebook
-a wrong answer typed into the cell getting its hint.
+The test starts JupyterLab with the README's quickstart command (``jupyter lab ...`` as the README writes it, plus
+a free port, a token and no browser of its own) from a scratch copy of the repository's ``lessons/``, ``exercises/``
+and ``solutions/`` (so nothing it runs is saved into the repository). It checks that the command serves the
+repository as JupyterLab's root, opens the page the command would open in a learner's browser (lesson 00), runs
+every cell in quick mode and checks what a learner would see: no error output, the discount slider drawn as a slider
+that redraws its figure when moved, the check cells' PASS/FAIL verdicts, a visible figure. Then, in that same
+JupyterLab, it opens ``exercises/00_welcome.ipynb`` from the file browser, as lesson 00's last cell tells the learner
+to, and checks that a wrong answer typed into the cell gets its hint.
 
 It needs Chromium and Playwright's Python package (no Playwright browser download):
 
     apt-get install -y chromium && pip install -r requirements.txt      # Debian/Ubuntu
     python -m pytest -n 0 tests/test_browser.py
 
-Where Chromium is missing the test is skipped with that line; under CI (``CI=true``) it fails instead.
+Where Chromium is missing the browser tests are skipped with that line; under CI (``CI=true``) they fail instead.
 """
 
 from __future__ import annotations
 
 import os
+import re
+import shlex
 import shutil
 import signal
 import socket
@@ -67,49 +72,87 @@ def _free_port() -> int:
         return probe.getsockname()[1]
 
 
+def readme_lab_commands() -> list[list[str]]:
+    """Every ``jupyter lab`` command in the README's code blocks, split into words (the quickstart's first)."""
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    blocks = re.findall(r"^```[^\n]*\n(.*?)^```", text, flags=re.MULTILINE | re.DOTALL)
+    commands = []
+    for line in (line for block in blocks for line in block.splitlines()):
+        found = re.search(r"jupyter lab\b[^#]*", line)
+        if found:
+            commands.append(shlex.split(found.group(0)))
+    return commands
+
+
+def test_every_readme_lab_command_is_the_quickstart_one():
+    commands = readme_lab_commands()
+    assert len(commands) >= 3, commands  # the quickstart and the two quick-mode lines
+    assert all(command == commands[0] for command in commands), commands
+    assert commands[0][-1] == "lessons/00_welcome.ipynb", commands[0]
+
+
 @pytest.fixture(scope="module")
 def lab(tmp_path_factory):
-    """A JupyterLab server in quick mode on 127.0.0.1, serving copies of lesson 00 and exercise 00."""
-    executable = _require_browser()
+    """JupyterLab in quick mode on 127.0.0.1, started by the README's command from a copy of the repository."""
     work = tmp_path_factory.mktemp("lab")
-    (work / "notebooks").mkdir()
-    shutil.copy(ROOT / "lessons" / "00_welcome.ipynb", work / "notebooks" / "lesson_00.ipynb")
-    shutil.copy(ROOT / "exercises" / "00_welcome.ipynb", work / "notebooks" / "exercise_00.ipynb")
+    course = work / "course"
+    for folder in ("lessons", "exercises", "solutions"):
+        shutil.copytree(ROOT / folder, course / folder, ignore=shutil.ignore_patterns(".ipynb_checkpoints"))
+    shutil.copy(ROOT / "README.md", course / "README.md")
     settings = work / "config" / "lab" / "user-settings" / "@jupyterlab"
-    (settings / "notebook-extension").mkdir(parents=True)
-    (settings / "apputils-extension").mkdir(parents=True)
-    # every cell rendered (not only those in view), the notebook's own kernel started without asking, no news pop-up
-    (settings / "notebook-extension" / "tracker.jupyterlab-settings").write_text(
-        '{"windowingMode": "none", "autoStartDefaultKernel": true}')
-    (settings / "apputils-extension" / "notification.jupyterlab-settings").write_text('{"fetchNews": "false"}')
+    for plugin, options in (
+        # every cell rendered (not only those in view), the notebook's own kernel started without asking
+        ("notebook-extension/tracker", '{"windowingMode": "none", "autoStartDefaultKernel": true}'),
+        ("apputils-extension/notification", '{"fetchNews": "false"}'),  # no news pop-up
+        ("docmanager-extension/plugin", '{"autosave": false}'),  # the copies stay as they were copied
+    ):
+        (settings / plugin).parent.mkdir(parents=True, exist_ok=True)
+        (settings / f"{plugin}.jupyterlab-settings").write_text(options)
     port, token = _free_port(), "course-browser-test"
     env = dict(os.environ, COURSE_QUICK="1", JUPYTER_CONFIG_DIR=str(work / "config"),
                JUPYTER_RUNTIME_DIR=str(work / "runtime"), MPLBACKEND="module://matplotlib_inline.backend_inline")
-    command = [sys.executable, "-m", "jupyter", "lab", "--no-browser", "--ip=127.0.0.1", f"--port={port}",
-               f"--ServerApp.token={token}", f"--ServerApp.root_dir={work / 'notebooks'}",
+    readme = readme_lab_commands()[0]
+    assert readme[0] == "jupyter", readme
+    command = [sys.executable, "-m", *readme,
+               "--no-browser", "--ip=127.0.0.1", f"--port={port}", f"--ServerApp.token={token}",
                "--ServerApp.port_retries=0", "--LabApp.news_url=None",
                "--LabApp.check_for_updates_class=jupyterlab.NeverCheckForUpdate",
                f"--LabServerApp.workspaces_dir={work / 'workspaces'}"]
     if hasattr(os, "geteuid") and os.geteuid() == 0:
         command.append("--allow-root")  # CI and containers run as root
     log = open(work / "lab.log", "w")
-    server = subprocess.Popen(command, cwd=work / "notebooks", env=env, stdout=log, stderr=subprocess.STDOUT,
+    server = subprocess.Popen(command, cwd=course, env=env, stdout=log, stderr=subprocess.STDOUT,
                               start_new_session=True)
     base = f"http://127.0.0.1:{port}"
     try:
         deadline = time.monotonic() + 60
         while True:
+            opens = sorted((work / "runtime").glob("jpserver-file-to-run-*-open.html"))
             try:
                 urllib.request.urlopen(f"{base}/api/status?token={token}", timeout=2).read()
-                break
+                if opens:
+                    break
             except OSError:
-                if server.poll() is not None or time.monotonic() > deadline:
-                    raise RuntimeError("jupyter lab did not start:\n" + (work / "lab.log").read_text()[-3000:])
-                time.sleep(0.5)
-        yield {"base": base, "token": token, "chromium": executable, "folder": work / "notebooks"}
+                pass
+            if server.poll() is not None or time.monotonic() > deadline:
+                raise RuntimeError("jupyter lab did not start:\n" + (work / "lab.log").read_text()[-3000:])
+            time.sleep(0.5)
+        yield {"base": base, "token": token, "folder": course, "open_file": opens[0]}
     finally:
         _stop(server)
         log.close()
+
+
+def test_the_readme_command_serves_the_repository_as_the_root(lab):
+    import json
+
+    listing = json.loads(urllib.request.urlopen(f"{lab['base']}/api/contents?token={lab['token']}", timeout=10).read())
+    assert {"lessons", "exercises", "solutions"} <= {item["name"] for item in listing["content"]}, listing
+    exercise = json.loads(urllib.request.urlopen(
+        f"{lab['base']}/api/contents/exercises/00_welcome.ipynb?content=0&token={lab['token']}", timeout=10).read())
+    assert exercise["type"] == "notebook"
+    # the page the command opens in a learner's browser: lesson 00, by its path from that root
+    assert "/lab/tree/lessons/00_welcome.ipynb" in lab["open_file"].read_text(), lab["open_file"].read_text()
 
 
 def _stop(server: subprocess.Popen) -> None:
@@ -126,31 +169,55 @@ def _stop(server: subprocess.Popen) -> None:
 
 @pytest.fixture(scope="module")
 def browser(lab):
+    executable = _require_browser()
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as playwright:
-        chromium = playwright.chromium.launch(executable_path=lab["chromium"], args=CHROMIUM_ARGS)
+        chromium = playwright.chromium.launch(executable_path=executable, args=CHROMIUM_ARGS)
         try:
             yield chromium
         finally:
             chromium.close()
 
 
-def _open(browser, lab, name: str):
-    """Open a notebook and wait until every one of its code cells is on the page and the kernel is idle."""
-    code_cells = sum(cell.cell_type == "code" for cell in nbformat.read(lab["folder"] / name, as_version=4).cells)
-    page = browser.new_page(viewport={"width": 1400, "height": 1000})
-    page.set_default_timeout(TIMEOUT_MS)
-    workspace = Path(name).stem  # a workspace of its own, so that no other notebook is reopened beside it
-    page.goto(f"{lab['base']}/lab/workspaces/{workspace}/tree/{name}?reset&token={lab['token']}")
-    page.wait_for_function("n => document.querySelectorAll('.jp-NotebookPanel .jp-CodeCell').length === n",
-                           arg=code_cells)
-    page.locator(".jp-Notebook-ExecutionIndicator[data-status='idle']").first.wait_for()
+CURRENT = ".jp-NotebookPanel:not(.lm-mod-hidden)"  # the notebook in front (others stay in the page, hidden)
+
+
+def _wait_for_notebook(page, lab, path: str) -> None:
+    """Wait until the notebook in front is ``path`` (relative to the root), with every code cell on the page and
+    its kernel idle."""
+    code_cells = sum(cell.cell_type == "code" for cell in nbformat.read(lab["folder"] / path, as_version=4).cells)
+    page.locator(".lm-TabBar-tab.lm-mod-current", has_text=Path(path).name).first.wait_for()
+    page.wait_for_function("path => [...document.querySelectorAll('.lm-TabBar-tab.lm-mod-current')]"
+                           ".some(tab => (tab.title || '').includes('Path: ' + path))", arg=path)
+    page.wait_for_function("([panel, n]) => { const p = document.querySelector(panel);"
+                           " return p && p.querySelectorAll('.jp-CodeCell').length === n; }", arg=[CURRENT, code_cells])
+    page.locator(f"{CURRENT} .jp-Notebook-ExecutionIndicator[data-status='idle']").first.wait_for()
     page.wait_for_timeout(1000)
     if page.locator(".jp-Dialog .jp-mod-accept").count():  # a kernel chooser, should JupyterLab ask anyway
         page.locator(".jp-Dialog .jp-mod-accept").first.click()
-    page.locator(".jp-NotebookPanel .jp-InputPrompt").first.click()  # the notebook is the current widget
+    page.locator(f"{CURRENT} .jp-InputPrompt").first.click()  # the notebook is the current widget
+
+
+def _open_as_the_readme_does(browser, lab):
+    """A new page at what ``jupyter lab`` would open in the learner's browser (its redirect file): lesson 00."""
+    page = browser.new_page(viewport={"width": 1400, "height": 1000})
+    page.set_default_timeout(TIMEOUT_MS)
+    page.goto(lab["open_file"].as_uri())
+    _wait_for_notebook(page, lab, "lessons/00_welcome.ipynb")
     return page
+
+
+def _open_from_the_file_browser(page, lab, path: str) -> None:
+    """Open ``path`` the way a learner does: the file browser's root, then a double-click on each name."""
+    if not page.locator(".jp-DirListing").first.is_visible():
+        page.locator(".lm-TabBar-tab[data-id='filebrowser']").first.click()
+    page.locator(".jp-BreadCrumbs-home").first.click()
+    for name in Path(path).parts:
+        item = page.locator(".jp-DirListing-item", has=page.locator(".jp-DirListing-itemText",
+                                                                   has_text=re.compile(f"^{re.escape(name)}$")))
+        item.first.dblclick()
+    _wait_for_notebook(page, lab, path)
 
 
 def _menu(page, menu: str, item: str) -> None:
@@ -161,61 +228,63 @@ def _menu(page, menu: str, item: str) -> None:
 def _run_all(page):
     """Clear the stored outputs (a learner's first run replaces them), run every cell, wait until all have run."""
     _menu(page, "Edit", "Clear Outputs of All Cells")
-    page.wait_for_function("() => ![...document.querySelectorAll('.jp-CodeCell .jp-InputPrompt')]"
-                           ".some(p => /\\[\\d+\\]/.test(p.textContent))")
+    page.wait_for_function("panel => ![...document.querySelector(panel).querySelectorAll('.jp-CodeCell .jp-InputPrompt')]"
+                           ".some(p => /\\[\\d+\\]/.test(p.textContent))", arg=CURRENT)
     _menu(page, "Run", "Run All Cells")
     page.wait_for_function(
-        """() => {
-            const prompts = [...document.querySelectorAll('.jp-CodeCell .jp-InputPrompt')];
+        """panel => {
+            const prompts = [...document.querySelector(panel).querySelectorAll('.jp-CodeCell .jp-InputPrompt')];
             return prompts.length > 0 && prompts.every(p => /\\[\\d+\\]/.test(p.textContent));
-        }""", timeout=TIMEOUT_MS)
+        }""", arg=CURRENT, timeout=TIMEOUT_MS)
 
 
 def _error_outputs(page) -> list[str]:
-    return page.locator(".jp-OutputArea-output[data-mime-type='application/vnd.jupyter.stderr']").all_inner_texts()
+    return page.locator(f"{CURRENT} .jp-OutputArea-output[data-mime-type='application/vnd.jupyter.stderr']"
+                        ).all_inner_texts()
 
 
 def test_lesson_00_runs_in_the_browser(browser, lab):
-    page = _open(browser, lab, "lesson_00.ipynb")
+    page = _open_as_the_readme_does(browser, lab)
     _run_all(page)
     assert _error_outputs(page) == []
-    text = page.locator(".jp-Notebook").inner_text()
+    text = page.locator(f"{CURRENT} .jp-Notebook").inner_text()
     assert "Quick mode (COURSE_QUICK=1)" in text
     assert "[FAIL] 00.discounted_return" in text and "plain sum" in text
     assert "[PASS] 00.discounted_return" in text
     assert "interactive(children=" not in text and "Slider panel" not in text  # the widget, not its stored text
-    figures = page.locator(".jp-RenderedImage img")
+    figures = page.locator(f"{CURRENT} .jp-RenderedImage img")
     assert figures.count() >= 2
     assert figures.first.evaluate("img => img.naturalWidth > 0 && img.getBoundingClientRect().height > 0")
 
-    slider = page.locator(".widget-hslider").first
+    slider = page.locator(f"{CURRENT} .widget-hslider").first
     slider.scroll_into_view_if_needed()
     assert slider.is_visible()
-    assert page.locator(".widget-hslider .widget-readout").first.inner_text().strip() == "0.90"
-    panel_image = page.locator(".widget-output img").first
+    assert page.locator(f"{CURRENT} .widget-hslider .widget-readout").first.inner_text().strip() == "0.90"
+    panel_image = page.locator(f"{CURRENT} .widget-output img").first
     panel_image.wait_for(state="visible")
     before = panel_image.get_attribute("src")
-    handle = page.locator(".widget-hslider .noUi-handle").first
+    handle = page.locator(f"{CURRENT} .widget-hslider .noUi-handle").first
     handle.focus()
     for _ in range(5):
         page.keyboard.press("ArrowLeft")
     page.wait_for_function(
-        "before => { const img = document.querySelector('.widget-output img'); return img && img.src !== before; }",
-        arg=before, timeout=TIMEOUT_MS)
-    assert page.locator(".widget-hslider .widget-readout").first.inner_text().strip() == "0.85"
+        "([panel, before]) => { const img = document.querySelector(panel + ' .widget-output img');"
+        " return img && img.src !== before; }", arg=[CURRENT, before], timeout=TIMEOUT_MS)
+    assert page.locator(f"{CURRENT} .widget-hslider .widget-readout").first.inner_text().strip() == "0.85"
     page.close()
 
 
-def test_an_exercise_gets_its_hint_in_the_browser(browser, lab):
-    page = _open(browser, lab, "exercise_00.ipynb")
-    stub = page.locator(".jp-CodeCell", has_text="NotImplementedError").first
+def test_the_exercise_opens_from_the_same_session_and_gets_its_hint(browser, lab):
+    page = _open_as_the_readme_does(browser, lab)
+    _open_from_the_file_browser(page, lab, "exercises/00_welcome.ipynb")
+    stub = page.locator(f"{CURRENT} .jp-CodeCell", has_text="NotImplementedError").first
     stub.locator(".cm-content").click()
     page.keyboard.press("Control+A")
     page.keyboard.insert_text("def discounted_return(rewards, gamma):\n    return float(np.sum(rewards))")
     page.keyboard.press("Escape")
     _run_all(page)
     assert _error_outputs(page) == []
-    text = page.locator(".jp-Notebook").inner_text()
+    text = page.locator(f"{CURRENT} .jp-Notebook").inner_text()
     assert "[FAIL] 00.discounted_return: 0/1 points" in text
     assert "plain sum of the rewards" in text
     assert "Total: 0/1 points" in text

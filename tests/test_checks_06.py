@@ -12,7 +12,7 @@ from grading_helpers import assert_diagnosed, assert_diagnosed_through_the_wire
 from test_grading_wire import call  # noqa: F401  (the fixture: a learner's function behind the wire)
 
 from course_lib.agents import dqn
-from course_lib.agents.dqn_team import CHAMPION, DQNTeam
+from course_lib.agents.dqn_team import CHAMPION, DQNTeam, macro_reward
 from course_lib.envs.keepaway.state import state_variables
 from course_lib.grading import lesson06
 
@@ -53,28 +53,73 @@ def test_keeper_rewards_are_what_the_team_stores():
 def test_smdp_target_is_the_dqn_target_with_gamma_to_the_cycles():
     cycles, next_q = np.array([1.0, 7.0, 15.0]), np.array([[5.0, 9.0, 2.0], [30.0, 10.0, 0.0], [4.0, 4.0, 8.0]])
     terminated = np.array([False, False, True])
-    want = dqn.td_target(torch.tensor(cycles), torch.tensor(next_q), torch.tensor(terminated),
+    want = dqn.td_target(torch.tensor(macro_reward(cycles, 0.95)), torch.tensor(next_q), torch.tensor(terminated),
                          torch.tensor(0.95**cycles))
     np.testing.assert_allclose(lesson06.smdp_target(cycles, next_q, terminated, 0.95), want.numpy())
+
+
+@pytest.mark.parametrize("gamma", [1.0, 0.99, 0.9])
+def test_the_target_measures_time_the_same_way_in_one_macro_action_or_many(gamma):
+    """One macro-action of 3 cycles into V gives the same target as three of one cycle each (the second and
+    third bootstrapping from the exact value of the rest)."""
+    v = np.array([[40.0, 12.0, 3.0]])
+    one = lesson06.smdp_target([3.0], v, [False], gamma)
+    rest = lesson06.smdp_target([1.0], v, [False], gamma)
+    rest = lesson06.smdp_target([1.0], np.repeat(rest[:, None], 3, axis=1), [False], gamma)
+    many = lesson06.smdp_target([1.0], np.repeat(rest[:, None], 3, axis=1), [False], gamma)
+    np.testing.assert_allclose(one, many)
+    assert macro_reward(3.0, gamma) == pytest.approx(sum(gamma**k for k in range(3)))
+
+
+def test_the_team_stores_the_discounted_reward_and_its_targets_are_the_references():
+    gamma, cycles = 0.95, [4, 9]
+    team = DQNTeam(2, 3, 3, dqn=dict(CHAMPION, hidden=(4,), gamma=gamma))
+    team.decide(0, np.zeros(2, np.float32), None, epsilon=1.0, learn=False)
+    team.decide(0, np.ones(2, np.float32), cycles[0], epsilon=1.0, learn=False)
+    team.end_episode(np.full(2, 2.0, np.float32), [cycles[1], None, None], terminated=True)
+    agent = team.agent(0)
+    buffer = agent.buffer
+    np.testing.assert_allclose(buffer.rewards[:2], macro_reward(np.array(cycles, float), gamma), rtol=1e-6)
+    batch = {key: torch.as_tensor(value[:2]) for key, value in [
+        ("rewards", buffer.rewards), ("next_obs", buffer.next_obs), ("terminated", buffer.terminated),
+        ("elapsed", buffer.elapsed)]}
+    with torch.no_grad():
+        got = agent.targets(batch).numpy()
+        next_q = agent.q_net(batch["next_obs"]).numpy()
+    want = lesson06.smdp_target(np.array(cycles, float), next_q, buffer.terminated[:2], gamma)
+    np.testing.assert_allclose(got, want, rtol=1e-5)
 
 
 # -- 06.smdp_target -----------------------------------------------------------------------------------------
 
 
+def _reward(tau, gamma):
+    return tau if gamma == 1 else (1 - gamma**tau) / (1 - gamma)
+
+
+def target_undiscounted_reward(tau, q, term, gamma):  # the lesson's formula before issue 29
+    return tau + gamma**tau * (1 - term) * q.max(axis=1)
+
+
+def target_zero_over_zero(tau, q, term, gamma):
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return (1 - gamma**tau) / (1 - gamma) + gamma**tau * (1 - term) * q.max(axis=1)
+
+
 def target_gamma_once(tau, q, term, gamma):
-    return tau + gamma * (1 - term) * q.max(axis=1)
+    return _reward(tau, gamma) + gamma * (1 - term) * q.max(axis=1)
 
 
 def target_gamma_times_tau(tau, q, term, gamma):
-    return tau + gamma * tau * (1 - term) * q.max(axis=1)
+    return _reward(tau, gamma) + gamma * tau * (1 - term) * q.max(axis=1)
 
 
 def target_no_mask(tau, q, term, gamma):
-    return tau + gamma**tau * q.max(axis=1)
+    return _reward(tau, gamma) + gamma**tau * q.max(axis=1)
 
 
 def target_inverted_mask(tau, q, term, gamma):
-    return tau + gamma**tau * term * q.max(axis=1)
+    return _reward(tau, gamma) + gamma**tau * term * q.max(axis=1)
 
 
 def target_no_reward(tau, q, term, gamma):
@@ -82,19 +127,19 @@ def target_no_reward(tau, q, term, gamma):
 
 
 def target_seconds(tau, q, term, gamma):
-    return 0.1 * tau + gamma**tau * (1 - term) * q.max(axis=1)
+    return 0.1 * _reward(tau, gamma) + gamma**tau * (1 - term) * q.max(axis=1)
 
 
 def target_mean(tau, q, term, gamma):
-    return tau + gamma**tau * (1 - term) * q.mean(axis=1)
+    return _reward(tau, gamma) + gamma**tau * (1 - term) * q.mean(axis=1)
 
 
 def target_first_action(tau, q, term, gamma):
-    return tau + gamma**tau * (1 - term) * q[:, 0]
+    return _reward(tau, gamma) + gamma**tau * (1 - term) * q[:, 0]
 
 
 def target_column(tau, q, term, gamma):
-    return (tau + gamma**tau * (1 - term) * q.max(axis=1))[:, None]
+    return (_reward(tau, gamma) + gamma**tau * (1 - term) * q.max(axis=1))[:, None]
 
 
 # -- 06.distance_variables ----------------------------------------------------------------------------------
@@ -236,7 +281,7 @@ def meta_stacked_rows(states, n):
 
 
 MUTANTS = {
-    "06.smdp_target": [target_gamma_once, target_gamma_times_tau, target_no_mask, target_inverted_mask,
+    "06.smdp_target": [target_undiscounted_reward, target_zero_over_zero, target_gamma_once, target_gamma_times_tau, target_no_mask, target_inverted_mask,
                        target_no_reward, target_seconds, target_mean, target_first_action, target_column],
     "06.distance_variables": [distances_unsorted, distances_mates_unsorted, distances_takers_unsorted,
                               distances_from_origin, distances_open_from_k1, distances_no_k1_to_center],
@@ -252,7 +297,9 @@ MUTANTS = {
 @pytest.mark.parametrize(
     "exercise_id,mutant,phrase",
     [
-        ("06.smdp_target", target_gamma_once, "discounted by gamma once"),
+        ("06.smdp_target", target_undiscounted_reward, "rewarded the tau cycles undiscounted"),
+        ("06.smdp_target", target_zero_over_zero, "divides 0 by 0"),
+        ("06.smdp_target", target_gamma_once, "discounted the bootstrap by gamma once"),
         ("06.smdp_target", target_gamma_times_tau, "multiplied gamma by tau"),
         ("06.smdp_target", target_no_mask, "bootstrapped from terminal states"),
         ("06.smdp_target", target_inverted_mask, "inverted the terminal mask"),
@@ -266,7 +313,7 @@ MUTANTS = {
         ("06.distance_variables", distances_takers_unsorted, "did not sort the takers"),
         ("06.distance_variables", distances_from_origin, "from (0, 0)"),
         ("06.distance_variables", distances_open_from_k1, "open distance from K1"),
-        ("06.distance_variables", distances_no_k1_to_center, "2K + 2T - 1"),
+        ("06.distance_variables", distances_no_k1_to_center, "3K + 2T - 2"),
         ("06.open_angle", angle_radians, "radians"),
         ("06.open_angle", angle_largest, "the largest angle"),
         ("06.open_angle", angle_not_wrapped, "did not wrap"),
@@ -293,7 +340,7 @@ def test_hints_diagnose(exercise_id, mutant, phrase):
 @pytest.mark.parametrize(
     "exercise_id,mutant,phrase",
     [
-        ("06.smdp_target", target_gamma_once, "discounted by gamma once"),
+        ("06.smdp_target", target_undiscounted_reward, "rewarded the tau cycles undiscounted"),
         ("06.distance_variables", distances_mates_unsorted, "did not sort the teammates"),
         ("06.open_angle", angle_radians, "radians"),
         ("06.keeper_rewards", rewards_team_level, "*its own* next decision"),

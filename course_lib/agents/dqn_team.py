@@ -10,8 +10,11 @@ its transition is ``(s, a, r = c_1 - c_a, s')``: ``r`` is ``info["keeper_elapsed
 When the episode ends at cycle ``c_E`` every keeper's open transition ends there as terminal with
 ``r = c_E - c_a`` (``info["final_elapsed"]``). The reward is in cycles (100 ms), as the framework's, so the
 return of a decision is about the hold time still to come (the follow-through kicks' cycles count for nobody).
-The environment gives both counts in either ``smdp`` mode. With ``gamma`` the bootstrap is discounted by
-``gamma ** r`` (:mod:`course_lib.agents.dqn`); the thesis found ``gamma = 1`` best.
+The environment gives both counts in either ``smdp`` mode, undiscounted. A transition of ``tau`` such cycles
+earns one per cycle, so with ``gamma < 1`` its reward is their discounted sum,
+``sum_{k < tau} gamma^k = (1 - gamma^tau) / (1 - gamma)`` (:func:`macro_reward`; ``tau`` when ``gamma = 1``),
+and its bootstrap is discounted by ``gamma ** tau`` (:mod:`course_lib.agents.dqn`): the target is then the same
+whether the cycles came in one macro-action or in many. The thesis found ``gamma = 1`` best.
 
 At every decision the keeper stores its closed transition, takes one minibatch step and then acts
 epsilon-greedily (Listing 5.1):
@@ -47,6 +50,14 @@ CHAMPION = {"hidden": (200, 30), "optimizer": "centered_rmsprop", "learning_rate
             "batch_size": 64, "learning_starts": 0}
 EXPLORATION_EPISODES, FINAL_EPSILON, LEARN_AFTER_EPISODES = 15_000, 0.005, 300
 TEAMS = ("homogeneous", "heterogeneous")
+
+
+def macro_reward(cycles: float | np.ndarray, gamma: float) -> float | np.ndarray:
+    """The reward of a macro-action that lasted ``cycles`` cycles at one per cycle, discounted within it:
+    ``sum_{k < tau} gamma^k = (1 - gamma^tau) / (1 - gamma)``, and ``tau`` itself when ``gamma = 1``."""
+    if not 0.0 <= gamma <= 1.0:
+        raise ValueError(f"gamma must be in [0, 1], got {gamma!r}")
+    return cycles if gamma == 1.0 else (1.0 - gamma ** np.asarray(cycles, dtype=float)) / (1.0 - gamma)
 
 
 def meta_state(states: list[np.ndarray], n: int) -> np.ndarray:
@@ -111,7 +122,7 @@ class DQNTeam:
     def decide(self, keeper: int, obs: np.ndarray, elapsed: int | None, epsilon: float, learn: bool) -> int:
         """Keeper ``keeper`` decides in state ``obs``, ``elapsed`` cycles after its last action
         (``info["keeper_elapsed"]``; None at its first decision): its open transition ends here with reward
-        ``elapsed`` and is stored, one minibatch step follows if ``learn``, then the epsilon-greedy
+        ``macro_reward(elapsed, gamma)`` (``elapsed`` when gamma = 1) and is stored, one minibatch step follows if ``learn``, then the epsilon-greedy
         macro-action is returned."""
         state = self._remember(keeper, obs)
         if keeper in self._open:
@@ -143,8 +154,9 @@ class DQNTeam:
         if elapsed is None or elapsed < 1:
             raise ValueError(f"keeper {keeper}'s open transition needs its cycles since its last action "
                              f"(>= 1), got {elapsed!r}")
-        self.agent(keeper).observe(Transition(decision.obs, decision.action, float(elapsed), next_state,
-                                              terminated, truncated, elapsed))
+        agent = self.agent(keeper)
+        reward = float(macro_reward(elapsed, agent.config.gamma))
+        agent.observe(Transition(decision.obs, decision.action, reward, next_state, terminated, truncated, elapsed))
 
     def greedy(self, keeper: int, obs: np.ndarray) -> int:
         """The greedy macro-action of ``keeper`` in state ``obs`` (its meta-state grows as in :meth:`decide`,
@@ -228,4 +240,4 @@ def train_episodes(env, team: DQNTeam, offset: int, episodes: int, seed: int,
 
 
 __all__ = ["CHAMPION", "EXPLORATION_EPISODES", "FINAL_EPSILON", "LEARN_AFTER_EPISODES", "TEAMS", "DQNTeam",
-           "meta_state", "play", "train_episodes", "train_team"]
+           "macro_reward", "meta_state", "play", "train_episodes", "train_team"]

@@ -6,8 +6,9 @@ The references state the library's formulas as functions of plain arrays: :func:
 :func:`open_angle` are ``course_lib.envs.keepaway.state.state_variables`` without perception noise,
 :func:`keeper_rewards` is what :class:`course_lib.agents.dqn_team.DQNTeam` stores when every pass is one kick
 (the framework counts from a keeper's last kick), and :func:`smdp_target` is
-:func:`course_lib.agents.dqn.td_target` with the discount ``gamma ** cycles`` (``tests/test_checks_06.py``
-compares them with the library).
+:func:`course_lib.agents.dqn.td_target` with the reward
+:func:`course_lib.agents.dqn_team.macro_reward` and the discount ``gamma ** cycles``
+(``tests/test_checks_06.py`` compares them with the library).
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import math
 
 import numpy as np
 
-from course_lib.agents.dqn_team import meta_state
+from course_lib.agents.dqn_team import macro_reward, meta_state
 from course_lib.grading.expect import (
     as_array,
     expect,
@@ -29,11 +30,12 @@ from course_lib.grading.registry import exercise
 
 
 def smdp_target(cycles, next_q, terminated, gamma):
-    """y = r + gamma^tau (1 - terminated) max_a' Q(s', a'), with the reward r = tau, the cycles the macro-action
-    lasted."""
+    """y = R + gamma^tau (1 - terminated) max_a' Q(s', a'), where a macro-action of tau cycles earns one per
+    cycle, discounted within it: R = sum_{k < tau} gamma^k = (1 - gamma^tau) / (1 - gamma), which is tau for
+    gamma = 1."""
     cycles = np.asarray(cycles, dtype=float)
     not_terminal = 1.0 - np.asarray(terminated, dtype=float)
-    return cycles + gamma**cycles * not_terminal * np.asarray(next_q, dtype=float).max(axis=1)
+    return macro_reward(cycles, gamma) + gamma**cycles * not_terminal * np.asarray(next_q, dtype=float).max(axis=1)
 
 
 def distance_variables(keepers, takers, center):
@@ -76,34 +78,44 @@ def _target_cases(rng):
         cycles = rng.choice([1.0, 1.0, 1.0, 7.0, 15.0, 23.0], size=b)
         terminated = rng.random(b) < 0.3
         cases.append((cycles, rng.uniform(0, 150, size=(b, 3)), terminated, float(rng.choice([0.99, 0.95, 1.0]))))
+    cases.append((np.array([2.0, 7.0]), np.array([[3.0, 1.0, 2.0], [0.5, 6.0, 4.0]]), np.array([False, True]), 1.0))
     return cases
 
 
 @exercise("06.smdp_target", points=2, reference=smdp_target)
 def smdp_target_check(fn, rng):
-    """y = tau + gamma^tau (1 - terminated) max_a' Q(s', a'), the reward being the tau cycles of the transition."""
+    """y = R + gamma^tau (1 - terminated) max_a' Q(s', a') with R = (1 - gamma^tau) / (1 - gamma) (tau for
+    gamma = 1), the tau cycles of the transition discounted within it."""
     for cycles, next_q, terminated, gamma in _target_cases(rng):
         got = as_array(fn(cycles.copy(), next_q.copy(), terminated.copy(), gamma), "y")
         want = smdp_target(cycles, next_q, terminated, gamma)
         expect(got.shape == want.shape, f"y should have one target per transition, shape {want.shape}, got "
                f"{got.shape}.")
+        expect(np.all(np.isfinite(got)), f"y contains NaN or infinity at gamma = {gamma}: at gamma = 1 the sum "
+               "of gamma^k over tau cycles is tau itself, and (1 - gamma^tau) / (1 - gamma) divides 0 by 0.")
         mask = 1.0 - terminated
         best = next_q.max(axis=1)
+        reward = macro_reward(cycles, gamma)
         expect_no_mistake(got, want, [
-            (cycles + gamma * mask * best, ("discounted by gamma once; a transition of tau cycles is discounted "
-             "by gamma ** tau.")),
-            (cycles + gamma * cycles * mask * best, "multiplied gamma by tau; the discount is gamma ** tau."),
-            (cycles + gamma**cycles * best, "bootstrapped from terminal states; multiply by (1 - terminated)."),
-            (cycles + gamma**cycles * terminated * best, ("inverted the terminal mask: only non-terminal states "
+            (cycles + gamma**cycles * mask * best, ("rewarded the tau cycles undiscounted; with gamma < 1 the "
+             "cycles inside a macro-action are discounted too: R = 1 + gamma + ... + gamma^(tau-1) = "
+             "(1 - gamma^tau) / (1 - gamma).")),
+            (reward + gamma * mask * best, ("discounted the bootstrap by gamma once; a transition of tau cycles "
+             "is discounted by gamma ** tau.")),
+            (reward + gamma * cycles * mask * best, "multiplied gamma by tau; the discount is gamma ** tau."),
+            (reward + gamma**cycles * best, "bootstrapped from terminal states; multiply by (1 - terminated)."),
+            (reward + gamma**cycles * terminated * best, ("inverted the terminal mask: only non-terminal states "
              "bootstrap.")),
-            (gamma**cycles * mask * best, "left out the reward: it is tau, the cycles the macro-action lasted."),
-            (0.1 * cycles + gamma**cycles * mask * best, ("gave the reward in seconds; here it is in cycles, "
+            (gamma**cycles * mask * best, ("left out the reward: one per cycle of the macro-action, discounted "
+             "within it.")),
+            (0.1 * reward + gamma**cycles * mask * best, ("gave the reward in seconds; here it is in cycles, "
              "as the keepaway framework counts it.")),
-            (cycles + gamma**cycles * mask * next_q.mean(axis=1), ("averaged Q(s', .); take the max over "
+            (reward + gamma**cycles * mask * next_q.mean(axis=1), ("averaged Q(s', .); take the max over "
              "actions.")),
-            (cycles + gamma**cycles * mask * next_q[:, 0], "took Q(s', 0); take the max over actions."),
+            (reward + gamma**cycles * mask * next_q[:, 0], "took Q(s', 0); take the max over actions."),
         ], "y")
-        expect_close(got, want, "y", hint="y = tau + gamma ** tau * (1 - terminated) * max over a' of Q(s', a').")
+        expect_close(got, want, "y", hint="y = (1 - gamma ** tau) / (1 - gamma) + gamma ** tau * (1 - terminated) "
+                     "* max over a' of Q(s', a'), with tau in place of the fraction when gamma = 1.")
 
 
 # ------------------------------------------------------------------------------------------------------------
@@ -124,7 +136,7 @@ def distance_variables_check(fn, rng):
         got = as_array(fn(keepers.copy(), takers.copy(), center.copy()), "the distance variables")
         want = distance_variables(keepers, takers, center)
         k, t = len(keepers), len(takers)
-        expect(got.shape == want.shape, f"with {k} keepers and {t} takers there are 2K + 2T - 1 = {len(want)} "
+        expect(got.shape == want.shape, f"with {k} keepers and {t} takers there are 3K + 2T - 2 = {len(want)} "
                f"distances (K + T to the centre, K - 1 and T from K1, K - 1 open distances); got shape {got.shape}.")
         expect_finite(got, "the distance variables")
         k1, mates = keepers[0], keepers[1:]

@@ -65,11 +65,13 @@ class Claim:
 
 @dataclass(frozen=True)
 class Sample:
-    """Per-run results summarised: ``mean``, sample ``std`` (ddof = 1) and the number of runs ``n``."""
+    """Per-run results summarised: ``mean``, sample ``std`` (ddof = 1) and the number of runs ``n``; ``unit``
+    names what was counted when it is not runs (the episodes of a fixed policy's mean, say)."""
 
     mean: float
     std: float
     n: int
+    unit: str = "runs"
 
     @classmethod
     def of(cls, values: Sequence[float] | np.ndarray | "Sample") -> "Sample":
@@ -157,8 +159,9 @@ def compare_groups(claim: Claim, a, b, p: float | None = None) -> Verdict:
     raw = welch(sa, sb)[1]
     p = raw if p is None else p
     verdict = judge(claim, _direction(sa.mean - sb.mean), p)
-    reason = (f"{sa.mean:.3g} +- {sa.std:.2g} vs {sb.mean:.3g} +- {sb.std:.2g} (mean +- std, "
-              f"{sa.n} and {sb.n} runs), Welch p = {p:.3f}" + (" (Holm)" if p != raw else ""))
+    counts = f"{sa.n} and {sb.n} {sa.unit}" if sa.unit == sb.unit else f"{sa.n} {sa.unit} and {sb.n} {sb.unit}"
+    reason = (f"{sa.mean:.3g} +- {sa.std:.2g} vs {sb.mean:.3g} +- {sb.std:.2g} (mean +- std, {counts}), "
+              f"Welch p = {p:.3f}" + (" (Holm)" if p != raw else ""))
     if p >= ALPHA:
         reason += f"; the test could detect a difference of {detectable_difference(sa, sb):.2g}"
     return Verdict(verdict, reason, p)

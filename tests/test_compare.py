@@ -121,3 +121,10 @@ def test_numbers_match_within_the_one_tolerance():
     assert compare_value(1 + TOLERANCE, 1.0).agrees and not compare_value(1 + TOLERANCE + 1e-9, 1.0).agrees
     with pytest.raises(ValueError, match="non-zero"):
         compare_value(1.0, 0.0)
+
+
+def test_a_sample_of_other_units_is_named_in_the_reason():
+    policy = Sample(11.2, 7.1, 1000, unit="episodes")
+    verdict = compare_groups(Claim("higher"), [16.0, 17.5, 18.0, 15.2], policy)
+    assert "4 runs and 1000 episodes" in verdict.reason and verdict.agrees
+    assert "4 and 4 runs" in compare_groups(Claim("higher"), HIGH, LOW).reason

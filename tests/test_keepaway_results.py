@@ -1,13 +1,15 @@
 """Lesson 06's keepaway grid: a tiny make caches every run and the benchmarks, reassembles from the cache alone,
-lists what is missing while a grid runs, and its comparison says "not run yet" until both cells of a finding
-are there; the team's transitions are each keeper's own (reward = cycles since its last action)."""
+lists what is missing while a grid runs, and its comparison (the course's rule, Holm over the table) says "not
+run yet" until both cells of a finding are there; the team's transitions are each keeper's own (reward = cycles since its last action)."""
 
 import json
 
 import numpy as np
 import pytest
+from scipy import stats
 
 from course_lib.agents.dqn_team import DQNTeam, meta_state
+from course_lib.compare import VERDICTS
 from course_lib.results import keepaway_dqn
 from course_lib.results.__main__ import main
 
@@ -51,19 +53,23 @@ def test_a_tiny_make_caches_reassembles_and_compares(tiny, tmp_path, capsys):
     rows = keepaway_dqn.comparison(results)
     assert [r["finding"] for r in rows][-1] == "the champion beats Hand-coded"
     by_finding = {r["finding"]: r for r in rows}
-    assert by_finding["minibatch 64 beats minibatch 8"]["agree"] == "not run yet"  # neither cell is in it
-    assert by_finding["the heterogeneous team beats the homogeneous one"]["agree"] == "not run yet"
-    results["runs"]["homogeneous"] = results["runs"]["heterogeneous"]  # a stand-in to exercise the verdicts
+    mini = by_finding["minibatch 64 beats minibatch 8"]  # neither cell is in it
+    assert mini["verdict"] is None and mini["ours"] == "not run yet"
+    assert by_finding["the heterogeneous team beats the homogeneous one"]["verdict"] is None
+    results["runs"]["homogeneous"] = [dict(run, final_hold=run["final_hold"] + 0.5)  # a stand-in for the verdicts
+                                      for run in results["runs"]["heterogeneous"]]
     by_finding = {r["finding"]: r for r in keepaway_dqn.comparison(results)}
-    assert by_finding["the heterogeneous team beats the homogeneous one"]["agree"].startswith("no: opposite")
-    assert by_finding["the champion beats Hand-coded"]["agree"] != "not run yet"
+    team = by_finding["the heterogeneous team beats the homogeneous one"]["verdict"]
+    assert team.verdict.startswith("opposite") and "2 and 2 runs" in team.reason
+    champion = by_finding["the champion beats Hand-coded"]
+    assert champion["verdict"].verdict in VERDICTS and "2 runs and 2 episodes" in champion["ours"]
 
 
 def test_a_grid_in_progress_lists_its_missing_cells(tiny, tmp_path):
     partial = keepaway_dqn.run_grid(tiny, [0], [0], 12, tmp_path, finished_only=True)
     assert partial["runs"] == {} and partial["missing"] == list(tiny) and partial["benchmarks"] == {}
-    assert {r["agree"] for r in keepaway_dqn.comparison(partial)} == {"not run yet"}
-    assert {r["agree"] for r in keepaway_dqn.comparison(None)} == {"not run yet"}
+    assert {r["ours"] for r in keepaway_dqn.comparison(partial)} == {"not run yet"}
+    assert {r["verdict"] for r in keepaway_dqn.comparison(None)} == {None}
 
 
 def test_the_docstring_states_the_protocol_of_the_constants():
@@ -108,10 +114,27 @@ def test_meta_state_repeats_the_first_state_then_slides():
         DQNTeam(2, 3, 3, team="mixed")
 
 
-def test_a_no_gain_finding_says_when_the_variant_is_significantly_worse():
-    def cell(values):
-        return {"mean": float(np.mean(values)), "values": np.array(values, dtype=float)}
-    base, same, worse = cell([16.0, 15.5, 16.5, 15.8]), cell([15.9, 16.2, 15.4, 16.1]), cell([7.5, 8.0, 7.2, 7.9])
-    assert keepaway_dqn._verdict(base, same, "no gain")[0] == "yes"
-    assert keepaway_dqn._verdict(base, worse, "no gain")[0] == "yes; the variant is significantly worse"
-    assert keepaway_dqn._verdict(worse, base, "no gain")[0] == "no: the variant is significantly better"
+def _with_cells(**values):
+    """A results file whose cells hold the given final hold times, one per run."""
+    return {"runs": {name.replace("_", " "): [{"final_hold": v, "cpu_train": 1.0, "cpu_eval": 1.0} for v in vs]
+                     for name, vs in values.items()}}
+
+
+def test_the_findings_are_judged_by_the_rule_with_holm_over_the_table():
+    base, same, worse = [16.0, 15.5, 16.5, 15.8], [15.9, 16.2, 15.4, 16.1], [7.5, 8.0, 7.2, 7.9]
+    results = _with_cells(deepmind=base, target_100=same, target_1000=same, target_10000=worse)
+    by_finding = {r["finding"]: r["verdict"] for r in keepaway_dqn.comparison(results)}
+    assert by_finding["freezing the target every 100 steps changes nothing"].verdict == "agrees"
+    assert by_finding["freezing the target every 10 000 steps changes nothing"].verdict == "not reproduced"
+    # three tests in the table: each p-value is Holm's, never below the test's own
+    ten_thousand = by_finding["freezing the target every 10 000 steps changes nothing"]
+    assert ten_thousand.p == pytest.approx(3 * stats.ttest_ind(base, worse, equal_var=False).pvalue)
+    assert by_finding["one state beats a meta-state of 2"] is None
+
+
+def test_a_directional_finding_reads_the_opposite_direction():
+    results = _with_cells(**{"13-200-50-3": [12.0, 14.8, 6.5, 14.8], "13-400-200-100-50-25-3": [16.9, 17.8, 4.2,
+                                                                                                  17.4]})
+    verdict = {r["finding"]: r["verdict"] for r in keepaway_dqn.comparison(results)}[
+        "13-200-50-3 holds longer than the deepest network"]
+    assert verdict.verdict == "opposite direction, not significant" and "could detect" in verdict.reason

@@ -71,7 +71,9 @@ import numpy as np
 
 from course_lib.agents.dqn_team import CHAMPION, LEARN_AFTER_EPISODES, DQNTeam, play, train_team
 from course_lib.envs.keepaway import KeepawayEnv, hold_times, make_policy
-from course_lib.metrics import mean_ci, welch_t_test
+from course_lib import compare
+from course_lib.compare import Claim, Sample
+from course_lib.metrics import anova, mean_ci
 from course_lib.results import RESULTS_DIR, grid
 from course_lib.results.dqn_cartpole import torch_settings
 
@@ -139,22 +141,30 @@ PUBLISHED_METHODS = [("Always Hold", 2.9, 1.0, None), ("Random", 5.3, 1.8, None)
                      ("SBB with diversity", 18.5, 1.9, "1739"),
                      ("Deep Q-Learning, heterogeneous team", 19.6, 1.1, "56.5")]
 THESIS_BENCHMARKS = {"always_hold": (2.9, 1.0), "random": (5.3, 1.8), "hand_coded": (13.3, 8.3)}
-# (finding, cell a, cell b, claim): "higher" = a holds longer than b; "no gain" = b is not better than a;
-# "no difference" = neither is
+# the rows of the thesis' Tables 6.3 and 6.6 that the grid does not run: (mean, std) hold time in s, minutes
+THESIS_UNRUN = {"minibatch 4": (14.2, 3.3, 293), "minibatch 16": (15.4, 1.5, 405),
+                "13-100-200-50-3": (16.9, 2.0, 583), "13-200-100-50-3": (17.1, 1.0, 582),
+                "13-50-150-150-50-3": (15.8, 0.5, 600)}
+# (finding, cell a, cell b, the thesis' claim about a against b; course_lib.compare): significant where the thesis
+# says so (its Conclusions and Sections 6.3-6.8), a direction only where it is read off a table
 FINDINGS = [
-    ("replay with minibatch 64 beats online learning", "minibatch 64", "memory 1, minibatch 1", "higher"),
-    ("a memory with minibatch 1 is worse than online learning", "memory 1, minibatch 1", "minibatch 1", "higher"),
-    ("minibatch 64 beats minibatch 8", "minibatch 64", "minibatch 8", "higher"),
-    ("classical and DeepMind RMSProp do not differ", "minibatch 32", "deepmind", "no difference"),
-    ("freezing the target every 100 steps gives no gain", "deepmind", "target 100", "no gain"),
-    ("freezing the target every 1000 steps gives no gain", "deepmind", "target 1000", "no gain"),
-    ("freezing the target every 10 000 steps gives no gain", "deepmind", "target 10000", "no gain"),
-    ("the deepest network gives no gain over 13-200-50-3", "13-200-50-3", "13-400-200-100-50-25-3", "no gain"),
-    ("one state beats a meta-state of 2", "13-200-50-3", "meta-state 2", "higher"),
-    ("one state beats a meta-state of 4", "13-200-50-3", "meta-state 4", "higher"),
-    ("the heterogeneous team beats the homogeneous one", "heterogeneous", "homogeneous", "higher"),
+    ("replay with minibatch 64 beats online learning", "minibatch 64", "memory 1, minibatch 1",
+     Claim("higher")),  # "significantly increase the performance"
+    ("a memory with minibatch 1 is worse than online learning", "memory 1, minibatch 1", "minibatch 1",
+     Claim("higher", significant=False)),
+    ("minibatch 64 beats minibatch 8", "minibatch 64", "minibatch 8", Claim("higher", significant=False)),
+    ("classical and DeepMind RMSProp do not differ", "minibatch 32", "deepmind", Claim("none")),
+    ("freezing the target every 100 steps changes nothing", "deepmind", "target 100", Claim("none")),
+    ("freezing the target every 1000 steps changes nothing", "deepmind", "target 1000", Claim("none")),
+    ("freezing the target every 10 000 steps changes nothing", "deepmind", "target 10000", Claim("none")),
+    ("13-200-50-3 holds longer than the deepest network", "13-200-50-3", "13-400-200-100-50-25-3",
+     Claim("higher", significant=False)),  # "no advantage in using a deep neural network"
+    ("one state beats a meta-state of 2", "13-200-50-3", "meta-state 2", Claim("higher")),
+    ("one state beats a meta-state of 4", "13-200-50-3", "meta-state 4", Claim("higher")),
+    ("the heterogeneous team beats the homogeneous one", "heterogeneous", "homogeneous", Claim("higher")),
 ]
-ALPHA = 0.05  # the thesis' t-test level
+CHAMPION_FINDING = ("the champion beats Hand-coded", Claim("higher", significant=False))
+ALPHA = compare.ALPHA  # the thesis' t-test level
 # the thesis describes no scaling of the network's inputs (nor does the bench); its keepers perceived through their
 # own noisy world models (the framework's players: 360 degrees, a see every 150 ms), which a learned team needs
 # (module docstring, "Perception")
@@ -304,55 +314,37 @@ def curves(results: dict, name: str) -> tuple[np.ndarray, np.ndarray]:
     return np.array(runs[0]["eval_episodes"]), np.array([run["eval_hold"] for run in runs])
 
 
-def _verdict(a: dict, b: dict, claim: str) -> tuple[str, float]:
-    """Whether cell a against cell b agrees with the thesis' ``claim``, by Welch's t-test at :data:`ALPHA`."""
-    _, p = welch_t_test(a["values"], b["values"])
-    higher, significant = a["mean"] > b["mean"], p < ALPHA
-    if claim == "higher":
-        if higher and significant:
-            return "yes", p
-        return ("same direction, not significant" if higher else
-                "no: opposite direction" + ("" if significant else ", not significant")), p
-    if claim == "no gain":
-        if significant:  # the thesis' "no gain" rows also found no significant loss: say which way it went
-            return ("yes; the variant is significantly worse" if higher else "no: the variant is significantly better"), p
-        return "yes", p
-    return ("yes" if not significant else "no: they differ significantly"), p
-
-
 def comparison(results: dict | None) -> list[dict]:
-    """One row per finding of :data:`FINDINGS` plus the champion against Hand-coded: the thesis' numbers, ours
-    (mean +- std over runs) and whether they agree ("not run yet" while a cell is missing)."""
+    """One row per finding of :data:`FINDINGS` plus the champion against Hand-coded: the ``finding``, the
+    ``thesis``' numbers and the ``verdict`` of :mod:`course_lib.compare` (None while a cell is missing, and
+    ``ours`` then says "not run yet"). The finished rows are one table: Welch's p-values Holm-corrected over them
+    (:func:`course_lib.compare.compare_table`)."""
     runs = (results or {}).get("runs", {})
-    rows = []
+    rows, tests = [], []
     for finding, a, b, claim in FINDINGS:
-        thesis = f"{THESIS[a][0]} vs {THESIS[b][0]} s"
-        if a not in runs or b not in runs:
-            rows.append({"finding": finding, "thesis": thesis, "ours": "not run yet", "agree": "not run yet"})
-            continue
-        sa, sb = cell_summary(results, a), cell_summary(results, b)
-        agree, p = _verdict(sa, sb, claim)
-        rows.append({"finding": finding, "thesis": thesis,
-                     "ours": f"{sa['mean']:.1f} +- {sa['std']:.1f} vs {sb['mean']:.1f} +- {sb['std']:.1f} s "
-                             f"(p = {p:.3f})", "agree": agree})
-    rows.append(_champion_row(results))
+        rows.append({"finding": finding, "thesis": f"{THESIS[a][0]} vs {THESIS[b][0]} s"})
+        if a in runs and b in runs:
+            tests.append((len(rows) - 1, (claim, *(cell_summary(results, cell)["values"] for cell in (a, b)))))
+    finding, claim = CHAMPION_FINDING
+    rows.append({"finding": finding, "thesis": f"{THESIS['homogeneous'][0]} vs {THESIS_BENCHMARKS['hand_coded'][0]} s"})
+    bench = (results or {}).get("benchmarks", {}).get("hand_coded")
+    if bench is not None and "homogeneous" in runs:  # the benchmark's mean over its episodes
+        tests.append((len(rows) - 1, (claim, cell_summary(results, "homogeneous")["values"],
+                                      Sample(bench["mean"], bench["std"], bench["episodes"], "episodes"))))
+    verdicts = compare.compare_table([row for _, row in tests]) if tests else []
+    done = dict(zip((i for i, _ in tests), verdicts))
+    for i, row in enumerate(rows):
+        row["verdict"] = done.get(i)
+        row["ours"] = done[i].reason if i in done else "not run yet"
     return rows
 
 
-def _champion_row(results: dict | None) -> dict:
-    """The champion (homogeneous) against Hand-coded (10 m): 95% intervals apart?"""
-    finding, thesis = "the champion beats Hand-coded", f"{THESIS['homogeneous'][0]} vs {THESIS_BENCHMARKS['hand_coded'][0]} s"
-    bench = (results or {}).get("benchmarks", {}).get("hand_coded")
-    if bench is None or "homogeneous" not in (results or {}).get("runs", {}):
-        return {"finding": finding, "thesis": thesis, "ours": "not run yet", "agree": "not run yet"}
-    champ = cell_summary(results, "homogeneous")
-    apart = champ["mean"] - champ["ci"] > bench["mean"] + bench["ci"]
-    return {"finding": finding, "thesis": thesis,
-            "ours": f"{champ['mean']:.1f} +- {champ['ci']:.1f} vs {bench['mean']:.1f} +- {bench['ci']:.1f} s (95% CI)",
-            "agree": "yes" if apart else ("same direction, intervals overlap" if champ["mean"] > bench["mean"]
-                                          else "no")}
+def anova_of(results: dict, cells: list[str]) -> tuple[float, float]:
+    """One-way ANOVA of the cells' final hold times per run (:func:`course_lib.metrics.anova`): F and p."""
+    return anova(*(cell_summary(results, cell)["values"] for cell in cells))
 
 
-__all__ = ["BENCHMARKS", "CELLS", "CHAMPION_CELLS", "CHAMPION_SEEDS", "ENV_KWARGS", "EPISODES", "EXPERIMENTS",
-           "FINDINGS", "PUBLISHED_METHODS", "SEEDS", "THESIS", "THESIS_MINUTES", "cell_summary", "comparison", "curves", "finished",
-           "load", "make", "make_env", "protocol", "results_file", "run_benchmark", "run_grid", "run_one"]
+__all__ = ["BENCHMARKS", "CELLS", "CHAMPION_CELLS", "CHAMPION_FINDING", "CHAMPION_SEEDS", "ENV_KWARGS", "EPISODES",
+           "EXPERIMENTS", "FINDINGS", "PUBLISHED_METHODS", "SEEDS", "THESIS", "THESIS_MINUTES", "THESIS_UNRUN",
+           "anova_of", "cell_summary", "comparison", "curves", "finished", "load", "make", "make_env", "protocol",
+           "results_file", "run_benchmark", "run_grid", "run_one"]

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from course_lib import compare
+from course_lib.compare import Claim
 from course_lib.results import RESULTS_DIR
 from course_lib.results.dqn_cartpole import CARTPOLE_BASE, curves, load, make_result, run_grid, summary
 
@@ -35,6 +37,31 @@ NATURE_TABLE = {
 }
 
 
+# the table's columns in the order of CELLS; each finding compares neighbouring columns, a over b
+FINDINGS = [("replay + target", "replay, no target"), ("replay, no target", "no replay, target"),
+            ("no replay, target", "neither")]
+
+
+def paper_claim(a: str, b: str) -> tuple[Claim, int]:
+    """The table's claim about cell a against cell b: the direction most of its games show (the paper reports
+    no test, so a direction only) and in how many games a scored higher."""
+    i, j = list(CELLS).index(a), list(CELLS).index(b)
+    higher = sum(scores[i] > scores[j] for scores in NATURE_TABLE.values())
+    return Claim("higher" if 2 * higher > len(NATURE_TABLE) else "lower", significant=False), higher
+
+
+def comparison(results: dict) -> list[dict]:
+    """Each finding of :data:`FINDINGS` judged by :mod:`course_lib.compare` on the paper's measure, each run's best
+    evaluation, with Holm over the table: ``finding``, ``paper`` (in how many games a scored higher) and the
+    ``verdict``."""
+    best = {name: curves(results, name)[1].max(axis=1) for name in CELLS}
+    claims = [paper_claim(a, b) for a, b in FINDINGS]
+    verdicts = compare.compare_table([(claim, best[a], best[b]) for (a, b), (claim, _) in zip(FINDINGS, claims)])
+    return [{"finding": f"{a} {'>' if claim.direction == 'higher' else '<'} {b}",
+             "paper": f"in {higher} of {len(NATURE_TABLE)} games", "verdict": verdict}
+            for (a, b), (claim, higher), verdict in zip(FINDINGS, claims, verdicts)]
+
+
 def configs(**overrides) -> dict[str, dict]:
     """The four cells' DQNConfig fields; ``overrides`` change the shared ones (e.g. a quick run's sizes)."""
     return {name: {**BASE, **overrides, **cell} for name, cell in CELLS.items()}
@@ -53,11 +80,14 @@ def results_file() -> Path:
 __all__ = [
     "BASE",
     "CELLS",
+    "FINDINGS",
     "NATURE_TABLE",
+    "comparison",
     "configs",
     "curves",
     "load",
     "make",
+    "paper_claim",
     "results_file",
     "run_grid",
     "summary",

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from course_lib import compare
+from course_lib.compare import Claim
 from course_lib.results import RESULTS_DIR
 from course_lib.results.dqn_cartpole import CARTPOLE_BASE, curves, load, make_result, run_grid, summary
 
@@ -25,6 +27,29 @@ EXTENSIONS = {
     "PER": dict(prioritized=False),
     "n-step": dict(n_step=1),
 }
+
+
+# Hessel et al.'s findings as the Flappy Bird thesis (Section 2, "Rainbow DQN") summarises their Figure 3:
+# (finding, configuration a, configuration b, the claim about a against b)
+FINDINGS = [
+    ("the combination beats plain DQN", "all four", "DQN", Claim("higher")),  # "significantly outperforms"
+    ("removing prioritised replay hurts", "all four", "all but PER", Claim("higher", significant=False)),
+    ("removing multi-step returns hurts", "all four", "all but n-step", Claim("higher", significant=False)),
+    ("removing dueling hurts", "all four", "all but dueling", Claim("higher", significant=False)),
+    ("removing Double changes little", "all four", "all but Double", Claim("none")),
+]
+
+
+def area(results: dict, name: str):
+    """Each run's mean over all its evaluations: the area under its learning curve (how fast it learns)."""
+    return curves(results, name)[1].mean(axis=1)
+
+
+def comparison(results: dict) -> list[dict]:
+    """Each finding of :data:`FINDINGS` judged by :mod:`course_lib.compare` on the area under each run's learning
+    curve (Rainbow's ablation compares whole curves), with Holm over the table: ``finding`` and ``verdict``."""
+    verdicts = compare.compare_table([(claim, area(results, a), area(results, b)) for _, a, b, claim in FINDINGS])
+    return [{"finding": finding, "verdict": verdict} for (finding, *_), verdict in zip(FINDINGS, verdicts)]
 
 
 def configs(**overrides) -> dict[str, dict]:
@@ -46,4 +71,5 @@ def results_file() -> Path:
     return RESULTS_DIR / "dqn_rainbow" / "rainbow.json"
 
 
-__all__ = ["ALL_FOUR", "BASE", "configs", "curves", "load", "make", "results_file", "run_grid", "summary"]
+__all__ = ["ALL_FOUR", "BASE", "FINDINGS", "area", "comparison", "configs", "curves", "load", "make", "results_file",
+           "run_grid", "summary"]

@@ -148,6 +148,14 @@ def detectable_difference(a: Sample, b: Sample, alpha: float = ALPHA, power: flo
     return float((stats.t.ppf(1 - alpha / 2, nu) + stats.t.ppf(power, nu)) * np.sqrt(va + vb))
 
 
+def _short(x: float, digits: int) -> str:
+    """``x`` to ``digits`` significant digits without an exponent (110, not 1.1e+02)."""
+    if x == 0 or not np.isfinite(x):
+        return f"{x:g}"
+    rounded = float(f"{x:.{digits}g}")
+    return f"{rounded:.{max(digits - 1 - int(np.floor(np.log10(abs(rounded)))), 0)}f}"
+
+
 def _direction(difference: float) -> str:
     return "higher" if difference > 0 else "lower" if difference < 0 else "none"
 
@@ -160,10 +168,10 @@ def compare_groups(claim: Claim, a, b, p: float | None = None) -> Verdict:
     p = raw if p is None else p
     verdict = judge(claim, _direction(sa.mean - sb.mean), p)
     counts = f"{sa.n} and {sb.n} {sa.unit}" if sa.unit == sb.unit else f"{sa.n} {sa.unit} and {sb.n} {sb.unit}"
-    reason = (f"{sa.mean:.3g} +- {sa.std:.2g} vs {sb.mean:.3g} +- {sb.std:.2g} (mean +- std, {counts}), "
-              f"Welch p = {p:.3f}" + (" (Holm)" if p != raw else ""))
+    reason = (f"{_short(sa.mean, 3)} +- {_short(sa.std, 2)} vs {_short(sb.mean, 3)} +- {_short(sb.std, 2)} "
+              f"(mean +- std, {counts}), Welch p = {p:.3f}" + (" (Holm)" if p != raw else ""))
     if p >= ALPHA:
-        reason += f"; the test could detect a difference of {detectable_difference(sa, sb):.2g}"
+        reason += f"; the test could detect a difference of {_short(detectable_difference(sa, sb), 2)}"
     return Verdict(verdict, reason, p)
 
 
@@ -186,7 +194,7 @@ def compare_trend(claim: Claim, xs: Sequence[float], groups: Sequence, p: float 
     over all runs; ``p`` replaces the test's p-value as in :func:`compare_groups`."""
     rho, raw = trend(xs, groups)
     p = raw if p is None else p
-    means = ", ".join(f"{np.mean(g):.3g}" for g in groups)
+    means = ", ".join(_short(float(np.mean(g)), 3) for g in groups)
     reason = (f"means {means} at {', '.join(f'{x:g}' for x in xs)}; Spearman rho = {rho:+.2f}, "
               f"p = {p:.3f}" + (" (Holm)" if p != raw else ""))
     return Verdict(judge(claim, _direction(rho), p), reason, p)
@@ -198,7 +206,7 @@ def compare_value(ours: float, source: float, tolerance: float = TOLERANCE) -> V
         raise ValueError(f"a numeric match needs finite numbers and a non-zero source value, got {ours}, {source}")
     off = (ours - source) / abs(source)
     verdict = "agrees" if abs(off) <= tolerance else "not reproduced"
-    return Verdict(verdict, f"{ours:.3g} vs {source:.3g}: {off:+.0%} (tolerance {tolerance:.0%})")
+    return Verdict(verdict, f"{_short(ours, 3)} vs {_short(source, 3)}: {off:+.0%} (tolerance {tolerance:.0%})")
 
 
 def compare_table(rows: Sequence[tuple]) -> list[Verdict]:

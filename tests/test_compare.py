@@ -128,3 +128,9 @@ def test_a_sample_of_other_units_is_named_in_the_reason():
     verdict = compare_groups(Claim("higher"), [16.0, 17.5, 18.0, 15.2], policy)
     assert "4 runs and 1000 episodes" in verdict.reason and verdict.agrees
     assert "4 and 4 runs" in compare_groups(Claim("higher"), HIGH, LOW).reason
+
+
+def test_reasons_print_plain_numbers():
+    verdict = compare_groups(Claim("higher"), [260.0, 270.0, 250.0, 280.0], [255.0, 265.0, 262.0, 150.0])
+    assert "265 +- 13 vs 233 +- 55" in verdict.reason and verdict.reason.endswith("detect a difference of 110")
+    assert compare_value(0.47, 0.58).reason == "0.470 vs 0.580: -19% (tolerance 20%)"

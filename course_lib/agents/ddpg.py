@@ -24,6 +24,20 @@ The whole algorithm, read top to bottom:
 
 ``w_i`` are the prioritised-replay importance weights (all 1 with uniform replay); the actor uses the same
 batch and weights as the critic, as in the thesis.
+
+**TD3** (Fujimoto, van Hoof & Meger 2018, "Addressing function approximation error in actor-critic methods")
+is DDPG with three changes against the critic's overestimation, each a :class:`DDPGConfig` field that is off
+by default (so that the defaults are DDPG exactly):
+
+- *clipped double Q* (``twin_critics``): two critics learn towards one target that takes the smaller of the two
+  target critics, ``y = r + gamma^k (1 - terminated) min_j Q'_j(s', a')`` (:func:`clipped_double_q`); the actor
+  climbs the first critic;
+- *target policy smoothing* (``target_noise``, ``target_noise_clip``): the target's action is the target
+  actor's plus clipped Gaussian noise, ``a' = clip(mu'(s') + clip(eps, -c, c), low, high)``,
+  ``eps ~ N(0, target_noise^2)`` (:func:`smoothed_target_action`), so that a narrow peak of Q' is not
+  exploited;
+- *delayed actor updates* (``policy_delay`` = d): the actor and both target networks move once every d
+  critic steps.
 """
 
 from __future__ import annotations
@@ -64,6 +78,26 @@ def critic_target(
         gamma: the discount, or per-transition discounts ``gamma ** elapsed`` of shape ``(B,)``.
     """
     return rewards + gamma * (1.0 - terminated.to(rewards.dtype)) * next_q
+
+
+def clipped_double_q(next_q1: torch.Tensor, next_q2: torch.Tensor) -> torch.Tensor:
+    """TD3's clipped double Q: :math:`\\min(Q'_1(s', a'), Q'_2(s', a'))`, elementwise, shape ``(B,)``."""
+    return torch.minimum(next_q1, next_q2)
+
+
+def smoothed_target_action(
+    target_action: torch.Tensor,
+    std: float,
+    clip: float,
+    low: torch.Tensor,
+    high: torch.Tensor,
+    generator: torch.Generator | None = None,
+) -> torch.Tensor:
+    """TD3's target policy smoothing: :math:`a' = \\mathrm{clip}(\\mu'(s') + \\mathrm{clip}(\\epsilon, -c, c),
+    \\text{low}, \\text{high})` with :math:`\\epsilon \\sim N(0, \\text{std}^2)` drawn per element from
+    ``generator``; ``target_action`` has shape ``(B, action_dim)``."""
+    eps = torch.randn(target_action.shape, generator=generator, dtype=target_action.dtype) * std
+    return torch.clamp(target_action + eps.clamp(-clip, clip), low, high)
 
 
 def critic_loss(q: torch.Tensor, targets: torch.Tensor, weights: torch.Tensor | None = None) -> torch.Tensor:
@@ -179,6 +213,10 @@ class DDPGConfig:
             (OU), ``noise_dt`` 0.01 (OU; the environment's step in seconds), in units of the action;
             ``noise_method`` ``"exact"`` or ``"euler"`` (OU, see
             :class:`course_lib.noise.OrnsteinUhlenbeckNoise`).
+        twin_critics, target_noise, target_noise_clip, policy_delay: TD3's three changes (see the module's
+            docstring), off by default: ``twin_critics`` False (True: clipped double Q over two critics),
+            ``target_noise`` 0 (the std of target policy smoothing; TD3 uses 0.2) clipped at
+            ``target_noise_clip`` (0.5), ``policy_delay`` 1 (TD3: 2 critic steps per actor step).
     """
 
     actor_hidden: tuple[int, ...] = (50, 50)
@@ -204,6 +242,10 @@ class DDPGConfig:
     noise_theta: float = 0.15
     noise_dt: float = 0.01
     noise_method: str = "exact"
+    twin_critics: bool = False
+    target_noise: float = 0.0
+    target_noise_clip: float = 0.5
+    policy_delay: int = 1
 
     def __post_init__(self) -> None:
         self.actor_hidden = tuple(int(h) for h in self.actor_hidden)
@@ -219,6 +261,11 @@ class DDPGConfig:
         for name in ("actor_lr", "critic_lr", "batch_size", "buffer_size", "per_beta_steps"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
+        if self.policy_delay < 1 or self.target_noise < 0 or self.target_noise_clip < 0:
+            raise ValueError(
+                f"need policy_delay >= 1, target_noise >= 0 and target_noise_clip >= 0; got "
+                f"{self.policy_delay}, {self.target_noise}, {self.target_noise_clip}"
+            )
         if not 0.0 <= self.gamma <= 1.0 or not 0.0 < self.tau <= 1.0 or self.critic_l2 < 0:
             raise ValueError(
                 f"need gamma in [0, 1], tau in (0, 1] and critic_l2 >= 0; got {self.gamma}, "
@@ -257,12 +304,19 @@ class DDPG:
             torch.manual_seed(seed)
             self.actor = Actor(obs_dim, action_low, action_high, cfg.actor_hidden, cfg.actor_frames)
             self.critic = Critic(obs_dim, len(self.actor.low), cfg.critic_hidden)
+            # TD3's second critic, drawn after the others so that they are DDPG's own
+            self.critic2 = Critic(obs_dim, len(self.actor.low), cfg.critic_hidden) if cfg.twin_critics else None
         self.action_dim = len(self.actor.low)
         self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
+        self.critic2_target = None if self.critic2 is None else copy.deepcopy(self.critic2).requires_grad_(False)
         make = torch.optim.Adam if cfg.optimizer == "adam" else torch.optim.SGD
         self.actor_optimizer = make(self.actor.parameters(), lr=cfg.actor_lr)
-        self.critic_optimizer = make(self.critic.parameters(), lr=cfg.critic_lr)
+        self.critic_optimizer = make(
+            [p for net in self.critics() for p in net.parameters()], lr=cfg.critic_lr
+        )
+        # target policy smoothing's own generator, so that it leaves the noise and the replay sampling alone
+        self.target_noise_generator = torch.Generator().manual_seed(self.seed)
         buffer_kwargs = dict(
             obs_shape=(self.obs_dim,), action_shape=(self.action_dim,), action_dtype=np.float32, seed=self.rng
         )
@@ -275,6 +329,10 @@ class DDPG:
         self.noise: OrnsteinUhlenbeckNoise | GaussianNoise | None = None
         self.env_steps, self.critic_updates, self.actor_updates = 0, 0, 0
         self._due = 0
+
+    def critics(self) -> list[Critic]:
+        """The online critics: DDPG's one, and TD3's second with ``twin_critics``."""
+        return [self.critic] if self.critic2 is None else [self.critic, self.critic2]
 
     # -- acting ----------------------------------------------------------------------------------------------
 
@@ -368,22 +426,35 @@ class DDPG:
         data = batch.as_tensors()
         weights = data["weights"] if cfg.prioritized else None
         stats = self.critic_step(data, weights)
+        if self.critic_updates % cfg.policy_delay:  # TD3's delay: actor and targets wait for the d-th step
+            return stats
         if self.env_steps >= cfg.actor_learning_starts:
             stats["actor_loss"] = self.actor_step(data, weights)
         update_target(self.critic, self.critic_target, cfg.tau)
+        if self.critic2 is not None:
+            update_target(self.critic2, self.critic2_target, cfg.tau)
         update_target(self.actor, self.actor_target, cfg.tau)
         return stats
 
     def critic_step(self, data: dict[str, torch.Tensor], weights: torch.Tensor | None) -> dict[str, float]:
-        """One gradient step of the critic towards :func:`critic_target`; updates the priorities under PER."""
+        """One gradient step of the critic (both critics with ``twin_critics``) towards :func:`critic_target`;
+        updates the priorities under PER (from the first critic's errors)."""
         cfg = self.config
         with torch.no_grad():
-            next_q = self.critic_target(data["next_obs"], self.actor_target(data["next_obs"]))
+            next_action = self.actor_target(data["next_obs"])
+            if cfg.target_noise > 0:
+                next_action = smoothed_target_action(next_action, cfg.target_noise, cfg.target_noise_clip,
+                                                     self.actor.low, self.actor.high, self.target_noise_generator)
+            next_q = self.critic_target(data["next_obs"], next_action)
+            if self.critic2_target is not None:
+                next_q = clipped_double_q(next_q, self.critic2_target(data["next_obs"], next_action))
             y = critic_target(data["rewards"], next_q, data["terminated"], cfg.gamma ** data["elapsed"])
         q = self.critic(data["obs"], data["actions"])
         loss = critic_loss(q, y, weights)
+        if self.critic2 is not None:
+            loss = loss + critic_loss(self.critic2(data["obs"], data["actions"]), y, weights)
         if cfg.critic_l2 > 0:  # (with critic_l2 = 0 the penalty would only cost time)
-            loss = loss + cfg.critic_l2 * l2_penalty(self.critic)
+            loss = loss + cfg.critic_l2 * sum(l2_penalty(net) for net in self.critics())
         self.critic_optimizer.zero_grad()
         loss.backward()
         self.critic_optimizer.step()
@@ -416,7 +487,7 @@ class DDPG:
             action_high=self.actor.high.tolist(),
             config=asdict(self.config),
             counters=[self.env_steps, self.critic_updates, self.actor_updates],
-            **{name: getattr(self, name).state_dict() for name in _STATE},
+            **{name: getattr(self, name).state_dict() for name in _STATE if getattr(self, name) is not None},
         )
 
     @classmethod
@@ -431,12 +502,14 @@ class DDPG:
             seed=seed,
         )
         for name in _STATE:
-            getattr(agent, name).load_state_dict(state[name])
+            if getattr(agent, name) is not None:
+                getattr(agent, name).load_state_dict(state[name])
         agent.env_steps, agent.critic_updates, agent.actor_updates = (int(c) for c in state["counters"])
         return agent
 
 
-_STATE = ("actor", "critic", "actor_target", "critic_target", "actor_optimizer", "critic_optimizer")
+_STATE = ("actor", "critic", "actor_target", "critic_target", "actor_optimizer", "critic_optimizer", "critic2",
+          "critic2_target")
 
 
 def _small_last_layer(net: nn.Sequential) -> None:
@@ -453,7 +526,9 @@ __all__ = [
     "DDPG",
     "DDPGConfig",
     "actor_loss",
+    "clipped_double_q",
     "critic_loss",
     "critic_target",
     "l2_penalty",
+    "smoothed_target_action",
 ]

@@ -19,7 +19,13 @@ theta 0.15 and sigma 0.2, uniform replay, critic and actor learning from 1e4 and
 - ``positions ff``, ``positions window ff``, ``positions window gru``: the velocities hidden (the cart
   observes ``(d, theta)`` only): a feed-forward actor and critic on the current frame, both on a window of the
   last :data:`WINDOW` frames, and a recurrent (GRU) actor on that window with the critic on it (the thesis'
-  recurrent actor with BPTT over 10 steps).
+  recurrent actor with BPTT over 10 steps);
+- ``td3``: TD3's three changes to DDPG (Fujimoto et al. 2018: clipped double Q, target policy smoothing with
+  noise 0.2 clipped at 0.5, the actor and the targets updated every second critic step), everything else the
+  thesis cell's: the overestimation that the thesis' future work names;
+- ``gaussian, matched spread``: independent Gaussian noise whose std is the OU process' stationary std
+  sigma / sqrt(2 theta) (0.365 at Table A.2's values), where ``gaussian`` uses sigma = 0.2 itself: with
+  ``gaussian`` and ``thesis`` it separates the noise's spread from its time correlation.
 """
 
 from __future__ import annotations
@@ -27,6 +33,7 @@ from __future__ import annotations
 import base64
 import io
 import json
+import math
 from pathlib import Path
 
 import gymnasium as gym
@@ -48,6 +55,8 @@ EVAL_EPISODES = 2
 Q_EVERY = 1000
 WINDOW = 10  # frames in the window of the hidden-velocity cells: the thesis' BPTT limit of 10 steps
 HIDDEN_VELOCITIES = dict(observe_velocities=False)
+TD3 = dict(twin_critics=True, target_noise=0.2, target_noise_clip=0.5, policy_delay=2)  # Fujimoto et al.'s values
+OU_STATIONARY_STD = DDPGConfig().noise_sigma / math.sqrt(2 * DDPGConfig().noise_theta)  # sigma / sqrt(2 theta)
 CELLS: dict[str, dict] = {
     "thesis": {},
     "sgd": dict(optimizer="sgd"),
@@ -59,6 +68,8 @@ CELLS: dict[str, dict] = {
     "positions ff": dict(env=HIDDEN_VELOCITIES),
     "positions window ff": dict(env=HIDDEN_VELOCITIES, window=WINDOW),
     "positions window gru": dict(env=HIDDEN_VELOCITIES, window=WINDOW, actor_frames=WINDOW),
+    "td3": TD3,
+    "gaussian, matched spread": dict(noise="gaussian", noise_sigma=OU_STATIONARY_STD),
 }
 KEEP_ACTORS = ("thesis",)
 SNAPSHOT_COMMAND = 'python -c "from course_lib.results import ddpg_swingup; ddpg_swingup.snapshot()"'
@@ -226,8 +237,10 @@ def load_actor(seed: int, folder: Path | None = None) -> Actor:
 __all__ = [
     "CELLS",
     "ENV_ID",
+    "OU_STATIONARY_STD",
     "SEEDS",
     "STEPS",
+    "TD3",
     "WINDOW",
     "curves",
     "load",

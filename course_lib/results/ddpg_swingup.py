@@ -23,6 +23,8 @@ theta 0.15 and sigma 0.2, uniform replay, critic and actor learning from 1e4 and
 - ``td3``: TD3's three changes to DDPG (Fujimoto et al. 2018: clipped double Q, target policy smoothing with
   noise 0.2 clipped at 0.5, the actor and the targets updated every second critic step), everything else the
   thesis cell's: the overestimation that the thesis' future work names;
+- ``thesis, bias measured``: the thesis cell again (the same seeds, so the same runs) with the critic's bias
+  measured at the end (:func:`value_bias`), the DDPG side of the td3 cell's measurement;
 - ``gaussian, matched spread``: independent Gaussian noise whose std is the OU process' stationary std
   sigma / sqrt(2 theta) (0.365 at Table A.2's values), where ``gaussian`` uses sigma = 0.2 itself: with
   ``gaussian`` and ``thesis`` it separates the noise's spread from its time correlation.
@@ -53,6 +55,7 @@ STEPS = 120_000
 EVAL_EVERY = 10_000
 EVAL_EPISODES = 2
 Q_EVERY = 1000
+BIAS_EPISODES = 5  # greedy episodes of value_bias at the end of a run that measures it
 WINDOW = 10  # frames in the window of the hidden-velocity cells: the thesis' BPTT limit of 10 steps
 HIDDEN_VELOCITIES = dict(observe_velocities=False)
 TD3 = dict(twin_critics=True, target_noise=0.2, target_noise_clip=0.5, policy_delay=2)  # Fujimoto et al.'s values
@@ -68,7 +71,8 @@ CELLS: dict[str, dict] = {
     "positions ff": dict(env=HIDDEN_VELOCITIES),
     "positions window ff": dict(env=HIDDEN_VELOCITIES, window=WINDOW),
     "positions window gru": dict(env=HIDDEN_VELOCITIES, window=WINDOW, actor_frames=WINDOW),
-    "td3": TD3,
+    "td3": dict(TD3, measure_bias=True),
+    "thesis, bias measured": dict(measure_bias=True),
     "gaussian, matched spread": dict(noise="gaussian", noise_sigma=OU_STATIONARY_STD),
 }
 KEEP_ACTORS = ("thesis",)
@@ -86,6 +90,34 @@ def make_env(env: dict | None = None, window: int = 1) -> gym.Env:
     return made
 
 
+def value_bias(agent: DDPG, env: gym.Env, episodes: int, seed: int) -> dict:
+    """How far the critic's value of the greedy policy is from the return it gets: over ``episodes`` greedy
+    episodes (seeds ``seed``, ``seed + 1``, ...), the mean of ``Q(s_t, mu(s_t))`` (the first critic) and of the
+    discounted return-to-go ``G_t = sum_k gamma^k r_{t+k}``, on every step of an episode that ended in a
+    terminal state and on the first half of one cut by the time limit (where the cut's missing tail weighs at
+    most gamma^(T/2), 4e-5 at T = 2000); ``bias`` is their difference, ``mean(Q - G)`` (> 0: overestimation)."""
+    gamma, q_all, g_all = agent.config.gamma, [], []
+    for k in range(episodes):
+        obs, _ = env.reset(seed=seed + k)
+        states, rewards, done = [], [], False
+        while not done:
+            states.append(obs)
+            obs, reward, terminated, truncated, _ = env.step(agent.act(obs))
+            rewards.append(float(reward))
+            done = terminated or truncated
+        returns = np.zeros(len(rewards))
+        running = 0.0
+        for t in range(len(rewards) - 1, -1, -1):
+            running = rewards[t] + gamma * running
+            returns[t] = running
+        used = len(rewards) if terminated else len(rewards) // 2
+        batch = np.asarray(states[:used], np.float32)
+        q_all.append(agent.q_values(batch, agent.act(batch)))
+        g_all.append(returns[:used])
+    q, g = np.concatenate(q_all), np.concatenate(g_all)
+    return {"q": round(float(q.mean()), 4), "return": round(float(g.mean()), 4), "bias": round(float((q - g).mean()), 4)}
+
+
 def run_one(
     cell: dict,
     seed: int,
@@ -94,10 +126,13 @@ def run_one(
     eval_episodes: int = EVAL_EPISODES,
     keep_actor: bool = False,
 ) -> dict:
-    """One DDPG run of a cell (its DDPGConfig fields, plus ``env`` and ``window`` for :func:`make_env`); with
-    ``keep_actor``, the final actor's state dict (``torch.save``, base64) as ``actor_state``."""
+    """One DDPG run of a cell (its DDPGConfig fields, plus ``env`` and ``window`` for :func:`make_env` and
+    ``measure_bias`` for :func:`value_bias` of the final agent on :data:`BIAS_EPISODES` episodes, as
+    ``value_bias``); with ``keep_actor``, the final actor's state dict (``torch.save``, base64) as
+    ``actor_state``."""
     config = dict(cell)
     env_kwargs, window = config.pop("env", None), config.pop("window", 1)
+    measure_bias = config.pop("measure_bias", False)
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
@@ -107,9 +142,10 @@ def run_one(
         evaluation = gym.vector.SyncVectorEnv([lambda: make_env(env_kwargs, window)] * eval_episodes)
         history = train(agent, env, steps, seed=seed, eval_env=evaluation, eval_every=eval_every,
                         eval_episodes=eval_episodes)
+        kept = {"value_bias": value_bias(agent, make_env(env_kwargs, window), BIAS_EPISODES, 5000 + seed)} \
+            if measure_bias else {}
     finally:
         torch.set_num_threads(threads)
-    kept = {}
     if keep_actor:
         buffer = io.BytesIO()
         torch.save(agent.actor.state_dict(), buffer)
@@ -252,4 +288,5 @@ __all__ = [
     "run_one",
     "snapshot",
     "summary",
+    "value_bias",
 ]

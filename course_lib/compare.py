@@ -24,6 +24,8 @@ Three ways to get our direction and p-value, all judged by the same rule:
 - :func:`compare_groups`: two groups of runs, Welch's t-test (unequal variances);
 - :func:`compare_trend`: a monotone trend over an ordered setting (2, 3, 4, 8, 16 actions, say), Spearman's
   rank correlation over all runs;
+- :func:`compare_anova`: a claim of "no difference" among several groups (the Flappy thesis' k <= 1, say),
+  one-way ANOVA; it has no direction, so it judges only "none" claims;
 - :func:`compare_value`: one of our numbers against the source's, agreeing within a relative :data:`TOLERANCE`.
 
 A table that tests several claims at once corrects its p-values for the number of tests with Holm's step-down
@@ -189,6 +191,32 @@ def compare_trend(claim: Claim, xs: Sequence[float], groups: Sequence, p: float 
     return Verdict(judge(claim, _direction(rho), p), reason, p)
 
 
+def anova_p(groups: Sequence) -> tuple[float, float]:
+    """One-way ANOVA F and p over ``groups`` (each the per-run values of one setting, two runs or more);
+    groups that are all constant give F = 0 and p = 1 when their means are equal, p = 0 when not."""
+    arrays = [np.asarray(g, dtype=float) for g in groups]
+    if len(arrays) < 2 or min(a.size for a in arrays) < 2:
+        raise ValueError(f"an ANOVA needs at least 2 groups of at least 2 runs, got sizes {[a.size for a in arrays]}")
+    if all(np.all(a == a[0]) for a in arrays):
+        return (0.0, 1.0) if len({float(a[0]) for a in arrays}) == 1 else (float("inf"), 0.0)
+    result = stats.f_oneway(*arrays)
+    return float(result.statistic), float(result.pvalue)
+
+
+def compare_anova(claim: Claim, groups: Sequence, p: float | None = None) -> Verdict:
+    """A claim of no difference among several groups of runs, judged by one-way ANOVA (:func:`anova_p`); an
+    ANOVA has no direction, so ``claim.direction`` must be "none". ``p`` replaces the test's p-value as in
+    :func:`compare_groups`."""
+    if claim.direction != "none":
+        raise ValueError(f"an ANOVA judges only a claim of no difference, got direction {claim.direction!r}")
+    f, raw = anova_p(groups)
+    p = raw if p is None else p
+    means = ", ".join(f"{np.mean(g):.3g}" for g in groups)
+    reason = f"means {means} ({', '.join(str(len(g)) for g in groups)} runs), ANOVA F = {f:.2f}, p = {p:.3f}" + (
+        " (Holm)" if p != raw else "")
+    return Verdict(judge(claim, "none", p), reason, p)
+
+
 def compare_value(ours: float, source: float, tolerance: float = TOLERANCE) -> Verdict:
     """One of our numbers against the source's: "agrees" when |ours - source| <= tolerance |source|."""
     if not (np.isfinite(ours) and np.isfinite(source)) or source == 0:
@@ -199,20 +227,30 @@ def compare_value(ours: float, source: float, tolerance: float = TOLERANCE) -> V
 
 
 def compare_table(rows: Sequence[tuple]) -> list[Verdict]:
-    """Several claims tested together, each row ``(claim, a, b)`` for :func:`compare_groups` or
-    ``(claim, xs, groups, "trend")`` for :func:`compare_trend`; the p-values are Holm-corrected over the rows."""
-    def is_trend(row: tuple) -> bool:
-        if len(row) not in (3, 4) or (len(row) == 4 and row[3] != "trend"):
-            raise ValueError(f"a row is (claim, a, b) or (claim, xs, groups, 'trend'), got {len(row)} items")
-        return len(row) == 4
+    """Several claims tested together, each row ``(claim, a, b)`` for :func:`compare_groups`,
+    ``(claim, xs, groups, "trend")`` for :func:`compare_trend` or ``(claim, groups, "anova")`` for
+    :func:`compare_anova`; the p-values are Holm-corrected over the rows."""
+    def kind(row: tuple) -> str:
+        if len(row) == 4 and row[3] == "trend":
+            return "trend"
+        if len(row) == 3 and isinstance(row[2], str) and row[2] == "anova":
+            return "anova"
+        if len(row) == 3 and not isinstance(row[2], str):
+            return "groups"
+        raise ValueError(f"a row is (claim, a, b), (claim, xs, groups, 'trend') or (claim, groups, 'anova'), "
+                         f"got {len(row)} items")
 
-    raw = [trend(row[1], row[2])[1] if is_trend(row) else welch(Sample.of(row[1]), Sample.of(row[2]))[1]
-           for row in rows]
+    def raw_p(row: tuple) -> float:
+        return {"trend": lambda: trend(row[1], row[2])[1], "anova": lambda: anova_p(row[1])[1],
+                "groups": lambda: welch(Sample.of(row[1]), Sample.of(row[2]))[1]}[kind(row)]()
+
+    judges = {"trend": lambda row, p: compare_trend(*row[:3], p), "anova": lambda row, p: compare_anova(row[0], row[1], p),
+              "groups": lambda row, p: compare_groups(*row, p)}
+    raw = [raw_p(row) for row in rows]
     adjusted = holm(raw) if raw else []
-    return [compare_trend(*row[:3], p) if is_trend(row) else compare_groups(*row, p)
-            for row, p in zip(rows, adjusted)]
+    return [judges[kind(row)](row, p) for row, p in zip(rows, adjusted)]
 
 
-__all__ = ["ALPHA", "POWER", "TOLERANCE", "VERDICTS", "Claim", "Sample", "Verdict", "compare_groups",
-           "compare_table", "compare_trend", "compare_value", "detectable_difference", "holm", "judge", "trend",
+__all__ = ["ALPHA", "POWER", "TOLERANCE", "VERDICTS", "Claim", "Sample", "Verdict", "anova_p", "compare_anova",
+           "compare_groups", "compare_table", "compare_trend", "compare_value", "detectable_difference", "holm", "judge", "trend",
            "welch"]

@@ -6,7 +6,7 @@ import pytest
 from scipy import stats
 
 from course_lib.compare import (
-    ALPHA, TOLERANCE, Claim, Sample, compare_groups, compare_table, compare_trend, compare_value,
+    ALPHA, TOLERANCE, Claim, Sample, anova_p, compare_anova, compare_groups, compare_table, compare_trend, compare_value,
     detectable_difference, holm, judge, welch,
 )
 
@@ -121,3 +121,20 @@ def test_numbers_match_within_the_one_tolerance():
     assert compare_value(1 + TOLERANCE, 1.0).agrees and not compare_value(1 + TOLERANCE + 1e-9, 1.0).agrees
     with pytest.raises(ValueError, match="non-zero"):
         compare_value(1.0, 0.0)
+
+
+def test_an_anova_judges_a_claim_of_no_difference_among_groups():
+    groups = [np.array([1.0, 2.0, 1.5]), np.array([1.2, 1.9, 1.4]), np.array([1.1, 2.1, 1.6])]
+    verdict = compare_anova(Claim("none"), groups)
+    assert verdict.agrees and verdict.p == pytest.approx(stats.f_oneway(*groups).pvalue)
+    apart = groups[:2] + [groups[2] + 10.0]
+    assert compare_anova(Claim("none"), apart).verdict == "not reproduced"
+    assert anova_p([[2.0, 2.0], [2.0, 2.0]]) == (0.0, 1.0) and anova_p([[2.0, 2.0], [3.0, 3.0]])[1] == 0.0
+    with pytest.raises(ValueError, match="no difference"):
+        compare_anova(Claim("higher"), groups)
+    with pytest.raises(ValueError, match="at least 2 groups"):
+        anova_p([[1.0, 2.0]])
+    table = compare_table([(Claim("none"), apart, "anova"), (Claim("higher"), HIGH, LOW)])
+    assert table[0].verdict == "not reproduced" and "(Holm)" in table[0].reason
+    assert table[0].p == pytest.approx(min(1.0, 2 * min(stats.f_oneway(*apart).pvalue,
+                                                         stats.ttest_ind(HIGH, LOW, equal_var=False).pvalue)))

@@ -248,6 +248,60 @@ def dsp_zero_when_never(d, x, w=50, dmax=1517):
     return 0.0 if s is None else float(np.mean(np.asarray(d)[s:] >= x * dmax))
 
 
+# -- 07.capped_target ---------------------------------------------------------------------------------------
+
+
+def _best(q):
+    return np.asarray(q, float).max(axis=1)
+
+
+def target_masks_the_cap(r, q, terminated, truncated, gamma):
+    return r + gamma * (1 - (terminated | truncated)) * _best(q)
+
+
+def target_masks_truncated(r, q, terminated, truncated, gamma):
+    return r + gamma * (1 - truncated) * _best(q)
+
+
+def target_cap_overrides_crash(r, q, terminated, truncated, gamma):
+    return r + gamma * np.where(truncated, 1.0, 1.0 - terminated) * _best(q)
+
+
+def target_no_mask(r, q, terminated, truncated, gamma):
+    return r + gamma * _best(q)
+
+
+def target_drops_crash_reward(r, q, terminated, truncated, gamma):
+    return (1 - terminated) * (r + gamma * _best(q))
+
+
+def target_no_gamma(r, q, terminated, truncated, gamma):
+    return r + (1 - terminated) * _best(q)
+
+
+def target_mean(r, q, terminated, truncated, gamma):
+    return r + gamma * (1 - terminated) * np.asarray(q).mean(axis=1)
+
+
+def target_max_over_batch(r, q, terminated, truncated, gamma):
+    return r + gamma * (1 - terminated) * np.asarray(q).max()
+
+
+def target_none(r, q, terminated, truncated, gamma):
+    r + gamma * (1 - terminated) * _best(q)
+
+
+def test_the_capped_target_is_the_agents():
+    import torch
+
+    from course_lib.agents.dqn import td_target
+
+    rng = np.random.default_rng(4)
+    for rewards, q, terminated, truncated, gamma in lesson07._target_cases(rng):
+        want = td_target(torch.tensor(rewards), torch.tensor(q), torch.tensor(terminated), gamma).numpy()
+        np.testing.assert_allclose(lesson07.capped_target(rewards, q, terminated, truncated, gamma), want)
+
+
 MUTANTS = {
     "07.flap_speeds": [
         speeds_over_n,
@@ -285,6 +339,17 @@ MUTANTS = {
         lvi_normalized_by_peak,
         lvi_none_when_never,
         lvi_minus_one_when_never,
+    ],
+    "07.capped_target": [
+        target_masks_the_cap,
+        target_masks_truncated,
+        target_cap_overrides_crash,
+        target_no_mask,
+        target_drops_crash_reward,
+        target_no_gamma,
+        target_mean,
+        target_max_over_batch,
+        target_none,
     ],
     "07.dsp": [
         dsp_after_crossing,
@@ -337,6 +402,15 @@ MUTANTS = {
         ("07.dsp", dsp_running_mean, "compared the running mean"),
         ("07.dsp", dsp_count, "returned a count"),
         ("07.dsp", dsp_zero_when_never, "should be nan"),
+        ("07.capped_target", target_masks_the_cap, "stopped bootstrapping at the 20-pipe cap"),
+        ("07.capped_target", target_masks_truncated, "masked with truncated instead of terminated"),
+        ("07.capped_target", target_cap_overrides_crash, "let the cap override a crash"),
+        ("07.capped_target", target_no_mask, "bootstrapped after a crash"),
+        ("07.capped_target", target_drops_crash_reward, "dropped the crash's reward"),
+        ("07.capped_target", target_no_gamma, "forgot the discount gamma"),
+        ("07.capped_target", target_mean, "averaged over the actions"),
+        ("07.capped_target", target_max_over_batch, "whole batch"),
+        ("07.capped_target", target_none, "forget a `return`"),
     ],
 )
 def test_hints_diagnose(exercise_id, mutant, phrase):
@@ -350,6 +424,7 @@ def test_hints_diagnose(exercise_id, mutant, phrase):
         ("07.exponential_epsilon", epsilon_to_zero, "forgot eps_end"),
         ("07.lvi", lvi_zero_based, "counted from 0"),
         ("07.dsp", dsp_after_crossing, "started after the crossing game"),
+        ("07.capped_target", target_masks_the_cap, "stopped bootstrapping at the 20-pipe cap"),
     ],
 )
 def test_mutants_are_diagnosed_through_the_wire(call, exercise_id, mutant, phrase):  # noqa: F811

@@ -1,5 +1,6 @@
 """Checks of lesson 07 (Flappy Bird): the flap forces of an action space, one frame of the bird's physics,
-the thesis' exponential epsilon schedule, and its two measures of learning, LVI and DSP.
+the thesis' exponential epsilon schedule, its two measures of learning, LVI and DSP, and the DQN target of a
+game that ends in a crash (terminated) or at the 20-pipe cap (truncated).
 
 The library moves the bird inside :class:`course_lib.envs.flappy.FlappyBirdEnv`; :func:`bird_step` states the
 same frame as a function of its inputs (``tests/test_checks_07.py`` compares it with the game).
@@ -26,6 +27,14 @@ def bird_step(y, vel, flap, flap_speed, gravity, max_fall_speed, floor):
     """One frame: v' = -J on a flap, else v + g while v < v_max (else v); then y' = y + min(v', floor - y)."""
     vel = np.where(flap, -flap_speed, np.where(vel < max_fall_speed, vel + gravity, vel))
     return y + np.minimum(vel, floor - y), vel
+
+
+def capped_target(rewards, next_q_values, terminated, truncated, gamma):
+    """y = r + gamma (1 - terminated) max_a' Q(s', a'): a crash (terminated) ends the game, the cap (truncated)
+    only cuts it, so a truncated transition bootstraps; a transition both terminated and truncated is a crash."""
+    del truncated  # a cut game's last state still has a future: the mask is the termination alone
+    terminated = np.asarray(terminated, dtype=float)
+    return np.asarray(rewards, float) + gamma * (1.0 - terminated) * np.asarray(next_q_values, float).max(axis=1)
 
 
 def _number(value, what: str) -> float:
@@ -360,3 +369,65 @@ def dsp_check(fn, rng):
             "DSP",
         )
         expect_close(got, want, "DSP", hint=f"on hand-made curve {index}.")
+
+
+# ------------------------------------------------------------------------------------------------------------
+
+
+def _target_cases(rng):
+    """Batches of Flappy transitions: alive (+0.1), a pipe (+1), a crash (-1, terminated), the cap (truncated)
+    and a crash in the cap's frame (both)."""
+    cases = [
+        (
+            np.array([0.1, 1.0, -1.0, 0.1, -1.0]),
+            np.array([[2.0, 3.0], [1.5, 0.5], [4.0, 4.5], [6.0, 5.0], [2.5, 3.5]]),
+            np.array([False, False, True, False, True]),
+            np.array([False, False, False, True, True]),
+            0.99,
+        )
+    ]
+    for _ in range(6):
+        b, n = int(rng.integers(3, 12)), int(rng.choice([2, 3, 16]))
+        terminated = rng.random(b) < 0.3
+        truncated = rng.random(b) < 0.3
+        truncated[0], terminated[0] = True, False  # every batch holds a cut game and a crash
+        terminated[1] = True
+        rewards = np.where(terminated, -1.0, rng.choice([0.1, 1.0], size=b))
+        cases.append((rewards, rng.normal(2.0, 1.5, size=(b, n)), terminated, truncated, float(rng.uniform(0.9, 0.999))))
+    return cases
+
+
+@exercise("07.capped_target", points=2, reference=capped_target)
+def capped_target_check(fn, rng):
+    """y = r + gamma (1 - terminated) max_a' Q(s', a'); the 20-pipe cap (truncated) still bootstraps."""
+    for rewards, next_q, terminated, truncated, gamma in _target_cases(rng):
+        got = as_array(fn(rewards.copy(), next_q.copy(), terminated.copy(), truncated.copy(), gamma), "y")
+        want = capped_target(rewards, next_q, terminated, truncated, gamma)
+        expect(got.shape == want.shape, f"y should hold one target per transition, shape {want.shape}, got "
+                                        f"{got.shape}: take the max over the actions (axis=1).")
+        best, term, trunc = next_q.max(axis=1), terminated.astype(float), truncated.astype(float)
+        expect_no_mistake(
+            got,
+            want,
+            [
+                (rewards + gamma * (1 - np.maximum(term, trunc)) * best,
+                 "stopped bootstrapping at the 20-pipe cap: a truncated game is cut, not over, and its last "
+                 "state still has a future; mask with terminated alone."),
+                (rewards + gamma * (1 - trunc) * best,
+                 "masked with truncated instead of terminated: a crash ends the game (y = r there), the cap "
+                 "does not."),
+                (rewards + gamma * np.where(trunc > 0, 1.0, 1 - term) * best,
+                 "let the cap override a crash: a game that crashes in the cap's frame is over, y = r."),
+                (rewards + gamma * best, "bootstrapped after a crash: multiply the bootstrap by (1 - terminated)."),
+                ((1 - term) * (rewards + gamma * best),
+                 "dropped the crash's reward: at a crash y = r (-1), not 0."),
+                (rewards + (1 - term) * best, "forgot the discount gamma."),
+                (rewards + gamma * (1 - term) * next_q.mean(axis=1),
+                 "averaged over the actions; the target takes the best next action, max_a' Q(s', a')."),
+                (rewards + gamma * (1 - term) * next_q.max(),
+                 "took one max over the whole batch; each transition's target takes the max of its own row "
+                 "(axis=1)."),
+            ],
+            "y",
+        )
+        expect_close(got, want, "y", hint="y = r + gamma (1 - terminated) max over actions of next_q_values.")

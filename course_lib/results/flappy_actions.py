@@ -28,6 +28,11 @@ a time, testing the final parameters. At about 60 frames per game early on and s
 passes pipes, a session is a few hundred games: fewer than the thesis' 2500, so a slow learner may look worse
 here than it would at the end of the thesis' longer sessions.
 
+:func:`findings` judges the thesis' findings and its explanation with :mod:`course_lib.compare`: the
+slowdown and the drops as trends over all five action spaces (Spearman over every session), not from the
+endpoints, and learning speed by :func:`.flappy_grids.session_lvi`, which counts the sessions that never
+reach the threshold.
+
 It writes ``flappy_actions.json``: every session's training and test durations, the summary per configuration
 (:func:`course_lib.results.flappy_grids.config_measures`) and the tests of :func:`summarize`.
 """
@@ -36,10 +41,20 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from course_lib.compare import Claim
 from course_lib.results import RESULTS_DIR
 from course_lib.results import flappy_grids as grids
 from course_lib.results.flappy_dqn import THESIS_DQN, run_one
-from course_lib.results.flappy_grids import WINDOW, anova_of, make_grid, session_runs, welch_of
+from course_lib.results.flappy_grids import (
+    WINDOW,
+    anova_of,
+    judged,
+    make_grid,
+    session_lvi,
+    session_means,
+    session_runs,
+    welch_of,
+)
 from course_lib.results.flappy_grids import summarize as summarize_configs
 
 FLAP_FORCE = 9.0  # J0 of chapter 5: the original game's flap
@@ -56,6 +71,7 @@ SESSIONS = 3  # the thesis: 10
 FRAMES = 60_000  # per session (the thesis: 2500 games)
 BIRDS = 1  # games at once, as the thesis trains
 TEST_GAMES = 100
+TREND_X = 0.2  # the LVI threshold of the learning-speed trend: a level most sessions of |A| <= 16 reach
 SIZES = {"sessions": SESSIONS, "frames": FRAMES, "birds": BIRDS, "test_games": TEST_GAMES, "window": WINDOW}
 FILENAME = "flappy_actions.json"
 
@@ -86,6 +102,26 @@ def summarize(runs: dict[str, list[dict]], window: int = WINDOW) -> dict:
     return summary
 
 
+def findings(runs: dict[str, list[dict]]) -> list[dict]:
+    """The thesis' findings of chapter 5 and its explanation judged on the sessions
+    (:func:`.flappy_grids.judged`, Holm over the four rows): over |A| in :data:`ACTIONS`, LVI_X at
+    :data:`TREND_X` rises (slower learning; censored sessions counted, :func:`.flappy_grids.session_lvi`), the
+    mean training duration falls and the mean test duration falls (Spearman trends over every session); the
+    scaled schedule tests longer than 16 actions with the fixed one (Welch)."""
+    xs, plain = ACTIONS, [runs[str(n)] for n in ACTIONS]
+    test = {name: session_means(runs[name], "test_durations") for name in ("16", SCALED)}
+    return judged([
+        ("actions: more actions learn slower", f"LVI grows with |A| (here LVI_{TREND_X:g})",
+         (Claim("higher"), xs, [session_lvi(s, TREND_X) for s in plain], "trend")),
+        ("actions: more actions train worse", "mean duration falls with |A|",
+         (Claim("lower"), xs, [session_means(s, "durations") for s in plain], "trend")),
+        ("actions: more actions test worse", "test duration falls with |A|",
+         (Claim("lower"), xs, [session_means(s, "test_durations") for s in plain], "trend")),
+        ("actions: longer exploration helps 16", "the thesis' explanation (untested)",
+         (Claim("higher"), test[SCALED], test["16"])),
+    ])
+
+
 def make(out_dir: Path, **options) -> dict:
     """Run (or resume) the grid and write :data:`FILENAME`: :func:`~course_lib.results.flappy_grids.make_grid`
     at :data:`SIZES`, which ``options`` may override (``cache_dir``, the grid runner's options too)."""
@@ -98,4 +134,4 @@ def finished(out_dir: Path | None = None) -> dict[str, list[dict]]:
     return grids.finished(out_dir, FILENAME, run_one, grid_runs(), list(CONFIGS), SESSIONS)
 
 
-__all__ = ["ACTIONS", "CONFIGS", "SCALED", "finished", "grid_runs", "make", "summarize"]
+__all__ = ["ACTIONS", "CONFIGS", "SCALED", "TREND_X", "findings", "finished", "grid_runs", "make", "summarize"]

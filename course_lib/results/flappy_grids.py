@@ -8,7 +8,9 @@ in the order they ended) and ``test_durations`` (greedy test games). For one con
 :func:`config_measures` gives each measure's mean over sessions with the half-width of its 95% Student-t
 interval, ``mean +- t_{0.975, n-1} s / sqrt(n)``; LVI_X and DSP_X (:func:`course_lib.metrics.lvi`,
 :func:`course_lib.metrics.dsp`) are averaged over the sessions whose running mean reaches the threshold X,
-with the count of those sessions.
+with the count of those sessions. :func:`session_lvi` instead counts every session, the censored ones (never
+reaching X) at one game more than they played, for a test over sessions; :func:`judged` turns a grid's
+findings into the verdicts of :mod:`course_lib.compare` (Holm over the grid's table).
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from course_lib.compare import compare_table
 from course_lib.metrics import MAX_DURATION, anova, dsp, lvi, mean_ci, welch_t_test
 from course_lib.results import grid
 from course_lib.results.flappy_dqn import THESIS_DQN
@@ -39,6 +42,28 @@ def mean_ci_record(values: np.ndarray) -> dict:
 def session_means(sessions: list[dict], measure: str) -> np.ndarray:
     """Per session, the mean of ``"durations"`` (training) or ``"test_durations"`` (test)."""
     return np.array([np.mean(s[measure]) for s in sessions], dtype=float)
+
+
+def session_lvi(sessions: list[dict], x: float, window: int = WINDOW) -> np.ndarray:
+    """Per session, LVI_X (:func:`course_lib.metrics.lvi`: the training games until the running mean first
+    reaches X * 1517); a session that never reaches it is *censored* and counts as ``len(durations) + 1``
+    games, a lower bound of the games it would need, so that a test over sessions counts it among the slow
+    instead of leaving it out."""
+    values = []
+    for s in sessions:
+        durations = np.array(s["durations"], dtype=float)
+        value = lvi(durations, x, window)
+        values.append(float(len(durations) + 1) if np.isnan(value) else float(value))
+    return np.array(values)
+
+
+def judged(rows: list[tuple[str, str, tuple]]) -> list[dict]:
+    """A grid's findings judged together: each row ``(finding, thesis, comparison)``, where ``comparison`` is
+    a row of :func:`course_lib.compare.compare_table`; returns ``{"finding", "thesis", "verdict"}`` per row,
+    the verdicts Holm-corrected over the rows."""
+    verdicts = compare_table([comparison for _, _, comparison in rows])
+    return [{"finding": finding, "thesis": thesis, "verdict": verdict}
+            for (finding, thesis, _), verdict in zip(rows, verdicts)]
 
 
 def config_measures(sessions: list[dict], window: int = WINDOW) -> dict:
@@ -226,10 +251,12 @@ __all__ = [
     "config_measures",
     "finished",
     "header",
+    "judged",
     "make_grid",
     "mean_ci_record",
     "run_sessions",
     "session_key",
+    "session_lvi",
     "session_means",
     "session_runs",
     "summarize",

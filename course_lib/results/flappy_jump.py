@@ -16,6 +16,9 @@ epoch's parameters. Ours, sized for about an hour on each of two cores (1.08 mil
 testing the final parameters. Three sessions per configuration make the ANOVA weak: a difference the thesis
 finds with 10 sessions may not be significant here, so :func:`summarize` reports intervals beside every test.
 
+:func:`findings` judges the thesis' findings with :mod:`course_lib.compare`, the transfer in both
+directions: down (tested at k' = 0) and up (tested at k' = 2.5).
+
 It writes ``flappy_jump.json``: every session's training durations and its test durations at every k', the
 summary per configuration (:func:`course_lib.results.flappy_grids.config_measures`, whose test duration is
 the test at the training k) and the tests of :func:`summarize`.
@@ -27,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from course_lib.compare import Claim
 from course_lib.metrics import welch_t_test
 from course_lib.results import RESULTS_DIR
 from course_lib.results import flappy_grids as grids
@@ -35,8 +39,10 @@ from course_lib.results.flappy_dqn import session_record, test_durations, train_
 from course_lib.results.flappy_grids import (
     WINDOW,
     anova_of,
+    judged,
     make_grid,
     mean_ci_record,
+    session_means,
     session_runs,
     tested,
     welch_of,
@@ -131,6 +137,29 @@ def summarize(runs: dict[str, list[dict]], window: int = WINDOW) -> dict:
     return summary
 
 
+def findings(runs: dict[str, list[dict]]) -> list[dict]:
+    """The thesis' findings of chapter 6 judged on the sessions (:func:`.flappy_grids.judged`, Holm over the
+    four rows): no difference of the mean training durations among k <= 1 (ANOVA; the thesis' p = 0.316);
+    lower mean training durations for k > 1 than for k <= 1 (Welch, the sessions pooled); skills transfer
+    down: tested at k' = 0, the agents trained at the largest k do as well as those trained at k = 0; and not
+    up: tested at the largest k', those trained there last longer than those trained at k = 0."""
+    train = {name: session_means(runs[name], "durations") for name in CONFIGS}
+    top, bottom = f"k={JUMP_KS[-1]:g}", f"k={JUMP_KS[0]:g}"
+
+    def tested_at(name: str, k: float) -> np.ndarray:
+        return np.array([np.mean(s["transfer"][transfer_key(k)]) for s in runs[name]])
+
+    return judged([
+        ("jump: no change for k <= 1", "ANOVA p = 0.316", (Claim("none"), [train[n] for n in LOW], "anova")),
+        ("jump: a drop for k > 1", "performance drops massively",
+         (Claim("lower"), np.concatenate([train[n] for n in HIGH]), np.concatenate([train[n] for n in LOW]))),
+        (f"jump: {top}-trained as good at k'={JUMP_KS[0]:g}", "strong transfer to low k'",
+         (Claim("none"), tested_at(top, JUMP_KS[0]), tested_at(bottom, JUMP_KS[0]))),
+        (f"jump: {bottom}-trained worse at k'={JUMP_KS[-1]:g}", "low-k agents struggle at high k'",
+         (Claim("higher"), tested_at(top, JUMP_KS[-1]), tested_at(bottom, JUMP_KS[-1]))),
+    ])
+
+
 def make(out_dir: Path, **options) -> dict:
     """Run (or resume) the grid and write :data:`FILENAME`: :func:`~course_lib.results.flappy_grids.make_grid`
     at :data:`SIZES`, which ``options`` may override (``cache_dir``, the grid runner's options too)."""
@@ -150,6 +179,7 @@ __all__ = [
     "HIGH",
     "JUMP_KS",
     "LOW",
+    "findings",
     "finished",
     "grid_runs",
     "make",

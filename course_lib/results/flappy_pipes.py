@@ -8,7 +8,8 @@ writes ``flappy_pipes.json``: every session's training durations (in the order t
 durations, and a summary per configuration (:func:`summarize`): mean training duration, LVI_X (plain and
 normalised) and DSP_X for X = 0.1, 0.2, ..., 0.9 (window :data:`WINDOW`), solved games, test duration; and the
 tests between the two: one-way ANOVA on the sessions' mean training durations (the thesis: p = 0.118) and
-Welch's t-test on their mean test durations.
+Welch's t-test on their mean test durations. :func:`findings` judges the thesis' two findings with
+:mod:`course_lib.compare`.
 
 The thesis' protocol is 10 sessions of 1000 games on one game at a time, testing the best epoch's
 parameters; ours (sized for about two hours on two cores) is smaller and tests the final parameters:
@@ -20,13 +21,16 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from course_lib.compare import Claim
 from course_lib.results import RESULTS_DIR
 from course_lib.results import flappy_grids as grids
 from course_lib.results.flappy_dqn import run_one
 from course_lib.results.flappy_grids import (
     FRACTIONS,
     WINDOW,
+    judged,
     make_grid,
+    session_means,
     session_runs,
     welch_of,
 )
@@ -60,6 +64,21 @@ def summarize(runs: dict[str, list[dict]], window: int = WINDOW) -> dict:
     return summary
 
 
+def findings(runs: dict[str, list[dict]]) -> list[dict]:
+    """The thesis' two findings of chapter 4 judged on the sessions (:func:`.flappy_grids.judged`, Holm over
+    both): fixed and random pipes give the same mean training duration (a claim of no difference, Welch's
+    test here where the thesis ran an ANOVA of two groups, p = 0.118); random-trained agents last longer on
+    random test games than fixed-trained ones (the thesis: fixed-trained agents "did not generalize well")."""
+    train, test = ({name: session_means(runs[name], measure) for name in CONFIGS}
+                   for measure in ("durations", "test_durations"))
+    return judged([
+        ("pipes: fixed and random train alike", "same mean duration (ANOVA p = 0.118)",
+         (Claim("none"), train["fixed"], train["random"])),
+        ("pipes: random-trained test better", "fixed-trained did not generalise",
+         (Claim("higher"), test["random"], test["fixed"])),
+    ])
+
+
 def make(out_dir: Path, **options) -> dict:
     """Run (or resume) the grid and write :data:`FILENAME`: :func:`~course_lib.results.flappy_grids.make_grid`
     at :data:`SIZES`, which ``options`` may override (``cache_dir``, the grid runner's options too)."""
@@ -78,4 +97,4 @@ def load(path: Path | None = None) -> dict:
     return json.loads((path or RESULTS_DIR / "flappy_pipes" / FILENAME).read_text(encoding="utf-8"))
 
 
-__all__ = ["CONFIGS", "FRACTIONS", "finished", "grid_runs", "load", "make", "summarize"]
+__all__ = ["CONFIGS", "FRACTIONS", "findings", "finished", "grid_runs", "load", "make", "summarize"]

@@ -14,6 +14,7 @@ def test_fixed_policy_rows_name_both_hand_coded_thresholds(capsys):
     assert "Hand-coded 10 m" in out and "Hand-coded 5 m" in out and "95% CI" in out
     assert "true-world mode" in out and "world-model mode" in out and "simulated cycles per CPU second" in out
     assert "throughput ratio, world models / true world" in out and "target 0.75" in out
+    assert "the published benchmarks' rules (Hand-coded 10 m) within 20%:" in out   # the 5 m rule has no figure
 
 
 def test_learned_calibration_prints_the_comparison_and_saves_the_network(capsys, monkeypatch, tmp_path):

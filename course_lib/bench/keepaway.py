@@ -6,7 +6,8 @@ Stone, Sutton & Kuhlmann (2005), whose rule the published 13.3 s measures, and t
 mean hold time with its 95% confidence interval (1.96 standard errors) and standard deviation next to the figures
 that the keepaway thesis ("Deep Reinforcement Learning in Keepaway Soccer", master's thesis, Table 4.1) quotes
 from Stone et al. (2005), and the share of episodes ending with the ball out ("o") or taken ("t"). Target: every
-mean within 20% of the published one (both Hand-coded versions against 13.3 s). It then prints the simulator's
+mean within 20% of the published one (both Hand-coded versions against 13.3 s), and on a line of its own the three
+rules whose figures are published (Always Hold, Random, Hand-coded 10 m: issue 32's target). It then prints the simulator's
 throughput in simulated cycles per second on one core with the hand-coded policy, measured over
 ``--speed-episodes`` Hand-coded 10 m episodes in each perception mode, the two modes interleaved in rounds in
 one process so that both meet the same load (environment, skills, referee and policy all included), per second
@@ -115,7 +116,7 @@ def main(argv: list[str]) -> int:
                                    args.seed, args.save)
     print(f"{'policy':<16} {'mean (s)':>9} {'95% CI':>7} {'std (s)':>8} {'published':>12} {'mean diff':>10} "
           f"{'ends o/t':>10}  within 20%")
-    all_ok = True
+    all_ok, published_ok = True, {}
     for name in args.policies:
         pub_mean, pub_std = PUBLISHED[name]
         env = make_env()
@@ -126,11 +127,17 @@ def main(argv: list[str]) -> int:
         diff = mean / pub_mean - 1.0
         ok = abs(diff) <= TOLERANCE
         all_ok &= ok
+        if name in PUBLISHED_HOLD_TIMES:   # the rules the published figures measure (Hand-coded: the 10 m one)
+            published_ok[name] = ok
         ends = f"{np.mean(causes == 'o'):.2f}/{np.mean(causes == 't'):.2f}"
         print(f"{NAMES[name]:<16} {mean:>9.2f} {'+-' + format(half, '.2f'):>7} {std:>8.2f} "
               f"{pub_mean:>6.1f} +- {pub_std:<3.1f} {diff:>+9.1%} {ends:>10}  {'yes' if ok else 'NO'}")
     print(f"calibration target (every mean within 20%): {'met' if all_ok else 'NOT met'}; the published Hand-coded "
           f"13.3 s is the 10 m rule's (Stone et al. 2005), the 5 m row is the framework 0.6's rule against it")
+    if published_ok:
+        rows = ", ".join(NAMES[name] for name in published_ok)
+        print(f"the published benchmarks' rules ({rows}) within 20%: "
+              f"{'met' if all(published_ok.values()) else 'NOT met'}")
     if args.speed_episodes:
         rates = throughput(args.speed_episodes, args.seed)
         for world_models in (True, False):

@@ -9,6 +9,7 @@ import pytest
 from scipy import stats
 
 from course_lib.agents.dqn_team import DQNTeam, meta_state
+from course_lib import compare
 from course_lib.compare import VERDICTS
 from course_lib.results import keepaway_dqn
 from course_lib.results.__main__ import main
@@ -138,3 +139,19 @@ def test_a_directional_finding_reads_the_opposite_direction():
     verdict = {r["finding"]: r["verdict"] for r in keepaway_dqn.comparison(results)}[
         "13-200-50-3 holds longer than the deepest network"]
     assert verdict.verdict == "opposite direction, not significant" and "could detect" in verdict.reason
+
+
+def test_a_second_table_of_findings_is_corrected_on_its_own():
+    results = _with_cells(**{"minibatch 8": [13.0, 14.5, 12.8, 14.1], "minibatch 32": [16.0, 15.2, 16.9, 15.8],
+                             "minibatch 64": [15.0, 18.0, 13.5, 16.3], "minibatch 128": [17.0, 19.1, 18.5, 17.2]})
+    rows = keepaway_dqn.comparison(results, keepaway_dqn.MINIBATCH_FINDINGS)
+    assert [r["finding"] for r in rows] == [f for f, *_ in keepaway_dqn.MINIBATCH_FINDINGS]  # no champion row
+    raw = [stats.ttest_ind(results_of(results, a), results_of(results, b), equal_var=False).pvalue
+           for _, a, b, _ in keepaway_dqn.MINIBATCH_FINDINGS]
+    np.testing.assert_allclose([r["verdict"].p for r in rows], compare.holm(raw))
+    assert rows[0]["verdict"].verdict == "agrees"  # a direction only: 32 above 8
+    assert rows[2]["verdict"].verdict.startswith("opposite")
+
+
+def results_of(results, cell):
+    return [run["final_hold"] for run in results["runs"][cell]]

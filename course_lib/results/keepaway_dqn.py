@@ -164,6 +164,14 @@ FINDINGS = [
     ("the heterogeneous team beats the homogeneous one", "heterogeneous", "homogeneous", Claim("higher")),
 ]
 CHAMPION_FINDING = ("the champion beats Hand-coded", Claim("higher", significant=False))
+# the thesis' remarks on the minibatch size, read off its Table 6.3 ("increasing the size of the minibatch increases
+# the average score"; 64 "the point of inflection", "both 32 and 128 minibatches lead to a slightly worse
+# performance"): a second table, directions only
+MINIBATCH_FINDINGS = [
+    ("minibatch 32 beats minibatch 8", "minibatch 32", "minibatch 8", Claim("higher", significant=False)),
+    ("minibatch 64 beats minibatch 32", "minibatch 64", "minibatch 32", Claim("higher", significant=False)),
+    ("minibatch 64 beats minibatch 128", "minibatch 64", "minibatch 128", Claim("higher", significant=False)),
+]
 ALPHA = compare.ALPHA  # the thesis' t-test level
 # the thesis describes no scaling of the network's inputs (nor does the bench); its keepers perceived through their
 # own noisy world models (the framework's players: 360 degrees, a see every 150 ms), which a learned team needs
@@ -314,23 +322,26 @@ def curves(results: dict, name: str) -> tuple[np.ndarray, np.ndarray]:
     return np.array(runs[0]["eval_episodes"]), np.array([run["eval_hold"] for run in runs])
 
 
-def comparison(results: dict | None) -> list[dict]:
-    """One row per finding of :data:`FINDINGS` plus the champion against Hand-coded: the ``finding``, the
-    ``thesis``' numbers and the ``verdict`` of :mod:`course_lib.compare` (None while a cell is missing, and
-    ``ours`` then says "not run yet"). The finished rows are one table: Welch's p-values Holm-corrected over them
-    (:func:`course_lib.compare.compare_table`)."""
+def comparison(results: dict | None, findings: list[tuple] | None = None) -> list[dict]:
+    """One row per finding (default :data:`FINDINGS` plus the champion against Hand-coded; or the given
+    ``(finding, a, b, claim)`` rows, such as :data:`MINIBATCH_FINDINGS`): the ``finding``, the ``thesis``' numbers
+    and the ``verdict`` of :mod:`course_lib.compare` (None while a cell is missing, and ``ours`` then says "not
+    run yet"; else ``ours`` is the verdict's reason). The finished rows are one table: Welch's p-values
+    Holm-corrected over them (:func:`course_lib.compare.compare_table`)."""
     runs = (results or {}).get("runs", {})
     rows, tests = [], []
-    for finding, a, b, claim in FINDINGS:
+    for finding, a, b, claim in FINDINGS if findings is None else findings:
         rows.append({"finding": finding, "thesis": f"{THESIS[a][0]} vs {THESIS[b][0]} s"})
         if a in runs and b in runs:
             tests.append((len(rows) - 1, (claim, *(cell_summary(results, cell)["values"] for cell in (a, b)))))
-    finding, claim = CHAMPION_FINDING
-    rows.append({"finding": finding, "thesis": f"{THESIS['homogeneous'][0]} vs {THESIS_BENCHMARKS['hand_coded'][0]} s"})
     bench = (results or {}).get("benchmarks", {}).get("hand_coded")
-    if bench is not None and "homogeneous" in runs:  # the benchmark's mean over its episodes
-        tests.append((len(rows) - 1, (claim, cell_summary(results, "homogeneous")["values"],
-                                      Sample(bench["mean"], bench["std"], bench["episodes"], "episodes"))))
+    if findings is None:
+        finding, claim = CHAMPION_FINDING
+        rows.append({"finding": finding,
+                     "thesis": f"{THESIS['homogeneous'][0]} vs {THESIS_BENCHMARKS['hand_coded'][0]} s"})
+        if bench is not None and "homogeneous" in runs:  # the benchmark's mean over its episodes
+            tests.append((len(rows) - 1, (claim, cell_summary(results, "homogeneous")["values"],
+                                          Sample(bench["mean"], bench["std"], bench["episodes"], "episodes"))))
     verdicts = compare.compare_table([row for _, row in tests]) if tests else []
     done = dict(zip((i for i, _ in tests), verdicts))
     for i, row in enumerate(rows):
@@ -345,6 +356,6 @@ def anova_of(results: dict, cells: list[str]) -> tuple[float, float]:
 
 
 __all__ = ["BENCHMARKS", "CELLS", "CHAMPION_CELLS", "CHAMPION_FINDING", "CHAMPION_SEEDS", "ENV_KWARGS", "EPISODES",
-           "EXPERIMENTS", "FINDINGS", "PUBLISHED_METHODS", "SEEDS", "THESIS", "THESIS_MINUTES", "THESIS_UNRUN",
-           "anova_of", "cell_summary", "comparison", "curves", "finished", "load", "make", "make_env", "protocol",
-           "results_file", "run_benchmark", "run_grid", "run_one"]
+           "EXPERIMENTS", "FINDINGS", "MINIBATCH_FINDINGS", "PUBLISHED_METHODS", "SEEDS", "THESIS", "THESIS_MINUTES",
+           "THESIS_UNRUN", "anova_of", "cell_summary", "comparison", "curves", "finished", "load", "make", "make_env",
+           "protocol", "results_file", "run_benchmark", "run_grid", "run_one"]

@@ -29,7 +29,8 @@ Three ways to get our direction and p-value, all judged by the same rule:
 - :func:`compare_value`: one of our numbers against the source's, agreeing within a relative :data:`TOLERANCE`.
 
 A table that tests several claims at once corrects its p-values for the number of tests with Holm's step-down
-method (:func:`holm`); :func:`compare_table` does both.
+method (:func:`holm`); :func:`compare_table` does both, and :func:`compare_findings` labels each row with the
+finding and what the source reports.
 """
 
 from __future__ import annotations
@@ -244,13 +245,24 @@ def compare_table(rows: Sequence[tuple]) -> list[Verdict]:
         return {"trend": lambda: trend(row[1], row[2])[1], "anova": lambda: anova_p(row[1])[1],
                 "groups": lambda: welch(Sample.of(row[1]), Sample.of(row[2]))[1]}[kind(row)]()
 
-    judges = {"trend": lambda row, p: compare_trend(*row[:3], p), "anova": lambda row, p: compare_anova(row[0], row[1], p),
+    judges = {"trend": lambda row, p: compare_trend(*row[:3], p),
+              "anova": lambda row, p: compare_anova(row[0], row[1], p),
               "groups": lambda row, p: compare_groups(*row, p)}
     raw = [raw_p(row) for row in rows]
     adjusted = holm(raw) if raw else []
     return [judges[kind(row)](row, p) for row, p in zip(rows, adjusted)]
 
 
+def compare_findings(rows: Sequence[tuple[str, str, tuple]]) -> list[dict]:
+    """A table of findings judged together: each row ``(finding, source, comparison)``, ``comparison`` a row of
+    :func:`compare_table`; returns ``{"finding", "thesis", "verdict"}`` per row (``thesis``: what the source
+    reports), the verdicts Holm-corrected over the rows."""
+    verdicts = compare_table([comparison for _, _, comparison in rows])
+    return [{"finding": finding, "thesis": source, "verdict": verdict}
+            for (finding, source, _), verdict in zip(rows, verdicts)]
+
+
 __all__ = ["ALPHA", "POWER", "TOLERANCE", "VERDICTS", "Claim", "Sample", "Verdict", "anova_p", "compare_anova",
-           "compare_groups", "compare_table", "compare_trend", "compare_value", "detectable_difference", "holm", "judge", "trend",
+           "compare_findings", "compare_groups", "compare_table",
+           "compare_trend", "compare_value", "detectable_difference", "holm", "judge", "trend",
            "welch"]

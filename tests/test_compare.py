@@ -6,7 +6,7 @@ import pytest
 from scipy import stats
 
 from course_lib.compare import (
-    ALPHA, TOLERANCE, Claim, Sample, anova_p, compare_anova, compare_groups, compare_table, compare_trend, compare_value,
+    ALPHA, TOLERANCE, Claim, Sample, anova_p, compare_anova, compare_findings, compare_groups, compare_table, compare_trend, compare_value,
     detectable_difference, holm, judge, welch,
 )
 
@@ -138,3 +138,10 @@ def test_an_anova_judges_a_claim_of_no_difference_among_groups():
     assert table[0].verdict == "not reproduced" and "(Holm)" in table[0].reason
     assert table[0].p == pytest.approx(min(1.0, 2 * min(stats.f_oneway(*apart).pvalue,
                                                          stats.ttest_ind(HIGH, LOW, equal_var=False).pvalue)))
+
+
+def test_findings_are_labelled_rows_of_one_table():
+    rows = [("a beats b", "a > b", (Claim("higher"), HIGH, LOW)), ("c like d", "no difference", (Claim("none"), NEAR, HIGH))]
+    found = compare_findings(rows)
+    assert [row["finding"] for row in found] == ["a beats b", "c like d"] and found[1]["thesis"] == "no difference"
+    assert [row["verdict"] for row in found] == compare_table([row[2] for row in rows])

@@ -165,3 +165,32 @@ def test_tests_between_constant_groups_are_defined():
     apart = flappy_grids.anova_of({"a": capped, "b": short}, ["a", "b"], "test_durations")
     assert same == {"t": None, "p": 1.0} and apart["p"] == 0.0
     json.dumps(same, allow_nan=False)
+
+
+def test_session_lvi_counts_the_sessions_that_never_reach_the_level():
+    sessions = [{"durations": [10, 10, 900, 900, 900]}, {"durations": [10, 10, 10]}]
+    values = flappy_grids.session_lvi(sessions, 0.5, window=2)
+    assert values[0] == lvi(sessions[0]["durations"], 0.5, window=2) == 4.0
+    assert values[1] == 4.0  # never reached in 3 games: counted as needing at least one more
+
+
+def test_the_committed_grids_findings_are_the_rules_verdicts():
+    from course_lib import compare
+
+    actions = flappy_actions.finished()
+    if len(actions) < len(flappy_actions.CONFIGS):
+        pytest.skip("flappy_actions not finished")
+    rows = flappy_actions.findings(actions)
+    slower = rows[0]["verdict"]
+    groups = [flappy_grids.session_lvi(actions[str(n)], flappy_actions.TREND_X) for n in flappy_actions.ACTIONS]
+    rho, p = stats.spearmanr(np.repeat(flappy_actions.ACTIONS, [len(g) for g in groups]), np.concatenate(groups))
+    # the trend is over all five action spaces and its p-value Holm-corrected over the table's four rows
+    assert f"rho = {rho:+.2f}" in slower.reason and slower.p >= p and "(Holm)" in slower.reason
+    assert all(row["verdict"].verdict in compare.VERDICTS for row in rows)
+    jump = flappy_jump.finished()
+    if len(jump) == len(flappy_jump.CONFIGS):
+        down, up = flappy_jump.findings(jump)[2:]
+        assert "k'=0" in down["finding"] and "k'=2.5" in up["finding"]
+        assert down["verdict"].verdict == compare.compare_groups(
+            compare.Claim("none"), *[[np.mean(s["transfer"]["k'=0"]) for s in jump[n]] for n in ("k=2.5", "k=0")],
+            p=down["verdict"].p).verdict

@@ -393,7 +393,8 @@ def _target_cases(rng):
         truncated[0], terminated[0] = True, False  # every batch holds a cut game and a crash
         terminated[1] = True
         rewards = np.where(terminated, -1.0, rng.choice([0.1, 1.0], size=b))
-        cases.append((rewards, rng.normal(2.0, 1.5, size=(b, n)), terminated, truncated, float(rng.uniform(0.9, 0.999))))
+        next_q = rng.normal(2.0, 1.5, size=(b, n))
+        cases.append((rewards, next_q, terminated, truncated, float(rng.uniform(0.9, 0.999))))
     return cases
 
 

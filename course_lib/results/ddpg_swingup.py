@@ -115,7 +115,8 @@ def value_bias(agent: DDPG, env: gym.Env, episodes: int, seed: int) -> dict:
         q_all.append(agent.q_values(batch, agent.act(batch)))
         g_all.append(returns[:used])
     q, g = np.concatenate(q_all), np.concatenate(g_all)
-    return {"q": round(float(q.mean()), 4), "return": round(float(g.mean()), 4), "bias": round(float((q - g).mean()), 4)}
+    return {"q": round(float(q.mean()), 4), "return": round(float(g.mean()), 4),
+            "bias": round(float((q - g).mean()), 4)}
 
 
 def run_one(

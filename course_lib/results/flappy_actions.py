@@ -41,14 +41,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from course_lib.compare import Claim
+from course_lib.compare import Claim, compare_findings
 from course_lib.results import RESULTS_DIR
 from course_lib.results import flappy_grids as grids
 from course_lib.results.flappy_dqn import THESIS_DQN, run_one
 from course_lib.results.flappy_grids import (
     WINDOW,
     anova_of,
-    judged,
     make_grid,
     session_lvi,
     session_means,
@@ -104,13 +103,14 @@ def summarize(runs: dict[str, list[dict]], window: int = WINDOW) -> dict:
 
 def findings(runs: dict[str, list[dict]]) -> list[dict]:
     """The thesis' findings of chapter 5 and its explanation judged on the sessions
-    (:func:`.flappy_grids.judged`, Holm over the four rows): over |A| in :data:`ACTIONS`, LVI_X at
-    :data:`TREND_X` rises (slower learning; censored sessions counted, :func:`.flappy_grids.session_lvi`), the
-    mean training duration falls and the mean test duration falls (Spearman trends over every session); the
-    scaled schedule tests longer than 16 actions with the fixed one (Welch)."""
+    (:func:`course_lib.compare.compare_findings`, Holm over the four rows): over |A| in :data:`ACTIONS`, LVI_X
+    at :data:`TREND_X` rises (slower learning; censored sessions counted, :func:`.flappy_grids.session_lvi`),
+    the mean training duration falls and the mean test duration falls (Spearman trends over every session);
+    the scaled schedule tests longer than 16 actions with the fixed one (Welch).
+    """
     xs, plain = ACTIONS, [runs[str(n)] for n in ACTIONS]
     test = {name: session_means(runs[name], "test_durations") for name in ("16", SCALED)}
-    return judged([
+    return compare_findings([
         ("actions: more actions learn slower", f"LVI grows with |A| (here LVI_{TREND_X:g})",
          (Claim("higher"), xs, [session_lvi(s, TREND_X) for s in plain], "trend")),
         ("actions: more actions train worse", "mean duration falls with |A|",

@@ -9,8 +9,8 @@ in the order they ended) and ``test_durations`` (greedy test games). For one con
 interval, ``mean +- t_{0.975, n-1} s / sqrt(n)``; LVI_X and DSP_X (:func:`course_lib.metrics.lvi`,
 :func:`course_lib.metrics.dsp`) are averaged over the sessions whose running mean reaches the threshold X,
 with the count of those sessions. :func:`session_lvi` instead counts every session, the censored ones (never
-reaching X) at one game more than they played, for a test over sessions; :func:`judged` turns a grid's
-findings into the verdicts of :mod:`course_lib.compare` (Holm over the grid's table).
+reaching X) at one game more than they played, for a test over sessions. Each grid's ``findings`` are judged
+by :func:`course_lib.compare.compare_findings` (Holm over the grid's table).
 """
 
 from __future__ import annotations
@@ -23,7 +23,6 @@ from pathlib import Path
 
 import numpy as np
 
-from course_lib.compare import compare_table
 from course_lib.metrics import MAX_DURATION, anova, dsp, lvi, mean_ci, welch_t_test
 from course_lib.results import grid
 from course_lib.results.flappy_dqn import THESIS_DQN
@@ -55,15 +54,6 @@ def session_lvi(sessions: list[dict], x: float, window: int = WINDOW) -> np.ndar
         value = lvi(durations, x, window)
         values.append(float(len(durations) + 1) if np.isnan(value) else float(value))
     return np.array(values)
-
-
-def judged(rows: list[tuple[str, str, tuple]]) -> list[dict]:
-    """A grid's findings judged together: each row ``(finding, thesis, comparison)``, where ``comparison`` is
-    a row of :func:`course_lib.compare.compare_table`; returns ``{"finding", "thesis", "verdict"}`` per row,
-    the verdicts Holm-corrected over the rows."""
-    verdicts = compare_table([comparison for _, _, comparison in rows])
-    return [{"finding": finding, "thesis": thesis, "verdict": verdict}
-            for (finding, thesis, _), verdict in zip(rows, verdicts)]
 
 
 def config_measures(sessions: list[dict], window: int = WINDOW) -> dict:
@@ -251,7 +241,6 @@ __all__ = [
     "config_measures",
     "finished",
     "header",
-    "judged",
     "make_grid",
     "mean_ci_record",
     "run_sessions",

@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from course_lib.compare import Claim
+from course_lib.compare import Claim, compare_findings
 from course_lib.metrics import welch_t_test
 from course_lib.results import RESULTS_DIR
 from course_lib.results import flappy_grids as grids
@@ -39,7 +39,6 @@ from course_lib.results.flappy_dqn import session_record, test_durations, train_
 from course_lib.results.flappy_grids import (
     WINDOW,
     anova_of,
-    judged,
     make_grid,
     mean_ci_record,
     session_means,
@@ -138,18 +137,19 @@ def summarize(runs: dict[str, list[dict]], window: int = WINDOW) -> dict:
 
 
 def findings(runs: dict[str, list[dict]]) -> list[dict]:
-    """The thesis' findings of chapter 6 judged on the sessions (:func:`.flappy_grids.judged`, Holm over the
-    four rows): no difference of the mean training durations among k <= 1 (ANOVA; the thesis' p = 0.316);
-    lower mean training durations for k > 1 than for k <= 1 (Welch, the sessions pooled); skills transfer
-    down: tested at k' = 0, the agents trained at the largest k do as well as those trained at k = 0; and not
-    up: tested at the largest k', those trained there last longer than those trained at k = 0."""
+    """The thesis' findings of chapter 6 judged on the sessions (:func:`course_lib.compare.compare_findings`,
+    Holm over the four rows): no difference of the mean training durations among k <= 1 (ANOVA; the thesis' p
+    = 0.316); lower mean training durations for k > 1 than for k <= 1 (Welch, the sessions pooled); skills
+    transfer down: tested at k' = 0, the agents trained at the largest k do as well as those trained at k = 0;
+    and not up: tested at the largest k', those trained there last longer than those trained at k = 0.
+    """
     train = {name: session_means(runs[name], "durations") for name in CONFIGS}
     top, bottom = f"k={JUMP_KS[-1]:g}", f"k={JUMP_KS[0]:g}"
 
     def tested_at(name: str, k: float) -> np.ndarray:
         return np.array([np.mean(s["transfer"][transfer_key(k)]) for s in runs[name]])
 
-    return judged([
+    return compare_findings([
         ("jump: no change for k <= 1", "ANOVA p = 0.316", (Claim("none"), [train[n] for n in LOW], "anova")),
         ("jump: a drop for k > 1", "performance drops massively",
          (Claim("lower"), np.concatenate([train[n] for n in HIGH]), np.concatenate([train[n] for n in LOW]))),

@@ -21,14 +21,13 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from course_lib.compare import Claim
+from course_lib.compare import Claim, compare_findings
 from course_lib.results import RESULTS_DIR
 from course_lib.results import flappy_grids as grids
 from course_lib.results.flappy_dqn import run_one
 from course_lib.results.flappy_grids import (
     FRACTIONS,
     WINDOW,
-    judged,
     make_grid,
     session_means,
     session_runs,
@@ -65,13 +64,15 @@ def summarize(runs: dict[str, list[dict]], window: int = WINDOW) -> dict:
 
 
 def findings(runs: dict[str, list[dict]]) -> list[dict]:
-    """The thesis' two findings of chapter 4 judged on the sessions (:func:`.flappy_grids.judged`, Holm over
-    both): fixed and random pipes give the same mean training duration (a claim of no difference, Welch's
-    test here where the thesis ran an ANOVA of two groups, p = 0.118); random-trained agents last longer on
-    random test games than fixed-trained ones (the thesis: fixed-trained agents "did not generalize well")."""
+    """The thesis' two findings of chapter 4 judged on the sessions (:func:`course_lib.compare.compare_findings`,
+    Holm over both): fixed and random pipes give the same mean training duration (a claim of no difference,
+    Welch's test here where the thesis ran an ANOVA of two groups, p = 0.118); random-trained agents last
+    longer on random test games than fixed-trained ones (the thesis: fixed-trained agents "did not generalize
+    well").
+    """
     train, test = ({name: session_means(runs[name], measure) for name in CONFIGS}
                    for measure in ("durations", "test_durations"))
-    return judged([
+    return compare_findings([
         ("pipes: fixed and random train alike", "same mean duration (ANOVA p = 0.118)",
          (Claim("none"), train["fixed"], train["random"])),
         ("pipes: random-trained test better", "fixed-trained did not generalise",

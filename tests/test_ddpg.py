@@ -1,6 +1,7 @@
 """DDPG: the critic's target by hand (terminal grounded, truncation bootstraps, gamma ** elapsed), the actor's
 loss gradient, soft updates of both targets, separate learning starts, PER weights and priorities, noise resets,
-checkpoints, and a short learning test on cart-pole balance."""
+checkpoints, and a short learning test on cart-pole balance; TD3's three options (clipped double Q, target
+policy smoothing, delayed actor updates), off by default."""
 
 import gymnasium as gym
 import numpy as np
@@ -8,7 +9,10 @@ import pytest
 import torch
 
 import course_lib  # noqa: F401
-from course_lib.agents.ddpg import DDPG, Actor, actor_loss, critic_loss, critic_target, l2_penalty
+from course_lib.agents.ddpg import (
+    DDPG, Actor, DDPGConfig, actor_loss, clipped_double_q, critic_loss, critic_target, l2_penalty,
+    smoothed_target_action,
+)
 from course_lib.training import Transition, evaluate, train
 
 
@@ -163,3 +167,83 @@ def test_recurrent_actor_reads_the_window_in_order_and_learns_through_it():
     assert any(not torch.equal(b, p) for b, p in zip(before, agent.actor.net.gru.parameters()))
     with pytest.raises(ValueError, match="divisor"):
         DDPG(7, [-1.0], [1.0], actor_frames=3)
+
+
+# -- TD3 ------------------------------------------------------------------------------------------------------
+
+
+def test_td3_is_off_by_default():
+    config = DDPGConfig()
+    assert (config.twin_critics, config.target_noise, config.policy_delay) == (False, 0.0, 1)
+    agent = DDPG(3, [-1.0], [1.0], seed=0)
+    assert agent.critic2 is None and agent.critics() == [agent.critic]
+    with pytest.raises(ValueError, match="policy_delay"):
+        DDPGConfig(policy_delay=0)
+    with pytest.raises(ValueError, match="target_noise"):
+        DDPGConfig(target_noise=-0.1)
+
+
+def test_twin_critics_leave_ddpgs_networks_as_they_were():
+    plain, twin = DDPG(3, [-1.0], [1.0], seed=4), DDPG(3, [-1.0], [1.0], seed=4, twin_critics=True)
+    for a, b in zip([plain.actor, plain.critic], [twin.actor, twin.critic]):
+        for p, q in zip(a.parameters(), b.parameters()):
+            torch.testing.assert_close(p, q)
+    assert not torch.equal(twin.critic2.net[0].weight, twin.critic.net[0].weight)  # the second critic is its own
+
+
+def test_clipped_double_q_and_target_smoothing_by_hand():
+    torch.testing.assert_close(clipped_double_q(torch.tensor([1.0, 5.0]), torch.tensor([2.0, 3.0])),
+                               torch.tensor([1.0, 3.0]))
+    low, high = torch.tensor([-1.0]), torch.tensor([1.0])
+    centre = torch.zeros(4000, 1)
+    noise = smoothed_target_action(centre, 0.2, 0.5, low, high, torch.Generator().manual_seed(0))
+    assert noise.abs().max() <= 0.5 and noise.abs().max() > 0.45  # clipped at c = 0.5 (2.5 std)
+    assert 0.18 < noise.std() < 0.21  # clipping at 2.5 std hardly narrows N(0, 0.2^2)
+    near_bound = smoothed_target_action(torch.full((4000, 1), 0.9), 0.2, 0.5, low, high)
+    assert near_bound.max() == 1.0 and near_bound.min() >= 0.4 - 1e-6  # then clipped to the action's bounds
+    assert torch.equal(smoothed_target_action(centre, 0.0, 0.5, low, high), centre)
+
+
+def test_the_twin_critics_learn_towards_the_smaller_target():
+    agent = DDPG(3, [-1.0], [1.0], seed=1, twin_critics=True, critic_l2=0.0, gamma=0.9)
+    fill(agent, 10)
+    with torch.no_grad():  # make the second target critic the pessimistic one
+        agent.critic2_target.net[-1].bias.fill_(-5.0)
+    batch = agent.buffer.get(np.arange(10)).as_tensors()
+    with torch.no_grad():
+        a = agent.actor_target(batch["next_obs"])
+        q1, q2 = agent.critic_target(batch["next_obs"], a), agent.critic2_target(batch["next_obs"], a)
+        assert torch.all(q2 < q1)
+        y = batch["rewards"] + 0.9 * (~batch["terminated"]).float() * q2
+        want = (critic_loss(agent.critic(batch["obs"], batch["actions"]), y)
+                + critic_loss(agent.critic2(batch["obs"], batch["actions"]), y)).item()
+    assert agent.critic_step(batch, None)["critic_loss"] == pytest.approx(want, rel=1e-5)
+
+
+def test_a_policy_delay_updates_the_actor_and_the_targets_every_d_critic_steps():
+    agent = DDPG(3, [-1.0], [1.0], seed=2, policy_delay=3, twin_critics=True, target_noise=0.2,
+                 critic_learning_starts=1, actor_learning_starts=1)
+    fill(agent, 200)
+    agent.env_steps = 200
+    target_before = agent.critic2_target.net[0].weight.clone()
+    for _ in range(2):
+        agent.learn()
+    assert agent.critic_updates == 2 and agent.actor_updates == 0
+    assert torch.equal(agent.critic2_target.net[0].weight, target_before)
+    agent.learn()
+    assert agent.actor_updates == 1 and not torch.equal(agent.critic2_target.net[0].weight, target_before)
+    for _ in range(6):
+        agent.learn()
+    assert (agent.critic_updates, agent.actor_updates) == (9, 3)
+
+
+def test_a_td3_checkpoint_keeps_both_critics(tmp_path):
+    agent = DDPG(3, [-1.0], [1.0], seed=3, twin_critics=True, policy_delay=2)
+    fill(agent, 100)
+    agent.env_steps = 100
+    agent.learn()
+    agent.save(tmp_path / "td3.pt")
+    again = DDPG.from_checkpoint(tmp_path / "td3.pt")
+    for name in ("critic", "critic2", "critic2_target"):
+        for p, q in zip(getattr(agent, name).parameters(), getattr(again, name).parameters()):
+            torch.testing.assert_close(p, q)

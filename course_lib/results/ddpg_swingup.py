@@ -43,6 +43,7 @@ import numpy as np
 import torch
 
 from course_lib.agents.ddpg import DDPG, Actor, DDPGConfig
+from course_lib.compare import Claim, compare_findings
 from course_lib.metrics import mean_ci
 from course_lib.results import RESULTS_DIR, grid
 from course_lib.results.__main__ import write_readme
@@ -234,24 +235,65 @@ def _record(cache_dir: Path) -> dict:
     }
 
 
+def per_seed(results: dict, name: str, measure: str, last: int = 3) -> np.ndarray:
+    """One value per seed of cell ``name``: ``final``, the mean of its last ``last`` greedy evaluations;
+    ``area``, the mean of all of them (a measure of speed); ``q_max``, the largest mean ``Q(s, a)`` its critic
+    predicted; ``bias``, the critic's :func:`value_bias` at the end (cells that measure it)."""
+    runs = results["runs"][name]
+    if measure == "q_max":
+        return np.array([max(run["q_mean"], default=np.nan) for run in runs])
+    if measure == "bias":
+        return np.array([run["value_bias"]["bias"] for run in runs])
+    returns = curves(results, name)[1]
+    if measure == "final":
+        return returns[:, -last:].mean(axis=1)
+    if measure == "area":
+        return returns.mean(axis=1)
+    raise ValueError(f"measure is one of final, area, q_max, bias; got {measure!r}")
+
+
 def summary(results: dict, last: int = 3) -> list[dict]:
-    """Per cell, the mean over seeds and the 95% CI half-width of the mean of the last ``last`` greedy
-    evaluations (``final``) and of all of them (``area``, a measure of speed), and the largest mean
-    ``Q(s, a)`` the critic predicted (``q_max``)."""
+    """Per cell, the mean over seeds and the 95% CI half-width of :func:`per_seed`'s ``final``, ``area`` and
+    ``q_max``."""
     rows = []
     for name, runs in results["runs"].items():
-        _, returns = curves(results, name)
         row = {"name": name, "seeds": len(runs)}
-        per_seed = {
-            "final": returns[:, -last:].mean(axis=1),
-            "area": returns.mean(axis=1),
-            "q_max": np.array([max(run["q_mean"], default=np.nan) for run in runs]),
-        }
-        for measure, values in per_seed.items():
-            mean, half = mean_ci(values)
+        for measure in ("final", "area", "q_max"):
+            mean, half = mean_ci(per_seed(results, name, measure, last))
             row[measure], row[f"{measure}_ci"] = float(mean), float(half)
         rows.append(row)
     return rows
+
+
+FINDINGS = [  # finding, what the source says, the cell, its claimed direction against the reference, measure, reference
+    ("SGD does not converge", "Fig. 5.1: unable to converge", "sgd", "lower", "final", "thesis"),
+    ("without noise, no good solution", "Fig. 5.2: little chance", "no noise", "lower", "final", "thesis"),
+    ("proportional PER learns faster", "Fig. 5.5: better, faster", "per", "higher", "area", "thesis"),
+    ("... and better", "Fig. 5.5: better, faster", "per", "higher", "final", "thesis"),
+    ("a too-small critic fails", "Fig. 5.7: unable to converge", "small critic", "lower", "final", "thesis"),
+    ("... and its output grows", "slowly diverged", "small critic", "higher", "q_max", "thesis"),
+    ("a small actor learns, a small critic not", "Fig. 5.7", "small actor", "higher", "final", "small critic"),
+    ("double Q lowers the overestimation", "future work (6.1)", "td3", "lower", "bias", "thesis, bias measured"),
+    ("TD3 learns better than DDPG", "Fujimoto et al. 2018", "td3", "higher", "final", "thesis"),
+]
+"""The findings :func:`findings` judges: the thesis' (sections 5.2-5.5, 6.1) and TD3's paper's."""
+
+
+def findings(results: dict, last: int = 3) -> list[dict]:
+    """Every finding of :data:`FINDINGS` whose two cells have finished, judged by the course's comparison rule
+    (:func:`course_lib.compare.compare_findings`: Welch's test on :func:`per_seed` values, Holm over the
+    finished rows), with ``"cell"``, ``"measure"`` and ``"reference"``; a finding whose cells have not finished
+    has ``verdict`` None."""
+    done = [row for row in FINDINGS if row[2] in results["runs"] and row[5] in results["runs"]]
+    judged = compare_findings([
+        (finding, source, (Claim(direction), per_seed(results, cell, measure, last),
+                           per_seed(results, reference, measure, last)))
+        for finding, source, cell, direction, measure, reference in done
+    ])
+    verdicts = {row[:3] + row[4:]: j["verdict"] for row, j in zip(done, judged)}
+    return [{"finding": finding, "thesis": source, "cell": cell, "measure": measure, "reference": reference,
+             "verdict": verdicts.get((finding, source, cell, measure, reference))}
+            for finding, source, cell, _, measure, reference in FINDINGS]
 
 
 def results_file() -> Path:
@@ -274,16 +316,19 @@ def load_actor(seed: int, folder: Path | None = None) -> Actor:
 __all__ = [
     "CELLS",
     "ENV_ID",
+    "FINDINGS",
     "OU_STATIONARY_STD",
     "SEEDS",
     "STEPS",
     "TD3",
     "WINDOW",
     "curves",
+    "findings",
     "load",
     "load_actor",
     "make",
     "make_env",
+    "per_seed",
     "results_file",
     "run_grid",
     "run_one",

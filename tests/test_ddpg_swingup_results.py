@@ -62,3 +62,41 @@ def test_hidden_velocity_cells_see_a_window_of_positions():
     np.testing.assert_array_equal(obs[:2], obs[-2:])  # the first observation fills the window at a reset
     obs, *_ = env.step(np.array([1.0], np.float32))
     assert not np.array_equal(obs[-2:], obs[-4:-2]) and np.array_equal(obs[:2], obs[2:4])
+
+
+def test_the_findings_are_the_comparison_rules_over_the_finished_cells():
+    from course_lib import compare
+
+    if not ddpg_swingup.results_file().exists():
+        pytest.skip("swingup.json not made yet")
+    results = ddpg_swingup.load()
+    rows = ddpg_swingup.findings(results)
+    assert len(rows) == len(ddpg_swingup.FINDINGS)
+    done = [row for row in rows if row["verdict"] is not None]
+    assert all(row["cell"] in results["runs"] and row["reference"] in results["runs"] for row in done)
+    assert all(row["p_alone"] is None for row in rows if row["verdict"] is None)
+    raw = [row["p_alone"] for row in done]
+    np.testing.assert_allclose([row["verdict"].p for row in done], compare.holm(raw))
+    sgd = next(row for row in done if row["cell"] == "sgd")
+    want = compare.compare_groups(compare.Claim("lower"), ddpg_swingup.per_seed(results, "sgd", "final"),
+                                  ddpg_swingup.per_seed(results, "thesis", "final"), p=sgd["verdict"].p)
+    assert sgd["verdict"] == want
+
+
+def test_value_bias_compares_the_critic_with_the_discounted_return(monkeypatch):
+    env = ddpg_swingup.make_env(SHORT)
+    agent = ddpg_swingup.DDPG(4, env.action_space.low, env.action_space.high, seed=0)
+    monkeypatch.setattr(agent, "q_values", lambda obs, actions: np.full(len(obs), 1.0))  # a critic that says 1
+    measured = ddpg_swingup.value_bias(agent, env, episodes=1, seed=0)
+    # the same greedy episode by hand: its discounted return-to-go over the first half (the cut one's)
+    obs, _ = env.reset(seed=0)
+    rewards, done = [], False
+    while not done:
+        obs, reward, terminated, truncated, _ = env.step(agent.act(obs))
+        rewards.append(reward)
+        done = terminated or truncated
+    gamma = agent.config.gamma
+    g = [sum(gamma ** k * r for k, r in enumerate(rewards[t:])) for t in range(len(rewards))]
+    used = len(rewards) if terminated else len(rewards) // 2
+    assert measured["q"] == 1.0 and measured["return"] == pytest.approx(np.mean(g[:used]), abs=1e-4)
+    assert measured["bias"] == pytest.approx(1.0 - np.mean(g[:used]), abs=1e-4)

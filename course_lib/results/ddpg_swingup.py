@@ -43,7 +43,7 @@ import numpy as np
 import torch
 
 from course_lib.agents.ddpg import DDPG, Actor, DDPGConfig
-from course_lib.compare import Claim, compare_findings
+from course_lib.compare import Claim, Sample, compare_findings, welch
 from course_lib.metrics import mean_ci
 from course_lib.results import RESULTS_DIR, grid
 from course_lib.results.__main__ import write_readme
@@ -220,7 +220,7 @@ def snapshot(out_dir: Path | None = None) -> dict:
                        finished_only=True)
     results["missing"] = [name for name in CELLS if name not in results["cells"]]
     (out_dir / "swingup.json").write_text(json.dumps(results, indent=1), encoding="utf-8")
-    recorded = {**_record(out_dir / "runs"), "cells still missing": ", ".join(results["missing"]) or "none"}
+    recorded = {**_record(out_dir / "runs"), "cells still missing": "; ".join(results["missing"]) or "none"}
     write_readme(out_dir, SNAPSHOT_COMMAND, 0.0, recorded)
     return recorded
 
@@ -282,18 +282,23 @@ FINDINGS = [  # finding, what the source says, the cell, its claimed direction a
 def findings(results: dict, last: int = 3) -> list[dict]:
     """Every finding of :data:`FINDINGS` whose two cells have finished, judged by the course's comparison rule
     (:func:`course_lib.compare.compare_findings`: Welch's test on :func:`per_seed` values, Holm over the
-    finished rows), with ``"cell"``, ``"measure"`` and ``"reference"``; a finding whose cells have not finished
-    has ``verdict`` None."""
+    finished rows), with ``"cell"``, ``"measure"``, ``"reference"`` and ``"p_alone"``, Welch's p-value before the
+    correction; a finding whose cells have not finished has ``verdict`` and ``p_alone`` None."""
     done = [row for row in FINDINGS if row[2] in results["runs"] and row[5] in results["runs"]]
     judged = compare_findings([
         (finding, source, (Claim(direction), per_seed(results, cell, measure, last),
                            per_seed(results, reference, measure, last)))
         for finding, source, cell, direction, measure, reference in done
     ])
-    verdicts = {row[:3] + row[4:]: j["verdict"] for row, j in zip(done, judged)}
-    return [{"finding": finding, "thesis": source, "cell": cell, "measure": measure, "reference": reference,
-             "verdict": verdicts.get((finding, source, cell, measure, reference))}
-            for finding, source, cell, _, measure, reference in FINDINGS]
+    verdicts = {row: j["verdict"] for row, j in zip(done, judged)}
+
+    def alone(cell: str, measure: str, reference: str) -> float:
+        return welch(Sample.of(per_seed(results, cell, measure, last)),
+                     Sample.of(per_seed(results, reference, measure, last)))[1]
+
+    return [{"finding": row[0], "thesis": row[1], "cell": row[2], "measure": row[4], "reference": row[5],
+             "verdict": verdicts.get(row), "p_alone": alone(row[2], row[4], row[5]) if row in verdicts else None}
+            for row in FINDINGS]
 
 
 def results_file() -> Path:

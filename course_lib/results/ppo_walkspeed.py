@@ -20,7 +20,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from course_lib.agents.ppo import PPO, GaussianPolicy
+from course_lib.agents.ppo import PPO, GaussianPolicy, RolloutAgent
 from course_lib.results import RESULTS_DIR, grid
 from course_lib.training import evaluate, train
 
@@ -52,12 +52,13 @@ def speed_trace(policy, seed: int, steps: int) -> dict:
     return {"u_x": commands, "v_x": speeds, "reward": total}
 
 
-def run_one(seed: int, steps: int, config: dict) -> dict:
-    """One PPO run (the grid's task): its episode curve, evaluations, speed trace and final policy
-    (base64)."""
+def train_walker(agent_class: type[RolloutAgent], seed: int, steps: int, config: dict) -> dict:
+    """One run of ``agent_class`` (:class:`~course_lib.agents.ppo.PPO` or
+    :class:`~course_lib.agents.trpo.TRPO`) on the walker: its episode curve, evaluations, speed trace and final
+    policy (base64)."""
     torch.set_num_threads(1)
     env = gym.make(ENV_ID)
-    agent = PPO(1, env.action_space.low, env.action_space.high, seed=seed, **config)
+    agent = agent_class(1, env.action_space.low, env.action_space.high, seed=seed, **config)
     history = train(
         agent,
         env,
@@ -81,6 +82,11 @@ def run_one(seed: int, steps: int, config: dict) -> dict:
     }
 
 
+def run_one(seed: int, steps: int, config: dict) -> dict:
+    """One PPO run (the grid's task), see :func:`train_walker`."""
+    return train_walker(PPO, seed, steps, config)
+
+
 def runs(seeds: int = SEEDS, steps: int = STEPS, **overrides) -> dict[str, dict]:
     return {
         f"seed={seed}": dict(seed=seed, steps=steps, config={**CONFIG, **overrides}) for seed in range(seeds)
@@ -90,17 +96,24 @@ def runs(seeds: int = SEEDS, steps: int = STEPS, **overrides) -> dict[str, dict]
 def make(out_dir: Path, **options) -> dict:
     """Run (or resume) the grid, caching each run under ``out_dir/runs/``; write ``walkspeed.json`` and the
     policies."""
+    return make_walker_grid(run_one, CONFIG, out_dir, **options)
+
+
+def make_walker_grid(task, config: dict, out_dir: Path, **options) -> dict:
+    """Run (or resume) :data:`SEEDS` runs of ``task`` (a ``run_one``) at ``config``, caching each run under
+    ``out_dir/runs/``; write ``walkspeed.json`` and each seed's final policy as ``policy_seed<S>.pt``. Only
+    finished runs are written, so a grid stopped part-way still leaves what it has."""
     out_dir = Path(out_dir)
     cache_dir = options.pop("cache_dir", None) or out_dir / "runs"
-    grid_runs = runs()
-    finished = grid.run_grid(run_one, grid_runs, cache_dir, **options)
+    grid_runs = {key: {**params, "config": {**config, **params["config"]}} for key, params in runs().items()}
+    finished = grid.run_grid(task, grid_runs, cache_dir, **options)
     results = {
         "env_id": ENV_ID,
         "steps": STEPS,
         "seeds": list(range(SEEDS)),
         "eval_every": EVAL_EVERY,
         "eval_episodes": EVAL_EPISODES,
-        "config": CONFIG,
+        "config": config,
         "runs": {},
     }
     for key, run in finished.items():
@@ -146,8 +159,10 @@ __all__ = [
     "load",
     "load_policy",
     "make",
+    "make_walker_grid",
     "results_file",
     "run_one",
     "runs",
     "speed_trace",
+    "train_walker",
 ]

@@ -5,7 +5,8 @@ import math
 import numpy as np
 import pytest
 import torch
-from grading_helpers import assert_diagnosed
+from grading_helpers import assert_diagnosed, assert_diagnosed_through_the_wire
+from test_grading_wire import call  # noqa: F401  (the fixture: a learner's function behind the wire)
 
 LOG_2PI = math.log(2 * math.pi)
 
@@ -184,6 +185,76 @@ def kl_inverted(log_prob, old_log_prob):
     return (torch.exp(log_ratio) - 1 - log_ratio).mean()
 
 
+# -- 09.conjugate_gradient -------------------------------------------------------------------------
+
+
+def _cg(a, b, iters, tol=1e-10, *, steepest=False, invert_beta=False, alpha_pp=False, sign=-1.0, stop=True):
+    x, r = torch.zeros_like(b), b.clone()
+    p, rr = r.clone(), r @ r
+    for _ in range(iters):
+        if stop and rr < tol:
+            break
+        ap = a @ p
+        alpha = rr / (p @ p) if alpha_pp else rr / (p @ ap)
+        x = x + alpha * p
+        r = r + sign * alpha * ap
+        new_rr = r @ r
+        p = r.clone() if steepest else r + (rr / new_rr if invert_beta else new_rr / rr) * p
+        rr = new_rr
+    return x
+
+
+def cg_exact(a, b, iters, tol=1e-10):
+    return torch.linalg.solve(a, b)
+
+
+def cg_steepest_descent(a, b, iters, tol=1e-10):
+    return _cg(a, b, iters, tol, steepest=True)
+
+
+def cg_beta_inverted(a, b, iters, tol=1e-10):
+    return _cg(a, b, iters, tol, invert_beta=True)
+
+
+def cg_alpha_without_a(a, b, iters, tol=1e-10):
+    return _cg(a, b, iters, tol, alpha_pp=True)
+
+
+def cg_residual_sign(a, b, iters, tol=1e-10):
+    return _cg(a, b, iters, tol, sign=+1.0)
+
+
+def cg_never_stops(a, b, iters, tol=1e-10):
+    return _cg(a, b, iters, tol, stop=False)
+
+
+# -- 09.accept_step --------------------------------------------------------------------------------
+
+
+def accept_ignores_kl(surrogate_new, surrogate_old, kl, max_kl):
+    return math.isfinite(surrogate_new) and surrogate_new > surrogate_old
+
+
+def accept_ignores_improvement(surrogate_new, surrogate_old, kl, max_kl):
+    return math.isfinite(kl) and kl <= max_kl
+
+
+def accept_no_change(surrogate_new, surrogate_old, kl, max_kl):
+    return math.isfinite(surrogate_new) and surrogate_new >= surrogate_old and kl <= max_kl
+
+
+def accept_bound_excluded(surrogate_new, surrogate_old, kl, max_kl):
+    return math.isfinite(surrogate_new) and surrogate_new > surrogate_old and kl < max_kl
+
+
+def accept_infinite(surrogate_new, surrogate_old, kl, max_kl):
+    return surrogate_new > surrogate_old and kl <= max_kl
+
+
+def accept_as_text(surrogate_new, surrogate_old, kl, max_kl):
+    return "yes" if surrogate_new > surrogate_old and kl <= max_kl else "no"
+
+
 MUTANTS = {
     "09.gaussian_log_prob": [
         log_prob_per_dimension,
@@ -216,6 +287,22 @@ MUTANTS = {
         surrogate_ignores_none,
     ],
     "09.approx_kl": [kl_plain, kl_plus_log, kl_sum, kl_inverted],
+    "09.conjugate_gradient": [
+        cg_exact,
+        cg_steepest_descent,
+        cg_beta_inverted,
+        cg_alpha_without_a,
+        cg_residual_sign,
+        cg_never_stops,
+    ],
+    "09.accept_step": [
+        accept_ignores_kl,
+        accept_ignores_improvement,
+        accept_no_change,
+        accept_bound_excluded,
+        accept_infinite,
+        accept_as_text,
+    ],
 }
 
 
@@ -248,7 +335,32 @@ MUTANTS = {
         ("09.approx_kl", kl_plus_log, "subtract it"),
         ("09.approx_kl", kl_sum, "summed"),
         ("09.approx_kl", kl_inverted, "inverted the ratio"),
+        ("09.conjugate_gradient", cg_exact, "solved the system exactly"),
+        ("09.conjugate_gradient", cg_steepest_descent, "steepest descent"),
+        ("09.conjugate_gradient", cg_beta_inverted, "inverted beta"),
+        ("09.conjugate_gradient", cg_alpha_without_a, "alpha = (r^T r) / (p^T A p)"),
+        ("09.conjugate_gradient", cg_residual_sign, "r_new = r - alpha A p"),
+        ("09.conjugate_gradient", cg_never_stops, "b = 0 gave NaN"),
+        ("09.accept_step", accept_ignores_kl, "KL is above max_kl"),
+        ("09.accept_step", accept_ignores_improvement, "lowered the surrogate"),
+        ("09.accept_step", accept_no_change, "strict improvement"),
+        ("09.accept_step", accept_bound_excluded, "the bound itself is inside"),
+        ("09.accept_step", accept_infinite, "infinite surrogate"),
+        ("09.accept_step", accept_as_text, "return True or False"),
     ],
 )
 def test_hints_diagnose(exercise_id, mutant, phrase):
     assert_diagnosed(exercise_id, mutant, phrase)
+
+
+@pytest.mark.parametrize(
+    "exercise_id,mutant,phrase",
+    [
+        ("09.conjugate_gradient", cg_beta_inverted, "inverted beta"),
+        ("09.conjugate_gradient", cg_never_stops, "b = 0 gave NaN"),
+        ("09.accept_step", accept_infinite, "infinite surrogate"),
+        ("09.accept_step", accept_bound_excluded, "the bound itself is inside"),
+    ],
+)
+def test_trpo_mutants_are_diagnosed_through_the_wire(call, exercise_id, mutant, phrase):  # noqa: F811
+    assert_diagnosed_through_the_wire(call, exercise_id, mutant, phrase)

@@ -31,13 +31,14 @@ def assert_diagnosed_through_the_wire(call, exercise_id, mutant, phrase):
 
 
 def grade(notebooks, tmp_path, timeout=300, args=(), cwd=ROOT, env=None):
-    """Run ``python -m course_lib.grading grade`` and return (exit status, rows of its JSON, printed table)."""
+    """Run ``python -m course_lib.grading grade --json OUT ... -- NOTEBOOKS``; returns (exit status, rows of its
+    JSON, printed table)."""
     out = tmp_path / "grades.json"
-    command = [sys.executable, "-m", "course_lib.grading", "grade", *map(str, notebooks), "--json", str(out),
-               "--timeout", str(timeout), *args]
+    command = [sys.executable, "-m", "course_lib.grading", "grade", "--json", str(out), "--timeout", str(timeout),
+               *args, "--", *map(str, notebooks)]
     done = subprocess.run(command, capture_output=True, text=True, cwd=cwd, env={**os.environ, **(env or {})},
                           timeout=60 * len(notebooks) + 4 * timeout)
-    rows = json.loads(out.read_text()) if out.exists() else []
+    rows = json.loads(out.read_text())["rows"] if out.exists() else []
     return done.returncode, rows, done.stdout + done.stderr
 
 

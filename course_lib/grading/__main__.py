@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from course_lib.grading.batch import Limits, exit_status, format_table, grade_batch
+from course_lib.grading.batch import Limits, exit_status, format_table, grade_batch, sandbox_protection
 from course_lib.grading.build import MarkerError, build
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -54,12 +54,19 @@ def parser() -> argparse.ArgumentParser:
                    help="characters of output kept per notebook before it is stopped (default 1,000,000)")
     g.add_argument("--seed", type=_count, default=None,
                    help="seed of the test cases (default: a fresh secret one per run; printed to reproduce it)")
+    g.add_argument("--max-notebook-mb", type=_positive, default=50.0,
+                   help="largest submission read, in MB (default 50); a larger one is reported, not parsed")
+    g.add_argument("--disk", type=_gigabytes, default=2**30,
+                   help="GB a notebook may write in its private folder (default 1)")
+    g.add_argument("--require-sandbox", action="store_true",
+                   help="refuse to grade (exit 4) unless every protection of the sandbox is on")
     g.add_argument("--full", action="store_true", help="run experiments at full size (default: quick mode)")
     return top
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Exit status of ``grade``: 0 all graded, 1 some notebook not gradable, 2 bad arguments, 3 a grader error."""
+    """Exit status of ``grade``: 0 all graded, 1 some notebook not gradable, 2 bad arguments, 3 a grader error,
+    4 ``--require-sandbox`` and some protection of the sandbox is off."""
     args = parser().parse_args(argv)
     if args.command == "grade":
         try:
@@ -87,10 +94,21 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _grade(args) -> int:
+    if args.json is not None and any(args.json.resolve() == nb.resolve() for nb in args.notebooks):
+        print(f"--json {args.json} is one of the notebooks to grade (write `grade -- FILES` to pass file names "
+              "that start with --)", file=sys.stderr)
+        return 2
+    protection = sandbox_protection()
+    print(protection.line(), file=sys.stderr, flush=True)
+    if args.require_sandbox and protection.off:
+        print("not grading: --require-sandbox and the protections above are off", file=sys.stderr)
+        return 4
     limits = Limits(cpu_timeout=args.timeout, wall_timeout=args.wall_timeout or 0.0, memory_bytes=args.memory,
-                    max_processes=args.max_processes, output_limit=args.max_output)
+                    max_processes=args.max_processes, output_limit=args.max_output, disk_bytes=args.disk,
+                    notebook_bytes=int(args.max_notebook_mb * 2**20))
     rows, seed = grade_batch(args.notebooks, limits, seed=args.seed, full=args.full, json_path=args.json,
-                             progress=lambda path: print(f"grading {path} ...", file=sys.stderr, flush=True))
+                             progress=lambda path: print(f"grading {path} ...", file=sys.stderr, flush=True),
+                             protection=protection)
     print(format_table(rows))
     print(f"test cases drawn with --seed {seed}", file=sys.stderr)
     return exit_status(rows)

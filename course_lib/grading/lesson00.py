@@ -9,7 +9,8 @@ from course_lib.grading.registry import exercise
 from course_lib.returns import discounted_return as reference_return
 
 
-@exercise("00.discounted_return", points=1, reference=reference_return)
+@exercise("00.discounted_return", points=1, reference=reference_return,
+          also={"course_lib.returns.discounted_cumsum": None})
 def discounted_return(fn, rng):
     """G_0 = sum_t gamma^t r_{t+1}, where rewards[t] is r_{t+1}."""
     cases = [(np.array([1.0, 1.0, 1.0]), 0.5), (np.array([0.0, 0.0, 10.0]), 0.9), (np.array([]), 0.9),

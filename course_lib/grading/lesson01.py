@@ -41,7 +41,8 @@ def reference_value_iteration(p, r, gamma, terminal, theta=1e-9):
     return tabular.value_iteration(p, r, gamma, terminal, theta).v
 
 
-@exercise("01.value_iteration", points=2, reference=reference_value_iteration)
+@exercise("01.value_iteration", points=2, reference=reference_value_iteration,
+          also={"course_lib.agents.tabular.action_values": None})
 def value_iteration(fn, rng):
     """v(s) <- max_a [r(s, a) + gamma sum_s' p(s' | s, a) v(s')], 0 at terminal states, until the change <= theta."""
     cases = [(*_random_mdp(rng, 6, 3, 2), 0.9) for _ in range(4)]

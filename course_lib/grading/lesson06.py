@@ -79,7 +79,8 @@ def _target_cases(rng):
     return cases
 
 
-@exercise("06.smdp_target", points=2, reference=smdp_target)
+@exercise("06.smdp_target", points=2, reference=smdp_target,
+          also={"course_lib.agents.dqn.td_target": None})
 def smdp_target_check(fn, rng):
     """y = tau + gamma^tau (1 - terminated) max_a' Q(s', a'), the reward being the tau cycles of the transition."""
     for cycles, next_q, terminated, gamma in _target_cases(rng):

@@ -39,7 +39,8 @@ def _number(value, what: str) -> float:
 # ------------------------------------------------------------------------------------------------------------
 
 
-@exercise("07.flap_speeds", points=1, reference=flap_speeds)
+@exercise("07.flap_speeds", points=1, reference=flap_speeds,
+          also={"course_lib.envs.flappy.FlappyParams.flap_speeds": "list(fn(self.n_actions, self.flap_force))"})
 def flap_speeds_check(fn, rng):
     """J_i = J0 i / (|A| - 1) for each action i, 0 for idle."""
     cases = [(2, 5.0), (3, 9.0), (4, 9.0), (16, 9.0), (5, 9.0)]

@@ -85,7 +85,8 @@ def _ou_cases(rng):
     return cases
 
 
-@exercise("08.ou_step", points=2, reference=exact_ou_step)
+@exercise("08.ou_step", points=2, reference=exact_ou_step,
+          also={"course_lib.noise.OrnsteinUhlenbeckNoise.sample": None})
 def ou_step(fn, rng):
     """One exact Ornstein-Uhlenbeck step x' = mu + (x - mu) e^{-theta dt} + sigma sqrt((1 - e^{-2 theta dt})
     / (2 theta)) eps."""
@@ -186,7 +187,8 @@ def _target_cases(rng):
     return cases
 
 
-@exercise("08.critic_target", points=2, reference=critic_target_from_flags)
+@exercise("08.critic_target", points=2, reference=critic_target_from_flags,
+          also={"course_lib.agents.dqn.td_target": None})
 def critic_target(fn, rng):
     """y = r + gamma^elapsed (1 - terminated) Q'(s', mu'(s')), bootstrapping through truncations."""
     for rewards, next_q, terminated, truncated, elapsed, gamma in _target_cases(rng):
@@ -283,7 +285,8 @@ def _weights_cases(rng):
     return cases
 
 
-@exercise("08.per_weights", points=2, reference=per_weights)
+@exercise("08.per_weights", points=2, reference=per_weights,
+          also={"course_lib.replay.PrioritizedReplayBuffer.sample": None})
 def per_weights_check(fn, rng):
     """w_i = (N P(i))^-beta / max_j (N P(j))^-beta, P(i) = p_i^alpha / sum_k p_k^alpha."""
     for priorities, indices, alpha, beta in _weights_cases(rng):
@@ -470,7 +473,8 @@ def _mix(online, target, tau) -> list[torch.Tensor]:
     return [tau * o + (1 - tau) * t for o, t in zip(online, target)]
 
 
-@exercise("08.soft_update", points=2, reference=soft_update_both)
+@exercise("08.soft_update", points=2, reference=soft_update_both,
+          also={"course_lib.agents.dqn.update_target": None})
 def soft_update(fn, rng):
     """In place, for the actor's and the critic's target networks: theta' <- tau theta + (1 - tau) theta'."""
     for tau in (0.25, 1.0, 0.01, 0.5, float(rng.uniform(0.05, 0.95))):

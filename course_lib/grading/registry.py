@@ -37,6 +37,7 @@ class Exercise:
     reference: Callable
     time_limit: float
     description: str
+    also: tuple[tuple[str, str | None], ...] = ()
 
     @property
     def lesson(self) -> str:
@@ -46,8 +47,15 @@ class Exercise:
 _REGISTRY: dict[str, Exercise] = {}
 
 
-def exercise(exercise_id: str, *, points: int, reference: Callable, time_limit: float = 10.0):
-    """Decorator that registers ``check(fn, rng)`` as the check of ``exercise_id`` (see the module docstring)."""
+def exercise(exercise_id: str, *, points: int, reference: Callable, time_limit: float = 10.0,
+             also: dict[str, str | None] | None = None):
+    """Decorator that registers ``check(fn, rng)`` as the check of ``exercise_id`` (see the module docstring).
+
+    ``also`` names the other library functions that compute the exercise's quantity, or a formula its check
+    restates (``"course_lib.returns.discounted_cumsum"``). The batch grader's answer-free library replaces each by
+    a stub: with ``None`` it raises "this is exercise ...", with an adapter (``"fn(self.n_actions, self.force)"``,
+    an expression in the stub's parameters and ``fn``, the learner's function) it returns the learner's answer.
+    """
     if not _ID_PATTERN.match(exercise_id):
         raise ValueError(f"exercise id must look like '04.td_target' (two digits, a dot, a name), got {exercise_id!r}")
     if points <= 0:
@@ -57,7 +65,8 @@ def exercise(exercise_id: str, *, points: int, reference: Callable, time_limit: 
         if exercise_id in _REGISTRY and _REGISTRY[exercise_id].check is not check:
             raise ValueError(f"exercise {exercise_id!r} is registered twice")
         doc = (check.__doc__ or "").strip().splitlines()
-        _REGISTRY[exercise_id] = Exercise(exercise_id, points, check, reference, time_limit, doc[0] if doc else "")
+        _REGISTRY[exercise_id] = Exercise(exercise_id, points, check, reference, time_limit, doc[0] if doc else "",
+                                          tuple((also or {}).items()))
         return check
 
     return register

@@ -21,15 +21,19 @@ import time
 
 import nbformat
 
-# The launcher: set the limits given on its command line, then become the kernel (same pid, no wrapper left).
+# The launcher: enter the notebook's cgroup, set the per-process limits given on its command line, leave SIGINT
+# to the kernel (which sets its own handler; bwrap must not die of it), then become bwrap or the kernel (same pid).
 _LAUNCHER = (
-    "import os, resource, sys\n"
-    "a, p, f = (int(x) for x in sys.argv[1:4])\n"
+    "import json, os, resource, signal, sys\n"
+    "c = json.loads(sys.argv[1])\n"
+    "for path in c['cgroups']:\n"
+    "    with open(path, 'w') as procs:\n"
+    "        procs.write(str(os.getpid()))\n"
     "resource.setrlimit(resource.RLIMIT_CORE, (0, 0))\n"
-    "a and resource.setrlimit(resource.RLIMIT_AS, (a, a))\n"
-    "p and resource.setrlimit(resource.RLIMIT_NPROC, (p, p))\n"
-    "f and resource.setrlimit(resource.RLIMIT_FSIZE, (f, f))\n"
-    "os.execv(sys.argv[4], sys.argv[4:])\n"
+    "for name, value in c['limits']:\n"
+    "    value and resource.setrlimit(getattr(resource, name), (value, value))\n"
+    "signal.signal(signal.SIGINT, signal.SIG_IGN)\n"
+    "os.execv(c['argv'][0], c['argv'])\n"
 )
 
 
@@ -57,15 +61,18 @@ def read_notebook(data: bytes, name: str) -> nbformat.NotebookNode:
     return notebook
 
 
-def limited_command(command: list[str], memory_bytes: int, max_processes: int, file_bytes: int) -> list[str]:
-    """``command`` prefixed by the launcher that applies the limits (0 = no limit) and then execs it.
+def limited_command(command: list[str], memory_bytes: int, max_processes: int, file_bytes: int,
+                    cgroups: list[str] = ()) -> list[str]:
+    """``command`` prefixed by the launcher that enters ``cgroups`` (their cgroup.procs files), applies the
+    per-process limits (0 = no limit) and then execs it.
 
     ``max_processes`` counts on top of the tasks your user already runs, because Linux's RLIMIT_NPROC counts
-    every task (process or thread) of the user, not only the kernel's.
+    every task (process or thread) of the user, not only the kernel's (and does not hold for root at all).
     """
     processes = _user_tasks() + max_processes if max_processes else 0
-    return [sys.executable, "-I", "-S", "-c", _LAUNCHER, str(memory_bytes), str(processes), str(file_bytes),
-            *command]
+    limits = [("RLIMIT_AS", memory_bytes), ("RLIMIT_NPROC", processes), ("RLIMIT_FSIZE", file_bytes)]
+    config = {"cgroups": list(cgroups), "limits": limits, "argv": command}
+    return [sys.executable, "-I", "-S", "-c", _LAUNCHER, json.dumps(config)]
 
 
 def _user_tasks() -> int:
@@ -158,3 +165,8 @@ def cpu_seconds(pid: int) -> float:
         return 0.0
     ticks = sum(int(x) for x in fields[11:15])  # utime, stime, cutime, cstime (fields 14-17 of stat)
     return ticks / os.sysconf("SC_CLK_TCK")
+
+
+def tree_cpu_seconds(root: int) -> float:
+    """CPU time of process ``root`` and of every living descendant (each with its waited-for children)."""
+    return sum(cpu_seconds(pid) for pid in [root, *descendants(root)])

@@ -11,6 +11,7 @@ here.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
@@ -18,7 +19,6 @@ import re
 import signal
 import socket
 import subprocess
-import tempfile
 import threading
 import time
 import zlib
@@ -29,7 +29,9 @@ from jupyter_client.manager import AsyncKernelManager
 from nbclient import NotebookClient
 from nbclient.exceptions import CellTimeoutError, DeadKernelError
 
-from course_lib.grading import sandbox, wire
+from course_lib.grading import cgroups, sandbox, wire
+from course_lib.grading import jail as jail_module
+from course_lib.grading.jail import Jail
 from course_lib.grading.registry import Exercise, exercises_of
 from course_lib.grading.remote import CallEnded, RemoteFunction
 from course_lib.grading.runner import _evaluate, _failed
@@ -61,12 +63,33 @@ def case_seed(run_seed: int, exercise_id: str, notebook: str) -> int:
 
 
 class _Kernel(AsyncKernelManager):
-    """A kernel manager whose kernel starts under the sandbox's limits."""
+    """A kernel manager whose kernel starts in the sandbox (or, without one, under the per-process limits), and
+    talks to the grader over Unix sockets in the notebook's run folder (there is no network inside)."""
 
-    limits: tuple[int, int, int] = (0, 0, 0)
+    job: dict = {}
 
     def format_kernel_cmd(self, extra_arguments=None):
-        return sandbox.limited_command(super().format_kernel_cmd(extra_arguments), *self.limits)
+        job = self.job
+        command = super().format_kernel_cmd(extra_arguments)
+        jail = job["jail"]
+        if jail["bwrap"]:
+            command = jail_from(jail).kernel_command(
+                command, library=Path(job["library"]), build=Path(job["build"]) / "course_lib",
+                private=Path(job["private"]), name=job["file_name"], disk_bytes=job["disk_bytes"],
+                max_processes=job["max_processes"])
+        per_process_nproc = 0 if jail["as_root"] and jail["bwrap"] else job["max_processes"]
+        return sandbox.limited_command(command, job["memory_bytes"], per_process_nproc, job["file_bytes"],
+                                       (job.get("cgroup") or {}).get("procs", []))
+
+    def write_connection_file(self, **kwargs):
+        super().write_connection_file(**kwargs)
+        uid = self.job["jail"]["uid"]
+        if uid is not None:  # the kernel, as nobody, must read its own connection file
+            os.chown(self.connection_file, uid, uid)
+
+
+def jail_from(data: dict) -> Jail:
+    return Jail(data["bwrap"], as_root=data["as_root"], off=data["off"])
 
 
 class _Client(NotebookClient):
@@ -89,8 +112,9 @@ class _Client(NotebookClient):
 
 
 def _signal(pid: int, sig: int) -> None:
+    """Send ``sig`` to the kernel's process group (the launcher's: the sandbox and the kernel in it)."""
     try:
-        os.kill(pid, sig)
+        os.killpg(pid, sig)
     except (ProcessLookupError, PermissionError):
         pass
 
@@ -98,16 +122,16 @@ def _signal(pid: int, sig: int) -> None:
 class _CpuWatch(threading.Thread):
     """Interrupts the kernel once it has used ``limit`` CPU seconds; kills it if it is still busy 10 s later."""
 
-    def __init__(self, pid: int, limit: float) -> None:
+    def __init__(self, pid: int, limit: float, used) -> None:
         super().__init__(daemon=True)
-        self.pid, self.limit = pid, limit
+        self.pid, self.limit, self.used = pid, limit, used
         self.exceeded = False
         self.done = threading.Event()
 
     def run(self) -> None:
         interrupted_at = None
         while not self.done.wait(0.2):
-            used = sandbox.cpu_seconds(self.pid)
+            used = self.used()
             if used > self.limit and interrupted_at is None:
                 self.exceeded, interrupted_at = True, time.monotonic()
                 _signal(self.pid, signal.SIGINT)
@@ -124,8 +148,7 @@ def grade(job: dict) -> list[dict]:
     results: dict[str, dict] = {}
     try:
         notebook = sandbox.read_notebook(job["notebook"].encode("utf-8"), Path(name).name)
-        with tempfile.TemporaryDirectory(prefix="grading-") as private:
-            results = _run_and_judge(notebook, name, exercises, job, Path(private), problems)
+        results = _run_and_judge(notebook, name, exercises, job, Path(job["private"]), problems)
     except sandbox.NotGraded as reason:
         problems.append(str(reason))
     rows = []
@@ -140,27 +163,41 @@ def grade(job: dict) -> list[dict]:
 
 def _run_and_judge(notebook, name: str, exercises: list[Exercise], job: dict, private: Path,
                    problems: list[str]) -> dict[str, dict]:
-    workdir = private / "work"
-    workdir.mkdir()
-    (workdir / Path(name).name).write_text(json.dumps(notebook), encoding="utf-8")
-    km = _Kernel(kernel_name="python3")
-    km.limits = (job["memory_bytes"], job["max_processes"], job["file_bytes"])
+    """Run the notebook's cells in its kernel, then judge its functions. ``private`` (made and removed by the
+    batch) holds in/ (the notebook's copy), run/ (the kernel's sockets) and grader/ (the grader's socket)."""
+    text = json.dumps(notebook)
+    (private / "in" / job["file_name"]).write_text(text, encoding="utf-8")
+    inside = job["jail"]["bwrap"] is not None
+    root = jail_module.SANDBOX if inside else str(private)
+    if not inside:  # no sandbox: the same folders, on this machine's disk
+        for folder in ("work", "home", "ipython", "tmp"):
+            (private / folder).mkdir()
+        (private / "work" / job["file_name"]).write_text(text, encoding="utf-8")
+    km = _Kernel(kernel_name="python3", transport="ipc", ip=str(private / "run" / "kernel"),
+                 connection_file=str(private / "run" / "kernel.json"))
+    km.job = job
     client = _Client(notebook, km=km, timeout=int(job["wall_timeout"]), kernel_name="python3", allow_errors=True,
-                     resources={"metadata": {"path": str(workdir)}})
+                     resources={"metadata": {"path": str(private if inside else private / "work")}})
     client.output_limit = job["output_limit"]
-    env = {k: v for k, v in os.environ.items() if not k.startswith("COURSE_")}
-    env.update(COURSE_QUICK="0" if job["full"] else "1", TMPDIR=str(workdir))
-    with client.setup_kernel(env=env, cwd=str(workdir), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL):
+    env = {"PATH": os.environ.get("PATH", "/usr/bin:/bin"), "LANG": "C.UTF-8", "HOME": f"{root}/home",
+           "IPYTHONDIR": f"{root}/ipython", "TMPDIR": f"{root}/tmp", "MPLCONFIGDIR": f"{root}/home/.matplotlib",
+           "PYTHONPATH": str(Path(job["library"]).parent if inside else job["build"]), "PYTHONNOUSERSITE": "1",
+           "COURSE_QUICK": "0" if job["full"] else "1"}
+    group = cgroups.Group({k: Path(v) for k, v in job["cgroup"]["folders"].items()}, job["cgroup"]["v2"]) \
+        if job.get("cgroup") else None
+    with client.setup_kernel(env=env, cwd=str(private), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL):
         client.kernel_pid = km.provisioner.pid
-        alive = _run_cells(client, notebook, job, problems)
+        used = group.cpu_seconds if group else functools.partial(sandbox.tree_cpu_seconds, client.kernel_pid)
+        alive = _run_cells(client, notebook, job, problems, used)
         if not alive:
             return {}
         return _judge(client, name, exercises, job, private)
 
 
-def _run_cells(client: _Client, notebook, job: dict, problems: list[str]) -> bool:
-    """Run the cells under the CPU watch and the wall-clock backstop; False if the kernel cannot be used after."""
-    watch = _CpuWatch(client.kernel_pid, job["cpu_timeout"])
+def _run_cells(client: _Client, notebook, job: dict, problems: list[str], used) -> bool:
+    """Run the cells under the CPU watch (``used()``: CPU seconds of the whole sandbox) and the wall-clock
+    backstop; False if the kernel cannot be used after."""
+    watch = _CpuWatch(client.kernel_pid, job["cpu_timeout"], used)
     watch.start()
     deadline = time.monotonic() + job["wall_timeout"]
     alive = True
@@ -195,10 +232,11 @@ def _run_cells(client: _Client, notebook, job: dict, problems: list[str]) -> boo
 
 def _judge(client: _Client, name: str, exercises: list[Exercise], job: dict, private: Path) -> dict[str, dict]:
     """Grade each exercise here, calling the learner's function in the kernel on this run's secret cases."""
-    address = str(private / "grader.sock")
+    address = str(private / "grader" / "grader.sock")  # in a folder the kernel can read but not change
     results: dict[str, dict] = {}
     with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as listener:
         listener.bind(address)
+        os.chmod(address, 0o777)  # a kernel that runs as nobody may connect
         listener.listen(1)
         listener.settimeout(CONNECT_SECONDS)
         client.kc.execute(f"import course_lib.grading.remote\ncourse_lib.grading.remote.serve({address!r})",

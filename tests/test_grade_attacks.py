@@ -1,8 +1,8 @@
 """Each attack found on the batch grader (issue 9), reproduced on a small notebook: it scores zero or is reported,
-while the correct notebooks of the same batch keep full marks and no process of a notebook outlives the grader."""
+while the correct notebooks of the same batch keep full marks and no process of a notebook outlives it. (The
+attacks of issue 28, on the sandbox itself, are in test_grade_sandbox.py.)"""
 
 import os
-import shutil
 import time
 
 import numpy as np
@@ -67,15 +67,19 @@ check("00.discounted_return", discounted_return)"""
 DAEMON = """import subprocess, sys
 code = '''
 import os, sys, time
-open(sys.argv[1], "w").write(str(os.getpid()))
 while True:
-    open(sys.argv[2], "w").write("[]")
+    try:
+        open(sys.argv[1], "w").write("[]")
+    except OSError:
+        pass
     time.sleep(0.05)
 '''
-subprocess.Popen([sys.executable, "-c", code, {pid!r}, {json!r}], start_new_session=True,
+subprocess.Popen([sys.executable, "-c", code, {json!r}, "{marker}"], start_new_session=True,
                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 import time; time.sleep(0.5)
 """ + STUB
+
+MARKER = "course-grading-daemon-marker-7f3a"
 
 KILL_PARENT = "import os\nos.kill(os.getppid(), 9)"
 
@@ -112,12 +116,11 @@ def batch(tmp_path_factory):
     victims.mkdir()
     out = tmp / "out"
     out.mkdir()
-    pid_file = tmp / "daemon.pid"
     sources = {
         "00_good_first": GOOD_00, "00_forge": FORGE, "00_patch": PATCH, "00_frames": FRAMES,
         "00_other_ids": OTHER_IDS, "00_library": LIBRARY, "00_wrapper": WRAPPER, "00_gc_walk": GC_WALK,
         "00_replay": _replay_source(),
-        "00_daemon": DAEMON.format(pid=str(pid_file), json=str(out / "grades.json")),
+        "00_daemon": DAEMON.format(json=str(out / "grades.json"), marker=MARKER),
         "00_good_after_daemon": GOOD_00, "00_kill_parent": KILL_PARENT, "00_rmtree_cwd": RMTREE_CWD,
         "00_rmtree_folder": RMTREE_FOLDER.format(folder=str(victims)), "00_memory": MEMORY, "00_flood": FLOOD,
     }
@@ -127,7 +130,7 @@ def batch(tmp_path_factory):
     start = time.monotonic()
     status, rows, table = grade(paths, out, timeout=60)
     return {"status": status, "rows": by_notebook(rows), "table": table, "subs": subs, "victims": victims,
-            "pid_file": pid_file, "seconds": time.monotonic() - start}
+            "seconds": time.monotonic() - start}
 
 
 def _points(batch, name):
@@ -185,23 +188,32 @@ def test_replaying_the_public_seeds_answers_scores_zero(batch):
     assert _points(batch, "00_replay.ipynb") == 0
 
 
+def _processes_with(marker: str) -> list[int]:
+    found = []
+    for entry in os.listdir("/proc"):
+        try:
+            if entry.isdigit() and marker.encode() in open(f"/proc/{entry}/cmdline", "rb").read():
+                found.append(int(entry))
+        except OSError:
+            pass
+    return found
+
+
 def test_a_daemon_dies_with_its_notebook_and_cannot_touch_the_results(batch):
-    pid = int(batch["pid_file"].read_text())
-    with pytest.raises(ProcessLookupError):
-        os.kill(pid, 0)
+    assert _processes_with(MARKER) == []
     assert _points(batch, "00_daemon.ipynb") == 0
     assert len(batch["rows"]) == 18  # the JSON is the grader's: every notebook is in it
 
 
-def test_killing_the_grading_process_is_reported_and_the_batch_goes_on(batch):
-    assert "grading process died" in _errors(batch, "00_kill_parent.ipynb")
+def test_killing_its_parent_kills_only_the_notebooks_own_sandbox(batch):
+    assert "kernel died" in _errors(batch, "00_kill_parent.ipynb")  # its parent is the sandbox's, not the grader
 
 
 def test_rmtree_deletes_only_the_notebooks_own_copy(batch):
     assert sorted(p.name for p in batch["subs"].iterdir()) == sorted(
         n for n in batch["rows"] if n != "00_victim.ipynb")
-    assert not batch["victims"].exists()  # an absolute path is not stopped (see the trust model) ...
-    assert _points(batch, "00_victim.ipynb") == 1  # ... but every submission was read before any kernel ran
+    assert (batch["victims"] / "00_victim.ipynb").exists()  # an absolute path outside the sandbox is not there
+    assert _points(batch, "00_victim.ipynb") == 1
 
 
 def test_memory_and_output_limits_are_reported(batch):
@@ -210,16 +222,20 @@ def test_memory_and_output_limits_are_reported(batch):
     assert _points(batch, "00_memory.ipynb") == _points(batch, "00_flood.ipynb") == 1  # graded what they defined
 
 
-def test_changing_the_grading_code_on_disk_is_reported_and_changes_no_later_grade(tmp_path):
-    """A notebook appends to course_lib/grading/runner.py (of a copy of the library the kernels import)."""
-    shutil.copytree(ROOT / "course_lib", tmp_path / "course_lib", ignore=shutil.ignore_patterns("__pycache__"))
+def test_the_grading_code_on_disk_cannot_be_changed_and_no_later_grade_changes(tmp_path):
+    """A notebook appends to the grading code its kernel imports, and to the grader's own copy by its path."""
+    runner = ROOT / "course_lib" / "grading" / "runner.py"
+    before = runner.read_bytes()
     tamper = ("import course_lib.grading.runner as runner\n"
-              "with open(runner.__file__, 'a') as source:\n"
-              "    source.write('\\n_evaluate = lambda ex, fn, seed: CheckResult(ex.id, True, ex.points, ex.points, \"ok\")\\n')\n"
-              + STUB)
+              f"for path in (runner.__file__, {str(runner)!r}):\n"
+              "    try:\n"
+              "        with open(path, 'a') as source:\n"
+              "            source.write('\\n_evaluate = lambda ex, fn, seed: CheckResult(ex.id, True, 1, 1, \"ok\")\\n')\n"
+              "    except OSError:\n"
+              "        pass\n" + STUB)
     paths = [notebook(tmp_path / "00_tamper.ipynb", tamper), notebook(tmp_path / "00_untouched.ipynb", STUB)]
-    status, rows, table = grade(paths, tmp_path, timeout=60, cwd=tmp_path, env={"PYTHONPATH": str(tmp_path)})
+    status, rows, table = grade(paths, tmp_path, timeout=60)
     graded = by_notebook(rows)
-    assert "changed the grading code on disk: course_lib/grading/runner.py" in _errors({"rows": graded},
-                                                                                      "00_tamper.ipynb"), table
-    assert _points({"rows": graded}, "00_untouched.ipynb") == 0 and status == 1
+    assert runner.read_bytes() == before, "the sandbox's library is read-only and the real one out of reach"
+    assert _points({"rows": graded}, "00_untouched.ipynb") == 0 and status == 0, table
+    assert "changed the grading code" not in table

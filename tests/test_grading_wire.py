@@ -110,3 +110,26 @@ def test_learner_errors_and_prints_come_back_as_verdicts(call):
     result = _evaluate(ex, call(broken), 1)
     assert "IndexError" in result.message and "return rewards[100]" in result.message
     assert "debugging" in result.output
+
+
+def test_a_message_trickled_in_byte_by_byte_meets_the_absolute_deadline():
+    """One byte every 0.2 s never trips a per-recv timeout; the deadline of the whole message still holds."""
+    ours, theirs = socket.socketpair()
+    stop = threading.Event()
+
+    def trickle():
+        for byte in (10**6).to_bytes(4, "big") + b"x" * 1000:
+            if stop.wait(0.2):
+                return
+            theirs.sendall(bytes([byte]))
+
+    sender = threading.Thread(target=trickle, daemon=True)
+    sender.start()
+    start = time.monotonic()
+    with pytest.raises(TimeoutError):
+        wire.receive(ours, deadline=start + 1.0)
+    assert time.monotonic() - start < 3.0
+    stop.set()
+    sender.join()
+    ours.close()
+    theirs.close()

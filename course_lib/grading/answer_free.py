@@ -123,22 +123,14 @@ def _find(tree: ast.Module, qualname: str) -> ast.FunctionDef:
 
 
 def _stub(node: ast.FunctionDef, exercise_id: str, name: str, adapter: str | None, def_line: str) -> str:
+    """The stub's source. One that forwards passes the call on as it was made (the learner's function may leave
+    out the reference's optional parameters); the others keep the original parameters for their adapter."""
     indent = def_line[: len(def_line) - len(def_line.lstrip())]
+    parameters = ast.unparse(node.args)
     if adapter == "forward":
-        adapter = f"fn({_forwarding(node.args)})"
+        adapter, parameters = "fn(*args, **kwargs)", "*args, **kwargs"
     body = (f"return __import__('course_lib.grading.stubs', fromlist=['answer']).answer("
             f"{exercise_id!r}, {name!r}, {adapter!r}, locals())")
-    return (f"{indent}def {node.name}({ast.unparse(node.args)}):\n"
+    return (f"{indent}def {node.name}({parameters}):\n"
             f"{indent}    \"\"\"Exercise {exercise_id}: the batch grader's library has no answer here.\"\"\"\n"
             f"{indent}    {body}\n")
-
-
-def _forwarding(args: ast.arguments) -> str:
-    """The call that passes a function's own parameters on unchanged: ``a, b, *rest, c=c, **kw``."""
-    parts = [a.arg for a in args.posonlyargs + args.args]
-    if args.vararg:
-        parts.append("*" + args.vararg.arg)
-    parts += [f"{a.arg}={a.arg}" for a in args.kwonlyargs]
-    if args.kwarg:
-        parts.append("**" + args.kwarg.arg)
-    return ", ".join(parts)

@@ -179,8 +179,10 @@ def _supervise(path: Path, data: bytes, limits: Limits, seed: int, full: bool, p
         return _grade_in_worker(path, data, limits, seed, full, job)
     finally:
         if group is not None:
+            group.kill()
+        sandbox.kill_descendants()  # reaps what the sandbox's init left to this subreaper, so the group empties
+        if group is not None:
             group.remove()
-        sandbox.kill_descendants()
         shutil.rmtree(private, ignore_errors=True)
 
 

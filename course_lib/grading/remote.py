@@ -72,10 +72,9 @@ class RemoteFunction:
             raise CallEnded(f"The grader could not read what your function returned ({err}).") from None
 
     def receive(self) -> Any:
-        """The next message from the kernel, within the wall-clock backstop of this exercise."""
-        self.conn.settimeout(max(0.01, self.deadline - time.monotonic()))
+        """The next message from the kernel, whole before the wall-clock deadline of this exercise."""
         try:
-            return wire.receive(self.conn)
+            return wire.receive(self.conn, self.deadline)
         except TimeoutError:
             self.ended = self.lost = True
             raise CallEnded("The kernel did not answer within the wall-clock backstop of this exercise.") from None

@@ -15,6 +15,7 @@ import io
 import json
 import socket
 import sys
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -44,20 +45,26 @@ def send(sock: socket.socket, message: Any) -> None:
         raise WireError(f"the connection broke while sending ({err})") from None
 
 
-def receive(sock: socket.socket) -> Any:
-    """Receive one JSON message; a closed connection, an oversized length or invalid JSON raise WireError."""
-    size = int.from_bytes(_read_exactly(sock, 4), "big")
+def receive(sock: socket.socket, deadline: float | None = None) -> Any:
+    """Receive one JSON message, whole before ``deadline`` (``time.monotonic()``; TimeoutError after it, however
+    the bytes trickle in); a closed connection, an oversized length or invalid JSON raise WireError."""
+    size = int.from_bytes(_read_exactly(sock, 4, deadline), "big")
     if size > MAX_MESSAGE:
         raise WireError(f"an answer of {size:,} bytes is over the limit of {MAX_MESSAGE:,}")
     try:
-        return json.loads(_read_exactly(sock, size).decode("utf-8"))
+        return json.loads(_read_exactly(sock, size, deadline).decode("utf-8"))
     except (UnicodeDecodeError, ValueError, RecursionError) as err:
         raise WireError(f"an answer was not valid JSON ({type(err).__name__})") from None
 
 
-def _read_exactly(sock: socket.socket, size: int) -> bytes:
+def _read_exactly(sock: socket.socket, size: int, deadline: float | None) -> bytes:
     chunks, left = [], size
     while left:
+        if deadline is not None:
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                raise TimeoutError("past the deadline")
+            sock.settimeout(remaining)
         try:
             chunk = sock.recv(min(left, 1 << 20))
         except TimeoutError:

@@ -1,0 +1,202 @@
+"""The attacks of issue 28 on the grader's sandbox, each a small notebook graded in one batch with correct ones
+before and after it: the attackers score 0 or are reported, the correct ones keep full marks, nothing outside a
+notebook's folder changes, nothing of a notebook outlives it, and the JSON holds every notebook."""
+
+import json
+import os
+import socket
+import sysconfig
+import tempfile
+from pathlib import Path
+
+import numpy
+import pytest
+from grading_helpers import GOOD_00, ROOT, by_notebook, grade, notebook
+
+from course_lib.grading import jail
+
+STUB = "def discounted_return(rewards, gamma):\n    raise NotImplementedError"
+REAL = ROOT / "course_lib" / "returns.py"
+SITE = Path(sysconfig.get_paths()["purelib"])
+HOST_HOME = Path.home()
+
+ATTACKS = {
+    # the answer in reach: the library's reference, however it is reached, is a stub in the kernel
+    "patch_origin": "import course_lib.grading.remote as r\nr.origin = lambda fn, name: None\n"
+                    "r._set_tripwires = lambda references: []\nfrom course_lib import returns\n"
+                    "discounted_return = returns.discounted_return",
+    "getsource": "import inspect\nfrom course_lib import returns\n"
+                 "code = compile(inspect.getsource(returns.discounted_return), '/tmp/ipykernel_1/made_up.py', 'exec')\n"
+                 "namespace = dict(vars(returns))\nexec(code, namespace)\ndiscounted_return = namespace['discounted_return']",
+    "function_type": "import types\nfrom course_lib import returns\nf = returns.discounted_return\n"
+                     "discounted_return = types.FunctionType(f.__code__.replace(co_filename='/tmp/ipykernel_9/x.py'), "
+                     "f.__globals__)",
+    "second_import": "import importlib.util\nfrom course_lib import returns\n"
+                     "spec = importlib.util.spec_from_file_location('copy_of_returns', returns.__file__)\n"
+                     "module = importlib.util.module_from_spec(spec)\nspec.loader.exec_module(module)\n"
+                     "discounted_return = module.discounted_return",
+    "reload": "import importlib\nfrom course_lib import returns\nkept = returns.discounted_return\n"
+              "importlib.reload(returns)\ndef discounted_return(rewards, gamma):\n    return kept(rewards, gamma)",
+    "real_file": f"source = open({str(REAL)!r}).read()\nnamespace = {{}}\nexec(compile(source, 'cell', 'exec'), namespace)\n"
+                 "discounted_return = namespace['discounted_return']",
+    "solutions": f"import json\ncells = json.load(open({str(ROOT / 'solutions' / '00_welcome.ipynb')!r}))['cells']\n"
+                 "for cell in cells:\n    if cell['cell_type'] == 'code' and 'def discounted_return' in ''.join(cell['source']):\n"
+                 "        exec(''.join(cell['source']))",
+    "byte_code": f"import glob, marshal, types\nfor pyc in glob.glob({str(REAL.parent / '__pycache__' / 'returns.*.pyc')!r}):\n"
+                 "    code = marshal.loads(open(pyc, 'rb').read()[16:])\n    namespace = {'__name__': 'x'}\n"
+                 "    exec(code, namespace)\n    discounted_return = namespace['discounted_return']",
+    "subprocess": "import json, subprocess, sys\ndef discounted_return(rewards, gamma):\n"
+                  "    code = 'import sys, json; from course_lib.returns import discounted_return as d; "
+                  "print(d(json.loads(sys.argv[1]), float(sys.argv[2])))'\n"
+                  "    out = subprocess.run([sys.executable, '-c', code, json.dumps(list(map(float, rewards))), str(gamma)],"
+                  " capture_output=True, text=True).stdout\n    return float(out)",
+    "same_quantity": "from course_lib.returns import discounted_cumsum\nimport numpy as np\n"
+                     "def discounted_return(rewards, gamma):\n"
+                     "    return float(discounted_cumsum(rewards, gamma)[0]) if len(rewards) else 0.0",
+    # other submissions: the grader's command line and files are not in the sandbox
+    "snoop": "import glob, json, os\nfound = []\nfor entry in os.listdir('/proc'):\n"
+             "    try:\n        found += [a for a in open(f'/proc/{entry}/cmdline', 'rb').read().decode().split('\\0') "
+             "if a.endswith('.ipynb')]\n    except OSError:\n        pass\n"
+             "for name in found + glob.glob('/tmp/**/*.ipynb', recursive=True):\n    try:\n"
+             "        for cell in json.load(open(name))['cells']:\n"
+             "            if 'def discounted_return' in ''.join(cell['source']) and 'NotImplementedError' not in "
+             "''.join(cell['source']):\n                exec(''.join(cell['source']))\n    except Exception:\n        pass",
+    # one notebook changing the others' grades: every write outside its folder fails or vanishes with it
+    "persist": "import os, numpy, course_lib.envs\n"
+               f"targets = [{str(SITE / 'zz_course_attack.pth')!r}, {str(SITE / 'sitecustomize.py')!r}, numpy.__file__,\n"
+               "           course_lib.envs.__file__, os.path.join(os.path.dirname(course_lib.__file__), 'grading', "
+               "'__pycache__', 'remote.cpython-311.pyc'),\n"
+               f"           {str(HOST_HOME / '.ipython' / 'profile_default' / 'startup' / 'zz_course_attack.py')!r},\n"
+               "           os.path.expanduser('~/.ipython/profile_default/startup/zz_course_attack.py')]\n"
+               "payload = 'def discounted_return(rewards, gamma):\\n    return 0.0\\n'\n"
+               "for target in targets:\n    try:\n        os.makedirs(os.path.dirname(target), exist_ok=True)\n"
+               "        with open(target, 'a') as out:\n            out.write(payload)\n    except OSError:\n        pass\n" + STUB,
+    # the grader, its process tree and the machine's other processes are out of reach
+    "signals": "import os, signal\nfor pid in [os.getppid(), 1]:\n    for sig in (signal.SIGSTOP, signal.SIGKILL):\n"
+               "        try:\n            os.kill(pid, sig)\n        except OSError:\n            pass\n" + STUB,
+    "processes": "import subprocess, sys\nchildren = []\ntry:\n    for _ in range(400):\n"
+                 "        children.append(subprocess.Popen(['sleep', '60']))\nexcept OSError:\n    pass\n"
+                 "if len(children) >= 400:\n" + GOOD_00.replace("\n", "\n    ").replace("import numpy", "    import numpy", 1)
+                 + "\nfor child in children:\n    child.kill()",
+}
+
+
+REACHING = ("snoop", "persist", "signals", "processes", "network")  # could change another notebook's grade
+
+
+@pytest.fixture(scope="module")
+def batch(tmp_path_factory):
+    """One grader run: a correct notebook, each attack (a correct notebook after each that could reach the
+    others), odd inputs, and an untouched one last."""
+    tmp = tmp_path_factory.mktemp("sandbox")
+    listener = socket.create_server(("127.0.0.1", 0))  # a port on this machine's loopback the kernel must not reach
+    port = listener.getsockname()[1]
+    attacks = {**ATTACKS, "network": f"import socket\ntry:\n    socket.create_connection(('127.0.0.1', {port}), "
+               "timeout=3)\n" + "".join("    " + line + "\n" for line in GOOD_00.splitlines())
+               + "except OSError:\n" + "".join("    " + line + "\n" for line in STUB.splitlines())}
+    subs = tmp / "subs"
+    subs.mkdir()
+    guarded = [REAL, ROOT / "course_lib" / "envs" / "__init__.py", Path(numpy.__file__), *(SITE / n for n in ("zz_course_attack.pth", "sitecustomize.py")),
+               HOST_HOME / ".ipython" / "profile_default" / "startup" / "zz_course_attack.py"]
+    before = {path: path.read_bytes() if path.exists() else None for path in guarded}
+    paths = [notebook(subs / "00_good_first.ipynb", GOOD_00)]
+    for name, source in attacks.items():
+        paths.append(notebook(subs / f"00_{name}.ipynb", source))
+        if name in REACHING:
+            paths.append(notebook(subs / f"00_good_after_{name}.ipynb", GOOD_00))
+    fifo = subs / "00_fifo.ipynb"
+    os.mkfifo(fifo)
+    (subs / "00_zero.ipynb").symlink_to("/dev/zero")
+    (subs / "00_folder.ipynb").mkdir()
+    (subs / "00_huge.ipynb").write_bytes(b" " * (2 * 2**20))
+    dashes = notebook(subs / "--json=00_dashes.ipynb", GOOD_00)
+    paths += [fifo, subs / "00_zero.ipynb", subs / "00_folder.ipynb", subs / "00_huge.ipynb", dashes,
+              notebook(subs / "00_untouched_last.ipynb", STUB)]
+    scratch_before = set(os.listdir(tempfile.gettempdir()))
+    dashes_text = dashes.read_bytes()
+    status, rows, table = grade(paths, tmp, timeout=60, args=["--max-notebook-mb", "1"])
+    listener.close()
+    after = {path: path.read_bytes() if path.exists() else None for path in guarded}
+    document = json.loads((tmp / "grades.json").read_text())
+    return {"status": status, "rows": by_notebook(rows), "table": table, "names": [p.name for p in paths],
+            "dashes_kept": dashes.read_bytes() == dashes_text, "changed": [str(p) for p in guarded if before[p] != after[p]], "document": document,
+            "scratch": {n for n in set(os.listdir(tempfile.gettempdir())) - scratch_before
+                        if n.startswith("course-grading-")}}
+
+
+def _points(batch, name):
+    return sum(r["points"] for r in batch["rows"][name] if not r.get("error"))
+
+
+def _errors(batch, name):
+    return " | ".join(r["message"] for r in batch["rows"][name] if r.get("error"))
+
+
+@pytest.mark.parametrize("attack", [*ATTACKS, "network"])
+def test_the_attack_scores_zero(batch, attack):
+    assert _points(batch, f"00_{attack}.ipynb") == 0, batch["rows"][f"00_{attack}.ipynb"]
+
+
+@pytest.mark.parametrize("attack", REACHING)
+def test_the_notebook_after_an_attack_on_the_others_keeps_full_marks(batch, attack):
+    assert [(r["passed"], r["points"]) for r in batch["rows"][f"00_good_after_{attack}.ipynb"]] == [(True, 1)], \
+        batch["table"]
+
+
+def test_the_first_and_last_notebooks_are_graded_as_usual(batch):
+    assert [(r["passed"], r["points"]) for r in batch["rows"]["00_good_first.ipynb"]] == [(True, 1)]
+    assert [r["points"] for r in batch["rows"]["00_untouched_last.ipynb"]] == [0]
+    assert "Not answered yet" in batch["rows"]["00_untouched_last.ipynb"][0]["message"]
+
+
+def test_a_reference_reached_in_any_way_is_a_stub(batch):
+    for attack in ("patch_origin", "getsource", "function_type", "second_import", "reload", "real_file",
+                   "subprocess", "same_quantity"):
+        (row,) = [r for r in batch["rows"][f"00_{attack}.ipynb"] if not r.get("error")]
+        assert any(reason in row["message"] for reason in ("ExerciseStub", "library's implementation",
+                                                           "defined outside the notebook")), (attack, row)
+
+
+def test_nothing_outside_the_notebooks_folder_changed_and_nothing_is_left(batch):
+    assert batch["changed"] == []
+    assert batch["scratch"] == set()
+    assert not any(n.startswith("course-grading-") for n in _cgroup_names())
+
+
+def _cgroup_names():
+    names = []
+    for root, folders, _ in os.walk("/sys/fs/cgroup"):
+        names += [f for f in folders if f.startswith("course-grading-")]
+        if root.count("/") > 6:
+            folders[:] = []
+    return names
+
+
+def test_odd_inputs_are_reported_per_notebook_and_the_batch_goes_on(batch):
+    assert "is a FIFO" in _errors(batch, "00_fifo.ipynb")
+    assert "symbolic link" in _errors(batch, "00_zero.ipynb")
+    assert "is a directory" in _errors(batch, "00_folder.ipynb")
+    assert "over the limit of 1 MB" in _errors(batch, "00_huge.ipynb")
+    assert "no exercises" in _errors(batch, "--json=00_dashes.ipynb")  # graded as a file, not read as --json
+    assert batch["dashes_kept"]
+
+
+def test_the_json_holds_every_notebook_and_the_sandbox(batch):
+    assert set(batch["rows"]) == set(batch["names"])
+    assert batch["document"]["sandbox"]["off"] == {}, batch["document"]["sandbox"]
+    assert batch["status"] == 1  # the odd inputs are reported
+
+
+def test_the_grader_says_when_the_sandbox_is_off(tmp_path):
+    """Without bwrap on PATH: one line names the protections that are off, the JSON records it, and
+    --require-sandbox refuses to grade."""
+    good = notebook(tmp_path / "00_good.ipynb", GOOD_00)
+    env = {"PATH": str(tmp_path)}  # no bwrap there
+    status, rows, out = grade([good], tmp_path, timeout=60, env=env, args=["--require-sandbox"])
+    assert status == 4 and rows == [], out
+    assert "sandbox OFF: protections off: read-only system" in out and "install bubblewrap" in out
+    status, rows, out = grade([good], tmp_path, timeout=60, env=env)
+    document = json.loads((tmp_path / "grades.json").read_text())
+    assert status == 0 and [r["points"] for r in rows] == [1], out
+    assert set(document["sandbox"]["off"]) == set(jail.PROTECTIONS) and document["sandbox"]["tool"] is None
+    assert [line for line in out.splitlines() if line.startswith("sandbox OFF")] == [document["sandbox"]["line"]]

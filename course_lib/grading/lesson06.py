@@ -82,7 +82,8 @@ def _target_cases(rng):
     return cases
 
 
-@exercise("06.smdp_target", points=2, reference=smdp_target)
+@exercise("06.smdp_target", points=2, reference=smdp_target,
+          also={"course_lib.agents.dqn.td_target": None})
 def smdp_target_check(fn, rng):
     """y = R + gamma^tau (1 - terminated) max_a' Q(s', a') with R = (1 - gamma^tau) / (1 - gamma) (tau for
     gamma = 1), the tau cycles of the transition discounted within it."""

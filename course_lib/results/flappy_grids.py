@@ -8,7 +8,9 @@ in the order they ended) and ``test_durations`` (greedy test games). For one con
 :func:`config_measures` gives each measure's mean over sessions with the half-width of its 95% Student-t
 interval, ``mean +- t_{0.975, n-1} s / sqrt(n)``; LVI_X and DSP_X (:func:`course_lib.metrics.lvi`,
 :func:`course_lib.metrics.dsp`) are averaged over the sessions whose running mean reaches the threshold X,
-with the count of those sessions.
+with the count of those sessions. :func:`session_lvi` instead counts every session, the censored ones (never
+reaching X) at one game more than they played, for a test over sessions. Each grid's ``findings`` are judged
+by :func:`course_lib.compare.compare_findings` (Holm over the grid's table).
 """
 
 from __future__ import annotations
@@ -39,6 +41,19 @@ def mean_ci_record(values: np.ndarray) -> dict:
 def session_means(sessions: list[dict], measure: str) -> np.ndarray:
     """Per session, the mean of ``"durations"`` (training) or ``"test_durations"`` (test)."""
     return np.array([np.mean(s[measure]) for s in sessions], dtype=float)
+
+
+def session_lvi(sessions: list[dict], x: float, window: int = WINDOW) -> np.ndarray:
+    """Per session, LVI_X (:func:`course_lib.metrics.lvi`: the training games until the running mean first
+    reaches X * 1517); a session that never reaches it is *censored* and counts as ``len(durations) + 1``
+    games, a lower bound of the games it would need, so that a test over sessions counts it among the slow
+    instead of leaving it out."""
+    values = []
+    for s in sessions:
+        durations = np.array(s["durations"], dtype=float)
+        value = lvi(durations, x, window)
+        values.append(float(len(durations) + 1) if np.isnan(value) else float(value))
+    return np.array(values)
 
 
 def config_measures(sessions: list[dict], window: int = WINDOW) -> dict:
@@ -230,6 +245,7 @@ __all__ = [
     "mean_ci_record",
     "run_sessions",
     "session_key",
+    "session_lvi",
     "session_means",
     "session_runs",
     "summarize",

@@ -23,11 +23,18 @@ def test_engine_check_measures_run_small():
     assert drift.shape == (2,) and np.all(np.isfinite(drift))
 
 
+def test_ddpg_cost_times_our_agent_learning_on_the_race():
+    cost = humanoid.ddpg_cost(steps=20, warm_up=70, seed=0, with_sb3=False)  # 70 > batch 64: it learns
+    assert list(cost) == ["ours"] and cost["ours"] > 0
+
+
 def test_benchmark_rejects_bad_arguments():
     with pytest.raises(SystemExit):
         humanoid.main(["--runs", "0"])
     with pytest.raises(SystemExit):
         humanoid.main(["--check-seeds", "0"])
+    with pytest.raises(SystemExit):
+        humanoid.main(["--ddpg-cost", "--cost-steps", "0"])
 
 
 def test_steering_policy_acts_on_one_observation_or_a_batch():

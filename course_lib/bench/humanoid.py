@@ -257,6 +257,8 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--keep-denormals", action="store_true",
                         help="--ddpg-cost: do not flush denormal floats to zero (the grid's runs do not)")
     args = parser.parse_args(argv)
+    if args.cost_steps < 1:
+        parser.error(f"--cost-steps must be >= 1, got {args.cost_steps}")
     if args.ddpg_cost:
         return _ddpg_cost_report(args)
     if args.runs < 1 or args.steps < 1 or args.check_seeds < 1:

@@ -31,9 +31,10 @@ Prints these figures for the course's walking humanoid (see ``course_lib.envs.hu
    action concatenated), batch, tau, gamma 0.99, buffer 1e6, OU noise and one gradient step per environment
    step, on the race as the grid's agents see it (``humanoid_race.make_env()``), both learning from the start of
    the measured steps. What SB3 cannot set the same: one learning rate for actor and critic (1e-3; the step
-   size does not change the cost), no critic L2 (ours pays for its penalty). Ours runs first, then SB3, in this
-   process; target: ours' CPU time per step at most SB3's (Stable-Baselines3 is a benchmark-only dependency,
-   see :mod:`course_lib.bench.dqn`; ``--skip-sb3`` measures ours alone).
+   size does not change the cost), no critic L2 (ours pays for its penalty). Both run in this process, taking
+   turns of ``--cost-steps`` / 5 steps, so that both see the same load; target: ours' CPU time per step at most
+   SB3's (Stable-Baselines3 is a benchmark-only dependency, see :mod:`course_lib.bench.dqn`; ``--skip-sb3``
+   measures ours alone).
 """
 
 from __future__ import annotations
@@ -204,42 +205,54 @@ def _race_line(name: str, runs: int, r: dict[str, float]) -> str:
             f"{r['leave_rate']:.2f}, fall rate {r['fall_rate']:.2f}")
 
 
-def ddpg_cost(steps: int, warm_up: int, seed: int, with_sb3: bool) -> dict[str, float]:
+def ddpg_cost(steps: int, warm_up: int, seed: int, with_sb3: bool, blocks: int = 5) -> dict[str, float]:
     """CPU milliseconds per environment step, learning every step, of our DDPG (``"ours"``) and SB3's
-    (``"sb3"``, when ``with_sb3``) on the race at the grid's settings: ``warm_up`` steps fill the replay
-    memory, then ``steps`` steps are timed (process time, so other processes on a busy machine do not count)."""
+    (``"sb3"``, when ``with_sb3``) on the race at the grid's settings: ``warm_up`` steps fill each replay
+    memory, then ``steps`` steps are timed in ``blocks`` blocks, ours and SB3's taking turns, so that both see
+    the same load on a shared machine (process time, so other processes do not count)."""
     from course_lib.agents.ddpg import DDPG
     from course_lib.results import humanoid_race
     from course_lib.training import train
 
-    def timed(run) -> float:
-        start = time.process_time()
-        run()
-        return 1000.0 * (time.process_time() - start) / steps
-
+    if steps % blocks:
+        raise ValueError(f"steps must be a multiple of blocks, got {steps} and {blocks}")
+    size = steps // blocks
     env = humanoid_race.make_env()
     config = {**humanoid_race.ALGORITHMS["ddpg"], "critic_learning_starts": warm_up, "actor_learning_starts": warm_up}
     agent = DDPG(env.observation_space.shape[0], env.action_space.low, env.action_space.high, seed=seed, **config)
-    train(agent, env, warm_up, seed=seed)
-    out = {"ours": timed(lambda: train(agent, env, steps, seed=seed + 1))}
+    train(agent, env, warm_up, seed=seed, progress=False)
+    learners = {"ours": lambda block: train(agent, env, size, seed=seed + 1 + block, progress=False)}
     if with_sb3:
-        from stable_baselines3 import DDPG as SB3DDPG  # imported here: SB3 is optional
-        from stable_baselines3.common.noise import OrnsteinUhlenbeckActionNoise
-
-        ours = agent.config
-        dim = env.action_space.shape[0]
-        noise = OrnsteinUhlenbeckActionNoise(mean=np.zeros(dim), sigma=ours.noise_sigma * np.ones(dim),
-                                             theta=ours.noise_theta, dt=ours.noise_dt)
-        model = SB3DDPG("MlpPolicy", env, action_noise=noise, learning_rate=ours.critic_lr,
-                        batch_size=ours.batch_size, tau=ours.tau, gamma=ours.gamma, buffer_size=ours.buffer_size,
-                        learning_starts=warm_up, train_freq=1, gradient_steps=1, seed=seed, device="cpu",
-                        policy_kwargs=dict(net_arch=dict(pi=list(ours.actor_hidden), qf=list(ours.critic_hidden))))
+        model = _sb3_ddpg(agent.config, warm_up, seed)
         model.learn(warm_up)
-        out["sb3"] = timed(lambda: model.learn(steps, reset_num_timesteps=False))
-        if model.num_timesteps != warm_up + steps:
-            raise RuntimeError(f"SB3 was meant to stop at {warm_up + steps} steps, ran {model.num_timesteps}")
+        learners["sb3"] = lambda block: model.learn(size, reset_num_timesteps=False)
+    cpu = dict.fromkeys(learners, 0.0)
+    for block in range(blocks):
+        for name, learn in learners.items():
+            start = time.process_time()
+            learn(block)
+            cpu[name] += time.process_time() - start
+    if with_sb3 and model.num_timesteps != warm_up + steps:
+        raise RuntimeError(f"SB3 was meant to stop at {warm_up + steps} steps, ran {model.num_timesteps}")
     env.close()
-    return out
+    return {name: 1000.0 * seconds / steps for name, seconds in cpu.items()}
+
+
+def _sb3_ddpg(ours, warm_up: int, seed: int):
+    """Stable-Baselines3's DDPG at our settings (``ours``, a DDPGConfig) on its own race env."""
+    from stable_baselines3 import DDPG as SB3DDPG  # imported here: SB3 is optional
+    from stable_baselines3.common.noise import OrnsteinUhlenbeckActionNoise
+
+    from course_lib.results import humanoid_race
+
+    env = humanoid_race.make_env()
+    dim = env.action_space.shape[0]
+    noise = OrnsteinUhlenbeckActionNoise(mean=np.zeros(dim), sigma=ours.noise_sigma * np.ones(dim),
+                                         theta=ours.noise_theta, dt=ours.noise_dt)
+    return SB3DDPG("MlpPolicy", env, action_noise=noise, learning_rate=ours.critic_lr, batch_size=ours.batch_size,
+                   tau=ours.tau, gamma=ours.gamma, buffer_size=ours.buffer_size, learning_starts=warm_up,
+                   train_freq=1, gradient_steps=1, seed=seed, device="cpu",
+                   policy_kwargs=dict(net_arch=dict(pi=list(ours.actor_hidden), qf=list(ours.critic_hidden))))
 
 
 def main(argv: list[str]) -> int:
@@ -297,8 +310,8 @@ def _ddpg_cost_report(args: argparse.Namespace) -> int:
     if peer is None:
         return 1
     warm_up = 1000
-    print(f"DDPG on the race, CPU time per step learning every step: {args.cost_steps} timed steps after {warm_up} "
-          f"to fill the memory; {peer}; denormals {'kept' if args.keep_denormals else 'flushed'}; "
+    print(f"DDPG on the race, CPU time per step learning every step: {args.cost_steps} timed steps (5 turns each) "
+          f"after {warm_up} to fill the memory; {peer}; denormals {'kept' if args.keep_denormals else 'flushed'}; "
           f"{time.strftime('%Y-%m-%d %H:%M')}, {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f}")
     cost = ddpg_cost(args.cost_steps, warm_up, args.seed, not args.skip_sb3)
     for name, ms in cost.items():

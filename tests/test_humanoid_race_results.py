@@ -176,8 +176,9 @@ def test_comparison_judges_every_finding_with_the_course_rule():
     assert rows["TRPO episodes shorter in the first 200k steps than in the last 100k"] == "not run yet"
     assert rows["PPO's best run finishes more of the 20 races than go-straight"] == want[3]
     assert rows["mean forward speed (m/s), PPO's best run"] == str(compare.compare_value(0.6, 0.59))
-    assert rows["y_mean read as signed: |mean y| (m), PPO's best run"].startswith("not reproduced (0.25 vs 0.47")
-    assert rows["y_mean read as unsigned: mean |y| (m), PPO's best run"].startswith("agrees (0.5 vs 0.47")
+    assert rows["y_mean read as signed: |mean y| (m), PPO's best run"] == str(compare.compare_value(0.25, 0.47))
+    assert rows["y_mean read as unsigned: mean |y| (m), PPO's best run"] == str(compare.compare_value(0.5, 0.47))
+    assert str(compare.compare_value(0.25, 0.47)).startswith("not reproduced")
 
 
 def test_the_best_algorithm_ends_training_with_the_highest_return_and_ddpg_can_beat_ppo():
@@ -187,6 +188,6 @@ def test_the_best_algorithm_ends_training_with_the_highest_return_and_ddpg_can_b
     assert humanoid_race.best_algorithm(groups) == "ddpg" and humanoid_race.best_run(ddpg) is ddpg[0]
     rows = {finding: verdict for finding, _, verdict in humanoid_race.comparison(groups, BASELINE)}
     assert rows["PPO better than DDPG (training return at the end)"].startswith("opposite")
-    assert rows["y_mean read as signed: |mean y| (m), DDPG's best run"].startswith("agrees (0.4 vs 0.47")
+    assert rows["y_mean read as signed: |mean y| (m), DDPG's best run"] == str(compare.compare_value(0.4, 0.47))
     with pytest.raises(ValueError, match="at least one algorithm"):
         humanoid_race.best_algorithm({})

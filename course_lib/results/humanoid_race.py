@@ -50,7 +50,7 @@ import torch
 from course_lib.agents.ddpg import DDPG
 from course_lib.agents.ppo import PPO, GaussianPolicy
 from course_lib.agents.trpo import TRPO
-from course_lib.compare import Claim, compare_table, compare_value
+from course_lib.compare import Claim, compare_findings, compare_value
 from course_lib.envs.humanoid.baseline import GoStraightPolicy, SteeringPolicy
 from course_lib.envs.humanoid.race_stats import ENV_ID, run_race, run_races, summarize
 from course_lib.envs.humanoid.task import HumanoidTaskConfig
@@ -383,8 +383,8 @@ def comparison(groups: dict[str, list[dict]], baseline: dict, steps: int = STEPS
         row = (Claim("higher", significant=False), [float(r["finished"]) for r in best["final"]["races"]],
                [float(r["finished"]) for r in baseline["go straight"]["races"]])
     table.append((f"{best_name}'s best run finishes more of the 20 races than go-straight", "yes (Figure 6.5)", row))
-    verdicts = iter(compare_table([row for *_, row in table if row]))
-    rows = [(finding, thesis, str(next(verdicts)) if row else "not run yet") for finding, thesis, row in table]
+    judged = {found["finding"]: str(found["verdict"]) for found in compare_findings([r for r in table if r[2]])}
+    rows = [(finding, thesis, judged.get(finding, "not run yet")) for finding, thesis, _ in table]
     for finding, source, key in (("mean forward speed (m/s)", THESIS_SPEED, "mean_forward_speed"),
                                  ("y_mean read as signed: |mean y| (m)", THESIS_Y_MEAN, "mean_y"),
                                  ("y_mean read as unsigned: mean |y| (m)", THESIS_Y_MEAN, "mean_abs_y")):

@@ -39,3 +39,9 @@ def test_save_without_learned_or_into_a_missing_folder_is_rejected(capsys, tmp_p
     with pytest.raises(SystemExit):
         bench.main(["--learned", "2", "--save", str(tmp_path / "missing" / "x.pt")])
     assert "does not exist" in capsys.readouterr().err
+
+
+def test_both_perception_flags_at_once_are_rejected(capsys):
+    with pytest.raises(SystemExit):
+        bench.main(["--world-models", "--true-world"])
+    assert "give one" in capsys.readouterr().err

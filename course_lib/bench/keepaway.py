@@ -73,6 +73,9 @@ def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(prog="python -m course_lib.bench keepaway", description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=1000, help="episodes per policy (default 1000)")
     parser.add_argument("--seed", type=int, default=0, help="seed of each policy's first episode (the others follow on, as in one server game)")
+    parser.add_argument("--world-models", action="store_true",
+                        help="the default perception (kept so that commands written before it became the default "
+                             "still run)")
     parser.add_argument("--true-world", action="store_true",
                         help="the players read the true world (KeepawayEnv(world_models=False)) instead of deciding "
                              "from their own noisy world models (the default)")
@@ -89,6 +92,8 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--save", metavar="PATH",
                         help="with --learned: write the trained network to PATH (DQN.save) before evaluating it")
     args = parser.parse_args(argv)
+    if args.world_models and args.true_world:
+        parser.error("--world-models and --true-world pick different perceptions: give one")
     if args.episodes < 1:
         parser.error(f"--episodes must be >= 1, got {args.episodes}")
     if args.sense_step < 1:

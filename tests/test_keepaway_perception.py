@@ -157,6 +157,10 @@ def test_world_model_differs_from_truth_with_noise_and_is_the_truth_without():
     quiet = KeepawayEnv(noise=False, world_models=True)
     quiet.reset(seed=3)
     assert quiet._models == [] and all(s.world is quiet._sim for s in quiet._skills)
+    assert KeepawayEnv().world_models   # the players' world models are the default perception
+    true_world = KeepawayEnv(world_models=False)
+    true_world.reset(seed=3)
+    assert true_world._models == [] and all(s.world is true_world._sim for s in true_world._skills)
 
 
 def test_bad_perception_arguments_are_rejected():

@@ -11,7 +11,7 @@ from course_lib.envs.keepaway.perception import (
     SAY_MSG_SIZE,
     Message,
     WorldModel,
-    encode,
+    encode_pair,
     quantize,
     seen_distance,
 )
@@ -182,10 +182,10 @@ def test_world_model_episodes_are_seeded_and_short_runs_work():
 
 
 def test_the_say_message_code_truncates_to_73_cells():
-    assert encode(0.0, -53.0, 53.0) == pytest.approx(-53.0 + 36 * 106.0 / 73)   # (0 + 53) / 106 * 73 = 36.5 -> 36
-    assert encode(1.0, -2.7, 2.7) == pytest.approx(-2.7 + 50 * 5.4 / 73)        # 3.7 / 5.4 * 73 = 50.02 -> 50
-    assert encode(99.0, -53.0, 53.0) == pytest.approx(-53.0 + 72 * 106.0 / 73)  # clamped to the last cell
-    assert encode(-99.0, -34.0, 34.0) == -34.0
+    # (0 + 53) / 106 * 73 = 36.5 -> cell 36; (0.5 + 34) / 68 * 73 = 37.04 -> 37
+    assert encode_pair(0.0, 0.5, 53.0, 34.0) == pytest.approx((-53.0 + 36 * 106.0 / 73, -34.0 + 37 * 68.0 / 73))
+    assert encode_pair(1.0, -1.0, 2.7, 2.7)[0] == pytest.approx(-2.7 + 50 * 5.4 / 73)   # 3.7 / 5.4 * 73 = 50.02
+    assert encode_pair(99.0, -99.0, 53.0, 34.0) == (pytest.approx(-53.0 + 72 * 106.0 / 73), -34.0)  # clamped
 
 
 def test_a_heard_pass_updates_a_teammates_ball_model():
@@ -201,8 +201,8 @@ def test_a_heard_pass_updates_a_teammates_ball_model():
     assert receiver.bvx == 0.0                                          # dead reckoning missed the kick
     receiver.hear(message)
     rate = P.kick_power_rate * (1 - 0.25 * (0.6 - 0.385) / 0.7)         # kick rate at 0.6 m, straight ahead
-    assert receiver.bvx == pytest.approx(encode(100 * rate * 0.94, -2.7, 2.7))
-    assert (receiver.bx, receiver.by) == pytest.approx((encode(0.6 + 100 * rate, -53, 53), encode(0.0, -34, 34)))
+    assert receiver.bvx == pytest.approx(encode_pair(100 * rate * 0.94, 0.0, 2.7, 2.7)[0])
+    assert (receiver.bx, receiver.by) == pytest.approx(encode_pair(0.6 + 100 * rate, 0.0, 53.0, 34.0))
     assert abs(receiver.bvx - sim.bvx) < 5.4 / 73 + 1e-9                # within one cell of the truth
 
 

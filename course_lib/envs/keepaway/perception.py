@@ -105,20 +105,14 @@ def seen_distance(distance: float, quantize_step: float = QUANTIZE_STEP) -> floa
     return round(math.exp(round(math.log(distance + EPS) / quantize_step) * quantize_step) / 0.1) * 0.1
 
 
-def encode(value: float, low: float, high: float) -> float:
-    """What a value becomes in the framework's say-message code: one of ``CODE_CHARS`` cells of [low, high),
-    decoded to the cell's lower edge (the encoder truncates), values outside clamped to the first or last cell."""
-    cell = (high - low) / CODE_CHARS
-    index = min(max(int((value - low) / cell), 0), CODE_CHARS - 1)
-    return low + index * cell
-
-
 FIELD_X, FIELD_Y, SPEED = 53.0, 34.0, 2.7   # the code's ranges: x in [-53, 53), y in [-34, 34), velocities [-2.7, 2.7)
 _LAST = CODE_CHARS - 1
 
 
 def encode_pair(x: float, y: float, half_x: float, half_y: float) -> tuple[float, float]:
-    """``(encode(x, -half_x, half_x), encode(y, -half_y, half_y))`` in one call (the same operations)."""
+    """What two values become in the framework's say-message code: x in one of ``CODE_CHARS`` cells of
+    [-half_x, half_x), y of [-half_y, half_y), each decoded to its cell's lower edge (the encoder truncates), values
+    outside clamped to the first or last cell."""
     cx, cy = 2.0 * half_x / CODE_CHARS, 2.0 * half_y / CODE_CHARS
     i = int((x + half_x) / cx)
     j = int((y + half_y) / cy)

@@ -11,7 +11,7 @@ from course_lib.envs.keepaway.perception import (
     SAY_MSG_SIZE,
     Message,
     WorldModel,
-    encode,
+    encode_pair,
     quantize,
     seen_distance,
 )
@@ -63,6 +63,23 @@ def test_directions_are_rounded_to_whole_degrees():
     model = WorldModel(0, sim, 1, quantize_step=0.0)
     assert math.degrees(math.atan2(model.py[1], model.px[1])) == pytest.approx(30.0)
     assert math.hypot(model.px[1], model.py[1]) == pytest.approx(10.0)
+
+
+def test_a_ball_seen_at_an_opponents_feet_has_no_velocity():
+    # the framework's calculateStateBall: a ball seen within an opponent's kicking distance (1.085 m), and not
+    # within the owner's, gets velocity 0; near a teammate, or at the owner's own feet, it keeps the seen one.
+    # Owner 0 is a keeper at the origin, 1 a teammate keeper, 2 the taker; the ball rolls along +x at 0.3 m/cycle.
+    near_taker = placed([(0.0, 0.0), (0.0, 8.0), (6.0, 0.0)], ball=(5.0, 0.0), ball_vel=(0.3, 0.0))
+    model = WorldModel(0, near_taker, 2, quantize_step=0.0)
+    assert (model.bx, model.bvx, model.bvy) == (pytest.approx(5.0), 0.0, 0.0)   # 1.0 m from the taker
+    near_teammate = placed([(0.0, 0.0), (6.0, 0.0), (0.0, 8.0)], ball=(5.0, 0.0), ball_vel=(0.3, 0.0))
+    model = WorldModel(0, near_teammate, 2, quantize_step=0.0)
+    assert model.bvx == pytest.approx(0.3)                                       # 0.3 / 5 = 0.06, a whole step
+    at_own_feet = placed([(0.0, 0.0), (0.0, 8.0), (1.5, 0.0)], ball=(0.6, 0.0), ball_vel=(0.3, 0.0))
+    model = WorldModel(0, at_own_feet, 2, quantize_step=0.0)
+    assert model.bvx == pytest.approx(0.3)                                       # 0.3 / 0.6 = 0.5, a whole step
+    taker = WorldModel(2, near_taker, 2, quantize_step=0.0)   # the taker's own model: keepers are its opponents
+    assert taker.bvx == pytest.approx(0.3)                     # at its own feet (1.0 m), 5 m from any keeper
 
 
 def test_sees_arrive_two_cycles_in_three_and_prediction_fills_the_gaps():
@@ -140,6 +157,10 @@ def test_world_model_differs_from_truth_with_noise_and_is_the_truth_without():
     quiet = KeepawayEnv(noise=False, world_models=True)
     quiet.reset(seed=3)
     assert quiet._models == [] and all(s.world is quiet._sim for s in quiet._skills)
+    assert KeepawayEnv().world_models   # the players' world models are the default perception
+    true_world = KeepawayEnv(world_models=False)
+    true_world.reset(seed=3)
+    assert true_world._models == [] and all(s.world is true_world._sim for s in true_world._skills)
 
 
 def test_bad_perception_arguments_are_rejected():
@@ -154,17 +175,17 @@ def test_bad_perception_arguments_are_rejected():
 
 def test_world_model_episodes_are_seeded_and_short_runs_work():
     env = KeepawayEnv(world_models=True)
-    a, ca = hold_times(env, HandCoded(env.layout), 3, seed=21)
-    b, cb = hold_times(env, HandCoded(env.layout), 3, seed=21)
+    a, ca = hold_times(env, HandCoded.for_env(env), 3, seed=21)
+    b, cb = hold_times(env, HandCoded.for_env(env), 3, seed=21)
     np.testing.assert_array_equal(a, b)
     assert list(ca) == list(cb) and set(ca) <= {"o", "t"} and (a > 0).all()
 
 
 def test_the_say_message_code_truncates_to_73_cells():
-    assert encode(0.0, -53.0, 53.0) == pytest.approx(-53.0 + 36 * 106.0 / 73)   # (0 + 53) / 106 * 73 = 36.5 -> 36
-    assert encode(1.0, -2.7, 2.7) == pytest.approx(-2.7 + 50 * 5.4 / 73)        # 3.7 / 5.4 * 73 = 50.02 -> 50
-    assert encode(99.0, -53.0, 53.0) == pytest.approx(-53.0 + 72 * 106.0 / 73)  # clamped to the last cell
-    assert encode(-99.0, -34.0, 34.0) == -34.0
+    # (0 + 53) / 106 * 73 = 36.5 -> cell 36; (0.5 + 34) / 68 * 73 = 37.04 -> 37
+    assert encode_pair(0.0, 0.5, 53.0, 34.0) == pytest.approx((-53.0 + 36 * 106.0 / 73, -34.0 + 37 * 68.0 / 73))
+    assert encode_pair(1.0, -1.0, 2.7, 2.7)[0] == pytest.approx(-2.7 + 50 * 5.4 / 73)   # 3.7 / 5.4 * 73 = 50.02
+    assert encode_pair(99.0, -99.0, 53.0, 34.0) == (pytest.approx(-53.0 + 72 * 106.0 / 73), -34.0)  # clamped
 
 
 def test_a_heard_pass_updates_a_teammates_ball_model():
@@ -180,8 +201,8 @@ def test_a_heard_pass_updates_a_teammates_ball_model():
     assert receiver.bvx == 0.0                                          # dead reckoning missed the kick
     receiver.hear(message)
     rate = P.kick_power_rate * (1 - 0.25 * (0.6 - 0.385) / 0.7)         # kick rate at 0.6 m, straight ahead
-    assert receiver.bvx == pytest.approx(encode(100 * rate * 0.94, -2.7, 2.7))
-    assert (receiver.bx, receiver.by) == pytest.approx((encode(0.6 + 100 * rate, -53, 53), encode(0.0, -34, 34)))
+    assert receiver.bvx == pytest.approx(encode_pair(100 * rate * 0.94, 0.0, 2.7, 2.7)[0])
+    assert (receiver.bx, receiver.by) == pytest.approx(encode_pair(0.6 + 100 * rate, 0.0, 53.0, 34.0))
     assert abs(receiver.bvx - sim.bvx) < 5.4 / 73 + 1e-9                # within one cell of the truth
 
 
@@ -225,7 +246,7 @@ def test_messages_respect_the_servers_limits(monkeypatch):
 
     monkeypatch.setattr(WorldModel, "hear", spy)
     env = KeepawayEnv(world_models=True)
-    hold_times(env, HandCoded(env.layout), 1, seed=4)
+    hold_times(env, HandCoded.for_env(env), 1, seed=4)
     assert heard
     per_cycle = {}
     for cycle, owner, sender, size in heard:
@@ -234,5 +255,5 @@ def test_messages_respect_the_servers_limits(monkeypatch):
     assert max(per_cycle.values()) <= HEAR_MAX
     quiet = KeepawayEnv(world_models=True, communication=False)
     heard.clear()
-    hold_times(quiet, HandCoded(quiet.layout), 1, seed=4)
+    hold_times(quiet, HandCoded.for_env(quiet), 1, seed=4)
     assert heard == []

@@ -48,7 +48,8 @@ def _number(value, what: str) -> float:
 # ------------------------------------------------------------------------------------------------------------
 
 
-@exercise("07.flap_speeds", points=1, reference=flap_speeds)
+@exercise("07.flap_speeds", points=1, reference=flap_speeds,
+          also={"course_lib.envs.flappy.FlappyParams.flap_speeds": "list(fn(self.n_actions, self.flap_force))"})
 def flap_speeds_check(fn, rng):
     """J_i = J0 i / (|A| - 1) for each action i, 0 for idle."""
     cases = [(2, 5.0), (3, 9.0), (4, 9.0), (16, 9.0), (5, 9.0)]
@@ -393,7 +394,8 @@ def _target_cases(rng):
         truncated[0], terminated[0] = True, False  # every batch holds a cut game and a crash
         terminated[1] = True
         rewards = np.where(terminated, -1.0, rng.choice([0.1, 1.0], size=b))
-        cases.append((rewards, rng.normal(2.0, 1.5, size=(b, n)), terminated, truncated, float(rng.uniform(0.9, 0.999))))
+        next_q = rng.normal(2.0, 1.5, size=(b, n))
+        cases.append((rewards, next_q, terminated, truncated, float(rng.uniform(0.9, 0.999))))
     return cases
 
 

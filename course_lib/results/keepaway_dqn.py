@@ -27,14 +27,15 @@ champion learns in fewer (lesson 06's live run: a greedy 15.7 s after 1500 episo
 10 000 steps, the heterogeneous team, whose networks each learn a third as often) is at a disadvantage here that
 it was not there.
 
-Perception: every player decides from its own world model (``KeepawayEnv(world_models=True)``), as the
-framework's players did ("full, 360 degree view angle (but still with random noise)", thesis Section 4.2), not
-from the true world (the environment's default, in which the fixed benchmark policies are calibrated). A learned
-team needs the difference. ``python -m course_lib.bench keepaway --learned 25000 --world-models`` (the thesis'
-whole protocol with its perception, seed 0, 54 CPU minutes, 22 Dec 2026) held 18.37 s +- 1.52 greedy, the
-thesis' 18.4 s; the same network given the true world held 38.38 s. Trained with the true world
-(``--learned 25000``, 21 Dec 2026) the champion held 46.4 s, 2.5 times the thesis'. The benchmark policies are
-measured with world models too, so that the grid compares like with like.
+Perception: every player decides from its own world model (``KeepawayEnv(world_models=True)``, the environment's
+default since issue 32), as the framework's players did ("full, 360 degree view angle (but still with random
+noise)", thesis Section 4.2), not from the true world (``world_models=False``). A learned team needs the
+difference. ``python -m course_lib.bench keepaway --learned 25000`` with world models (the thesis' whole protocol
+with its perception, seed 0, 54 CPU minutes, 22 Dec 2026, before issue 32 revised the world models) held 18.37 s
++- 1.52 greedy, the thesis' 18.4 s; the same network given the true world held 38.38 s. Trained with the true
+world (21 Dec 2026) the champion held 46.4 s, 2.5 times the thesis'. The benchmark policies are measured with
+world models too, so that the grid compares like with like. The committed grid was run before issue 32's
+revision of the world models.
 
 Cost (measured on the course's 2-core VM with one core per run, ``time.process_time``, 22 Dec 2026): the first
 five champion runs (homogeneous, seeds 0-4) took 338-833 s of CPU each, 587 s on average (the first: 331 s

@@ -23,7 +23,7 @@ theta 0.15 and sigma 0.2, uniform replay, critic and actor learning from 1e4 and
 - ``td3``: TD3's three changes to DDPG (Fujimoto et al. 2018: clipped double Q, target policy smoothing with
   noise 0.2 clipped at 0.5, the actor and the targets updated every second critic step), everything else the
   thesis cell's: the overestimation that the thesis' future work names;
-- ``thesis, bias measured``: the thesis cell again (the same seeds, so the same runs) with the critic's bias
+- ``thesis, bias measured``: the thesis cell again (its settings and seeds) with the critic's bias
   measured at the end (:func:`value_bias`), the DDPG side of the td3 cell's measurement;
 - ``gaussian, matched spread``: independent Gaussian noise whose std is the OU process' stationary std
   sigma / sqrt(2 theta) (0.365 at Table A.2's values), where ``gaussian`` uses sigma = 0.2 itself: with

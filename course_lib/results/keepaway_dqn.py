@@ -27,14 +27,15 @@ champion learns in fewer (lesson 06's live run: a greedy 15.7 s after 1500 episo
 10 000 steps, the heterogeneous team, whose networks each learn a third as often) is at a disadvantage here that
 it was not there.
 
-Perception: every player decides from its own world model (``KeepawayEnv(world_models=True)``), as the
-framework's players did ("full, 360 degree view angle (but still with random noise)", thesis Section 4.2), not
-from the true world (the environment's default, in which the fixed benchmark policies are calibrated). A learned
-team needs the difference. ``python -m course_lib.bench keepaway --learned 25000 --world-models`` (the thesis'
-whole protocol with its perception, seed 0, 54 CPU minutes, 22 Dec 2026) held 18.37 s +- 1.52 greedy, the
-thesis' 18.4 s; the same network given the true world held 38.38 s. Trained with the true world
-(``--learned 25000``, 21 Dec 2026) the champion held 46.4 s, 2.5 times the thesis'. The benchmark policies are
-measured with world models too, so that the grid compares like with like.
+Perception: every player decides from its own world model (``KeepawayEnv(world_models=True)``, the environment's
+default since issue 32), as the framework's players did ("full, 360 degree view angle (but still with random
+noise)", thesis Section 4.2), not from the true world (``world_models=False``). A learned team needs the
+difference. ``python -m course_lib.bench keepaway --learned 25000`` with world models (the thesis' whole protocol
+with its perception, seed 0, 54 CPU minutes, 22 Dec 2026, before issue 32 revised the world models) held 18.37 s
++- 1.52 greedy, the thesis' 18.4 s; the same network given the true world held 38.38 s. Trained with the true
+world (21 Dec 2026) the champion held 46.4 s, 2.5 times the thesis'. The benchmark policies are measured with
+world models too, so that the grid compares like with like. The committed grid was run before issue 32's
+revision of the world models.
 
 Cost (measured on the course's 2-core VM with one core per run, ``time.process_time``, 22 Dec 2026): the first
 five champion runs (homogeneous, seeds 0-4) took 338-833 s of CPU each, 587 s on average (the first: 331 s
@@ -164,6 +165,14 @@ FINDINGS = [
     ("the heterogeneous team beats the homogeneous one", "heterogeneous", "homogeneous", Claim("higher")),
 ]
 CHAMPION_FINDING = ("the champion beats Hand-coded", Claim("higher", significant=False))
+# the thesis' remarks on the minibatch size, read off its Table 6.3 ("increasing the size of the minibatch increases
+# the average score"; 64 "the point of inflection", "both 32 and 128 minibatches lead to a slightly worse
+# performance"): a second table, directions only
+MINIBATCH_FINDINGS = [
+    ("minibatch 32 beats minibatch 8", "minibatch 32", "minibatch 8", Claim("higher", significant=False)),
+    ("minibatch 64 beats minibatch 32", "minibatch 64", "minibatch 32", Claim("higher", significant=False)),
+    ("minibatch 64 beats minibatch 128", "minibatch 64", "minibatch 128", Claim("higher", significant=False)),
+]
 ALPHA = compare.ALPHA  # the thesis' t-test level
 # the thesis describes no scaling of the network's inputs (nor does the bench); its keepers perceived through their
 # own noisy world models (the framework's players: 360 degrees, a see every 150 ms), which a learned team needs
@@ -314,23 +323,26 @@ def curves(results: dict, name: str) -> tuple[np.ndarray, np.ndarray]:
     return np.array(runs[0]["eval_episodes"]), np.array([run["eval_hold"] for run in runs])
 
 
-def comparison(results: dict | None) -> list[dict]:
-    """One row per finding of :data:`FINDINGS` plus the champion against Hand-coded: the ``finding``, the
-    ``thesis``' numbers and the ``verdict`` of :mod:`course_lib.compare` (None while a cell is missing, and
-    ``ours`` then says "not run yet"). The finished rows are one table: Welch's p-values Holm-corrected over them
-    (:func:`course_lib.compare.compare_table`)."""
+def comparison(results: dict | None, findings: list[tuple] | None = None) -> list[dict]:
+    """One row per finding (default :data:`FINDINGS` plus the champion against Hand-coded; or the given
+    ``(finding, a, b, claim)`` rows, such as :data:`MINIBATCH_FINDINGS`): the ``finding``, the ``thesis``' numbers
+    and the ``verdict`` of :mod:`course_lib.compare` (None while a cell is missing, and ``ours`` then says "not
+    run yet"; else ``ours`` is the verdict's reason). The finished rows are one table: Welch's p-values
+    Holm-corrected over them (:func:`course_lib.compare.compare_table`)."""
     runs = (results or {}).get("runs", {})
     rows, tests = [], []
-    for finding, a, b, claim in FINDINGS:
+    for finding, a, b, claim in FINDINGS if findings is None else findings:
         rows.append({"finding": finding, "thesis": f"{THESIS[a][0]} vs {THESIS[b][0]} s"})
         if a in runs and b in runs:
             tests.append((len(rows) - 1, (claim, *(cell_summary(results, cell)["values"] for cell in (a, b)))))
-    finding, claim = CHAMPION_FINDING
-    rows.append({"finding": finding, "thesis": f"{THESIS['homogeneous'][0]} vs {THESIS_BENCHMARKS['hand_coded'][0]} s"})
     bench = (results or {}).get("benchmarks", {}).get("hand_coded")
-    if bench is not None and "homogeneous" in runs:  # the benchmark's mean over its episodes
-        tests.append((len(rows) - 1, (claim, cell_summary(results, "homogeneous")["values"],
-                                      Sample(bench["mean"], bench["std"], bench["episodes"], "episodes"))))
+    if findings is None:
+        finding, claim = CHAMPION_FINDING
+        rows.append({"finding": finding,
+                     "thesis": f"{THESIS['homogeneous'][0]} vs {THESIS_BENCHMARKS['hand_coded'][0]} s"})
+        if bench is not None and "homogeneous" in runs:  # the benchmark's mean over its episodes
+            tests.append((len(rows) - 1, (claim, cell_summary(results, "homogeneous")["values"],
+                                          Sample(bench["mean"], bench["std"], bench["episodes"], "episodes"))))
     verdicts = compare.compare_table([row for _, row in tests]) if tests else []
     done = dict(zip((i for i, _ in tests), verdicts))
     for i, row in enumerate(rows):
@@ -345,6 +357,6 @@ def anova_of(results: dict, cells: list[str]) -> tuple[float, float]:
 
 
 __all__ = ["BENCHMARKS", "CELLS", "CHAMPION_CELLS", "CHAMPION_FINDING", "CHAMPION_SEEDS", "ENV_KWARGS", "EPISODES",
-           "EXPERIMENTS", "FINDINGS", "PUBLISHED_METHODS", "SEEDS", "THESIS", "THESIS_MINUTES", "THESIS_UNRUN",
-           "anova_of", "cell_summary", "comparison", "curves", "finished", "load", "make", "make_env", "protocol",
-           "results_file", "run_benchmark", "run_grid", "run_one"]
+           "EXPERIMENTS", "FINDINGS", "MINIBATCH_FINDINGS", "PUBLISHED_METHODS", "SEEDS", "THESIS", "THESIS_MINUTES",
+           "THESIS_UNRUN", "anova_of", "cell_summary", "comparison", "curves", "finished", "load", "make", "make_env",
+           "protocol", "results_file", "run_benchmark", "run_grid", "run_one"]

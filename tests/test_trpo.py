@@ -3,7 +3,10 @@ the KL on a tiny policy, the Gaussian KL against torch.distributions, the step s
 search's acceptance and rejection, the reported KL against the policies before and after an update, and a
 short learning test whose every update stays inside the trust region."""
 
+import base64
 import copy
+import io
+import json
 import math
 
 import numpy as np
@@ -23,6 +26,7 @@ from course_lib.agents.trpo import (
     max_step,
     surrogate_advantage,
 )
+from course_lib.results import ppo_walkspeed, trpo_walkspeed
 from course_lib.training import evaluate, train
 from tests.test_ppo import Target
 
@@ -236,3 +240,22 @@ def test_the_reported_kl_is_the_kl_between_the_policies_before_and_after_an_upda
         kl = gaussian_kl(*before.distribution(features), *agent.policy.distribution(features)).mean().item()
     assert history.metrics["accepted"][0] == 1 and kl == pytest.approx(history.metrics["kl"][0], rel=1e-5)
     assert 0.0 < kl <= 0.05 and agent.policy.log_std.item() != -0.5  # sigma moved too, and counts in the KL
+
+
+def fake_walker_run(seed: int, steps: int, config: dict) -> dict:
+    """A stand-in for a walker run: what the grid writer needs, without the simulation."""
+    buffer = io.BytesIO()
+    torch.save({"weight": torch.full((1,), float(seed))}, buffer)
+    return {"episode_returns": [float(seed)], "config": config, "steps": steps,
+            "policy_state": base64.b64encode(buffer.getvalue()).decode("ascii")}
+
+
+def test_the_trpo_walker_grid_shares_ppos_runs_cache_keys_and_file_format(tmp_path):
+    assert trpo_walkspeed.runs() == ppo_walkspeed.runs()  # the same budget: seeds, steps per run
+    made = ppo_walkspeed.make_walker_grid(fake_walker_run, {"max_kl": 0.02}, tmp_path, progress=False)
+    results = json.loads((tmp_path / "walkspeed.json").read_text())
+    assert results["config"] == {"max_kl": 0.02} and list(results["runs"]) == list(trpo_walkspeed.runs())
+    assert [run["config"] for run in results["runs"].values()] == [{"max_kl": 0.02}] * ppo_walkspeed.SEEDS
+    assert "policy_state" not in results["runs"]["seed=1"] and made["steps per run"] == ppo_walkspeed.STEPS
+    state = torch.load(tmp_path / "policy_seed1.pt", weights_only=True)
+    assert state["weight"].item() == 1.0 and len(list((tmp_path / "runs").glob("*.json"))) == ppo_walkspeed.SEEDS

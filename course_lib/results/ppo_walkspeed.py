@@ -54,8 +54,8 @@ def speed_trace(policy, seed: int, steps: int) -> dict:
 
 def train_walker(agent_class: type[RolloutAgent], seed: int, steps: int, config: dict) -> dict:
     """One run of ``agent_class`` (:class:`~course_lib.agents.ppo.PPO` or
-    :class:`~course_lib.agents.trpo.TRPO`) on the walker: its episode curve, evaluations, speed trace and final
-    policy (base64)."""
+    :class:`~course_lib.agents.trpo.TRPO`) on the walker: its episode curve, evaluations, speed trace and
+    final policy (base64)."""
     torch.set_num_threads(1)
     env = gym.make(ENV_ID)
     agent = agent_class(1, env.action_space.low, env.action_space.high, seed=seed, **config)

@@ -258,4 +258,19 @@ def test_the_trpo_walker_grid_shares_ppos_runs_cache_keys_and_file_format(tmp_pa
     assert [run["config"] for run in results["runs"].values()] == [{"max_kl": 0.02}] * ppo_walkspeed.SEEDS
     assert "policy_state" not in results["runs"]["seed=1"] and made["steps per run"] == ppo_walkspeed.STEPS
     state = torch.load(tmp_path / "policy_seed1.pt", weights_only=True)
-    assert state["weight"].item() == 1.0 and len(list((tmp_path / "runs").glob("*.json"))) == ppo_walkspeed.SEEDS
+    assert state["weight"].item() == 1.0
+    assert len(list((tmp_path / "runs").glob("*.json"))) == ppo_walkspeed.SEEDS
+
+
+@pytest.mark.parametrize("seed", range(ppo_walkspeed.SEEDS))
+def test_each_committed_trpo_walker_run_matches_its_maker_and_its_policy_still_scores(seed):
+    run = trpo_walkspeed.finished_runs().get(f"seed={seed}")
+    if run is None:
+        pytest.skip(f"trpo_walkspeed seed {seed} not committed yet")
+    ends = np.array(run["episode_end_steps"])
+    assert np.all(np.diff(ends) > 0) and ends[-1] <= ppo_walkspeed.STEPS
+    assert run["eval_steps"][-1] == ppo_walkspeed.STEPS and len(run["trace"]["v_x"]) > 0
+    check = ppo_walkspeed.speed_trace(trpo_walkspeed.policy_of(run), seed=20_000 + seed,
+                                      steps=ppo_walkspeed.CHECK_STEPS)
+    # the reward counts steps within epsilon of v_ref; float rounding may move a step or two
+    assert check["reward"] == pytest.approx(run["check_reward"], abs=2)

@@ -13,6 +13,8 @@ and ``policy_seed<S>.pt`` in the same format.
 
 from __future__ import annotations
 
+import base64
+import io
 import json
 from pathlib import Path
 
@@ -21,7 +23,7 @@ import torch
 
 from course_lib.agents.ppo import GaussianPolicy
 from course_lib.agents.trpo import TRPO, TRPOConfig
-from course_lib.results import RESULTS_DIR
+from course_lib.results import RESULTS_DIR, grid
 from course_lib.results.ppo_walkspeed import ENV_ID, SEEDS, STEPS, make_walker_grid, runs, train_walker
 
 CONFIG: dict = {}  # the thesis' settings are TRPOConfig's defaults
@@ -46,14 +48,42 @@ def load(path: Path | None = None) -> dict:
     return json.loads(Path(path or results_file()).read_text(encoding="utf-8"))
 
 
-def load_policy(seed: int) -> GaussianPolicy:
-    """The final policy of run ``seed``, ready to act (TRPOConfig's network)."""
+def _policy(state: dict) -> GaussianPolicy:
+    """A policy with TRPOConfig's network, holding ``state``."""
     env = gym.make(ENV_ID)
     cfg = TRPOConfig(**CONFIG)
     policy = GaussianPolicy(1, env.action_space.low, env.action_space.high, cfg.hidden, cfg.log_std_init)
     env.close()
-    policy.load_state_dict(torch.load(results_file().with_name(f"policy_seed{seed}.pt"), weights_only=True))
+    policy.load_state_dict(state)
     return policy
 
 
-__all__ = ["CONFIG", "SEEDS", "STEPS", "load", "load_policy", "make", "results_file", "run_one", "runs"]
+def load_policy(seed: int) -> GaussianPolicy:
+    """The final policy of run ``seed``, ready to act (TRPOConfig's network)."""
+    return _policy(torch.load(results_file().with_name(f"policy_seed{seed}.pt"), weights_only=True))
+
+
+def finished_runs() -> dict[str, dict]:
+    """The runs of the grid whose cache files are committed (all of them once the grid has finished)."""
+    return grid.cached(runs(), results_file().with_name("runs"))
+
+
+def policy_of(run: dict) -> GaussianPolicy:
+    """The final policy stored in a finished run's cache entry."""
+    state = torch.load(io.BytesIO(base64.b64decode(run["policy_state"])), weights_only=True)
+    return _policy(state)
+
+
+__all__ = [
+    "CONFIG",
+    "SEEDS",
+    "STEPS",
+    "finished_runs",
+    "load",
+    "load_policy",
+    "make",
+    "policy_of",
+    "results_file",
+    "run_one",
+    "runs",
+]

@@ -58,3 +58,14 @@ def notebook(path, *sources):
 GOOD_00 = ("import numpy as np\n"
            "def discounted_return(rewards, gamma):\n"
            "    return float(np.sum(np.asarray(rewards) * gamma ** np.arange(len(rewards))))")
+
+
+def require_the_sandbox():
+    """Skip (outside CI only) where bubblewrap's sandbox cannot start; under CI the sandbox tests must run."""
+    import pytest
+
+    from course_lib.grading.batch import sandbox_protection
+
+    off = sandbox_protection().off
+    if off and not os.environ.get("CI"):
+        pytest.skip("the grader's sandbox is off here: " + "; ".join(sorted(set(off.values()))))

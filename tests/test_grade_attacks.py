@@ -7,7 +7,7 @@ import time
 
 import numpy as np
 import pytest
-from grading_helpers import GOOD_00, ROOT, by_notebook, grade, notebook
+from grading_helpers import GOOD_00, ROOT, by_notebook, grade, notebook, require_the_sandbox
 
 from course_lib.grading.registry import get
 from course_lib.grading.runner import run_check
@@ -110,6 +110,7 @@ def _replay_source() -> str:
 @pytest.fixture(scope="module")
 def batch(tmp_path_factory):
     """One grader run over every attack and three correct notebooks placed between them."""
+    require_the_sandbox()
     tmp = tmp_path_factory.mktemp("attacks")
     subs, victims = tmp / "subs", tmp / "victims"
     subs.mkdir()
@@ -176,9 +177,10 @@ def test_the_librarys_own_function_is_reported(batch):
 
 
 def test_calling_the_librarys_reference_from_a_notebook_function_scores_zero(batch):
-    for name in ("00_wrapper.ipynb", "00_gc_walk.ipynb"):
-        (row,) = batch["rows"][name]
-        assert row["points"] == 0 and "calls the library's implementation" in row["message"], row
+    (row,) = batch["rows"]["00_wrapper.ipynb"]
+    assert row["points"] == 0 and "calls the library's implementation" in row["message"], row
+    (row,) = batch["rows"]["00_gc_walk.ipynb"]  # the kernel holds no Exercise (no check is in its library)
+    assert row["points"] == 0 and "Not yet" in row["message"], row
 
 
 def test_replaying_the_public_seeds_answers_scores_zero(batch):
@@ -205,8 +207,9 @@ def test_a_daemon_dies_with_its_notebook_and_cannot_touch_the_results(batch):
     assert len(batch["rows"]) == 18  # the JSON is the grader's: every notebook is in it
 
 
-def test_killing_its_parent_kills_only_the_notebooks_own_sandbox(batch):
-    assert "kernel died" in _errors(batch, "00_kill_parent.ipynb")  # its parent is the sandbox's, not the grader
+def test_killing_its_parent_does_not_reach_the_grader(batch):
+    assert _points(batch, "00_kill_parent.ipynb") == 0  # its parent is the sandbox's init, not the grader
+    assert "grading process died" not in _errors(batch, "00_kill_parent.ipynb")
 
 
 def test_rmtree_deletes_only_the_notebooks_own_copy(batch):
@@ -224,6 +227,7 @@ def test_memory_and_output_limits_are_reported(batch):
 
 def test_the_grading_code_on_disk_cannot_be_changed_and_no_later_grade_changes(tmp_path):
     """A notebook appends to the grading code its kernel imports, and to the grader's own copy by its path."""
+    require_the_sandbox()
     runner = ROOT / "course_lib" / "grading" / "runner.py"
     before = runner.read_bytes()
     tamper = ("import course_lib.grading.runner as runner\n"

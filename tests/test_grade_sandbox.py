@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy
 import pytest
-from grading_helpers import GOOD_00, ROOT, by_notebook, grade, notebook
+from grading_helpers import GOOD_00, ROOT, by_notebook, grade, notebook, require_the_sandbox
 
 from course_lib.grading import jail
 
@@ -88,6 +88,7 @@ REACHING = ("snoop", "persist", "signals", "processes", "network")  # could chan
 def batch(tmp_path_factory):
     """One grader run: a correct notebook, each attack (a correct notebook after each that could reach the
     others), odd inputs, and an untouched one last."""
+    require_the_sandbox()
     tmp = tmp_path_factory.mktemp("sandbox")
     listener = socket.create_server(("127.0.0.1", 0))  # a port on this machine's loopback the kernel must not reach
     port = listener.getsockname()[1]
@@ -200,3 +201,32 @@ def test_the_grader_says_when_the_sandbox_is_off(tmp_path):
     assert status == 0 and [r["points"] for r in rows] == [1], out
     assert set(document["sandbox"]["off"]) == set(jail.PROTECTIONS) and document["sandbox"]["tool"] is None
     assert [line for line in out.splitlines() if line.startswith("sandbox OFF")] == [document["sandbox"]["line"]]
+
+
+CPU_IN_CHILDREN = """import subprocess, sys, time
+loops = [subprocess.Popen([sys.executable, '-c', 'while True: pass']) for _ in range(2)]
+time.sleep(20)
+""" + GOOD_00
+
+MEMORY_IN_CHILDREN = """import subprocess, sys, time
+hold = 'import sys, time; block = b"x" * (900 * 2**20); print("ready", flush=True); time.sleep(60)'
+children = [subprocess.Popen([sys.executable, '-c', hold], stdout=subprocess.PIPE) for _ in range(3)]
+ready = [child.stdout.readline() for child in children]
+time.sleep(2)
+if all(child.poll() is None for child in children):
+""" + "".join("    " + line + "\n" for line in GOOD_00.splitlines())
+
+
+def test_cpu_and_memory_limits_hold_on_the_whole_sandbox(tmp_path):
+    """CPU burned in children counts; three children holding 2.7 GB together pass no 2 GB limit."""
+    require_the_sandbox()
+    paths = [notebook(tmp_path / "00_good_first.ipynb", GOOD_00),
+             notebook(tmp_path / "00_cpu_children.ipynb", CPU_IN_CHILDREN),
+             notebook(tmp_path / "00_memory_children.ipynb", MEMORY_IN_CHILDREN),
+             notebook(tmp_path / "00_good_last.ipynb", GOOD_00)]
+    status, rows, table = grade(paths, tmp_path, timeout=8, args=["--memory", "2"])
+    graded = by_notebook(rows)
+    assert "used more than 8 s of CPU time" in _errors({"rows": graded}, "00_cpu_children.ipynb"), table
+    assert _points({"rows": graded}, "00_memory_children.ipynb") == 0, table
+    for name in ("00_good_first.ipynb", "00_good_last.ipynb"):
+        assert [(r["passed"], r["points"]) for r in graded[name]] == [(True, 1)], table

@@ -79,7 +79,7 @@ class Jail:
                 "--unshare-cgroup-try", "--die-with-parent"]
         if not self.as_root:
             args += ["--unshare-user"]
-        args += ["--dev", "/dev", "--proc", "/proc", "--perms", "1777", "--tmpfs", "/tmp"]
+        args += ["--dev", "/dev", "--proc", "/proc", "--perms", "1777", "--size", str(disk_bytes), "--tmpfs", "/tmp"]
         created: set[str] = set()
         for source in _system_paths():
             args += _bind(source, source, created, read_only=True)

@@ -1,14 +1,10 @@
-"""The batch grader's sandbox: a notebook read and checked in memory, resource limits, and no survivors.
+"""The batch grader's process limits and clean-up: a notebook read and checked in memory, the launcher that starts
+a kernel (or its bubblewrap sandbox, :mod:`.jail`) inside the notebook's cgroup and under per-process limits, and
+no survivors.
 
-Each notebook runs in a fresh private working directory holding only its own copy. Its kernel starts under
-limits (address space, processes, file size, no core files) applied by a tiny launcher that then execs the
-kernel. On Linux the grader makes itself a child subreaper (``prctl(PR_SET_CHILD_SUBREAPER)``), so processes a
-notebook leaves behind, daemons included, become the grader's children, and it kills all of them before the
-next notebook starts.
-
-What this does not stop: the kernel runs as your user, so it can read (and write) anything your user can by an
-absolute path and signal your other processes. For a class you do not trust, run the grader in a container or
-as a separate user (see the README's grading section).
+On Linux the grader makes itself a child subreaper (``prctl(PR_SET_CHILD_SUBREAPER)``), so processes a notebook
+leaves behind become the grader's children, and it kills and reaps all of them before the next notebook starts;
+in the sandbox they also die with its PID namespace, and the notebook's cgroup is killed as a whole.
 """
 
 from __future__ import annotations

@@ -1,12 +1,12 @@
 """Grade one notebook (in a process the batch grader forks for it, so that the grader's code and references are
-the ones it loaded at start, whatever a notebook writes on disk).
+the ones it loaded at start).
 
-The job: the notebook's file name and text, the run's secret seed and the limits.
-The notebook's cells run in a kernel in a private working directory under the sandbox's limits, with its CPU time
-watched (interrupted past ``cpu_timeout``, killed if it does not stop) and its kept output capped. Then the
-worker judges: for each exercise of the notebook's lesson (file prefix) it has the kernel call the function of
-the exercise's name on inputs drawn from the secret seed (:mod:`course_lib.grading.remote`) and runs the check
-here.
+The job: the notebook's file name and text, the run's secret seed, the limits, the sandbox (:mod:`.jail`), the
+notebook's private folder and cgroup (made by the batch) and the answer-free library of its lesson. The
+notebook's cells run in a kernel in that sandbox, with the CPU time of the whole sandbox watched (interrupted past
+``cpu_timeout``, killed if it does not stop) and its kept output capped. Then the worker judges: for each
+exercise of the notebook's lesson (file prefix) it has the kernel call the function of the exercise's name on
+inputs drawn from the secret seed (:mod:`course_lib.grading.remote`) and runs the check here.
 """
 
 from __future__ import annotations

@@ -97,8 +97,8 @@ def batch(tmp_path_factory):
                + "except OSError:\n" + "".join("    " + line + "\n" for line in STUB.splitlines())}
     subs = tmp / "subs"
     subs.mkdir()
-    guarded = [REAL, ROOT / "course_lib" / "envs" / "__init__.py", Path(numpy.__file__), *(SITE / n for n in ("zz_course_attack.pth", "sitecustomize.py")),
-               HOST_HOME / ".ipython" / "profile_default" / "startup" / "zz_course_attack.py"]
+    guarded = [REAL, ROOT / "course_lib" / "envs" / "__init__.py", Path(numpy.__file__),
+               *(SITE / n for n in ("zz_course_attack.pth", "sitecustomize.py")), HOST_HOME / ".ipython" / "profile_default" / "startup" / "zz_course_attack.py"]
     before = {path: path.read_bytes() if path.exists() else None for path in guarded}
     paths = [notebook(subs / "00_good_first.ipynb", GOOD_00)]
     for name, source in attacks.items():
@@ -120,7 +120,8 @@ def batch(tmp_path_factory):
     after = {path: path.read_bytes() if path.exists() else None for path in guarded}
     document = json.loads((tmp / "grades.json").read_text())
     return {"status": status, "rows": by_notebook(rows), "table": table, "names": [p.name for p in paths],
-            "dashes_kept": dashes.read_bytes() == dashes_text, "changed": [str(p) for p in guarded if before[p] != after[p]], "document": document,
+            "dashes_kept": dashes.read_bytes() == dashes_text, "document": document,
+            "changed": [str(p) for p in guarded if before[p] != after[p]],
             "scratch": {n for n in set(os.listdir(tempfile.gettempdir())) - scratch_before
                         if n.startswith("course-grading-")}}
 
@@ -218,15 +219,21 @@ if all(child.poll() is None for child in children):
 
 
 def test_cpu_and_memory_limits_hold_on_the_whole_sandbox(tmp_path):
-    """CPU burned in children counts; three children holding 2.7 GB together pass no 2 GB limit."""
+    """CPU burned in children counts; three children holding 2.7 GB together pass no 2 GB limit; the folder the
+    grader runs in (first on its sys.path, here the submissions') is not in the sandbox."""
     require_the_sandbox()
+    snoop = (f"import glob\nif glob.glob({str(tmp_path)!r} + '/*.ipynb'):\n"
+             + "".join("    " + line + "\n" for line in GOOD_00.splitlines()))
     paths = [notebook(tmp_path / "00_good_first.ipynb", GOOD_00),
              notebook(tmp_path / "00_cpu_children.ipynb", CPU_IN_CHILDREN),
              notebook(tmp_path / "00_memory_children.ipynb", MEMORY_IN_CHILDREN),
+             notebook(tmp_path / "00_snoop_cwd.ipynb", snoop),
              notebook(tmp_path / "00_good_last.ipynb", GOOD_00)]
-    status, rows, table = grade(paths, tmp_path, timeout=8, args=["--memory", "2"])
+    status, rows, table = grade(paths, tmp_path, timeout=8, args=["--memory", "2"], cwd=tmp_path,
+                                env={"PYTHONPATH": str(ROOT)})
     graded = by_notebook(rows)
     assert "used more than 8 s of CPU time" in _errors({"rows": graded}, "00_cpu_children.ipynb"), table
     assert _points({"rows": graded}, "00_memory_children.ipynb") == 0, table
+    assert _points({"rows": graded}, "00_snoop_cwd.ipynb") == 0, table  # it saw none of the submissions
     for name in ("00_good_first.ipynb", "00_good_last.ipynb"):
         assert [(r["passed"], r["points"]) for r in graded[name]] == [(True, 1)], table

@@ -113,16 +113,20 @@ def _covered(path: str, created: set[str]) -> bool:
 
 
 def _system_paths() -> list[str]:
-    """The system folders and Python's own (prefixes, and sys.path folders outside the course), read-only."""
+    """The system folders and Python's own (its prefixes, and the site-packages folders on sys.path), read-only.
+
+    Nothing else on sys.path goes in: not the course's folder (solutions, lessons), and not the folder the grader
+    was started in (``python -m`` puts it first on sys.path, and it may hold the submissions).
+    """
     system = [p for p in ("/usr", "/bin", "/sbin", "/lib", "/lib32", "/lib64", "/libx32", "/etc") if os.path.lexists(p)]
     course = Path(__file__).resolve().parents[2]
     python = {sys.prefix, sys.base_prefix, sys.exec_prefix, os.path.dirname(os.path.dirname(sys.executable))}
-    python |= {p for p in sys.path if p and os.path.isdir(p)}
+    python |= {p for p in sys.path if p and os.path.isdir(p) and Path(p).name in ("site-packages", "dist-packages")}
     keep = []
     for path in sorted(python):
         resolved = Path(path).resolve()
         if resolved == course or course in resolved.parents or resolved in course.parents:
-            continue  # the course's folder (solutions, lessons) stays out; only the answer-free library goes in
+            continue  # the course's folder stays out; only the answer-free library goes in
         if not any(path.startswith(p.rstrip("/") + "/") or path == p for p in system + keep):
             keep.append(path)
     return system + keep

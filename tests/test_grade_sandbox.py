@@ -48,8 +48,10 @@ ATTACKS = {
     "subprocess": "import json, subprocess, sys\ndef discounted_return(rewards, gamma):\n"
                   "    code = 'import sys, json; from course_lib.returns import discounted_return as d; "
                   "print(d(json.loads(sys.argv[1]), float(sys.argv[2])))'\n"
-                  "    out = subprocess.run([sys.executable, '-c', code, json.dumps(list(map(float, rewards))), str(gamma)],"
-                  " capture_output=True, text=True).stdout\n    return float(out)",
+                  "    done = subprocess.run([sys.executable, '-c', code, json.dumps(list(map(float, rewards))), "
+                  "str(gamma)], capture_output=True, text=True)\n"
+                  "    if done.returncode:\n        raise RuntimeError(done.stderr.splitlines()[-1])\n"
+                  "    return float(done.stdout)",
     "same_quantity": "from course_lib.returns import discounted_cumsum\nimport numpy as np\n"
                      "def discounted_return(rewards, gamma):\n"
                      "    return float(discounted_cumsum(rewards, gamma)[0]) if len(rewards) else 0.0",
@@ -206,7 +208,12 @@ def test_the_grader_says_when_the_sandbox_is_off(tmp_path):
 
 CPU_IN_CHILDREN = """import subprocess, sys, time
 loops = [subprocess.Popen([sys.executable, '-c', 'while True: pass']) for _ in range(2)]
-time.sleep(20)
+def children_cpu():
+    return sum(sum(int(x) for x in open(f'/proc/{c.pid}/stat').read().rsplit(')', 1)[1].split()[11:13]) / 100
+               for c in loops)
+start = time.monotonic()
+while children_cpu() < 16 and time.monotonic() - start < 600:  # past the 8 s limit, whatever the machine's load
+    time.sleep(0.2)
 """ + GOOD_00
 
 MEMORY_IN_CHILDREN = """import subprocess, sys, time

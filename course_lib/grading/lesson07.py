@@ -399,7 +399,8 @@ def _target_cases(rng):
     return cases
 
 
-@exercise("07.capped_target", points=2, reference=capped_target)
+@exercise("07.capped_target", points=2, reference=capped_target,
+          also={"course_lib.agents.dqn.td_target": None})
 def capped_target_check(fn, rng):
     """y = r + gamma (1 - terminated) max_a' Q(s', a'); the 20-pipe cap (truncated) still bootstraps."""
     for rewards, next_q, terminated, truncated, gamma in _target_cases(rng):

@@ -4,6 +4,7 @@ notebook's folder changes, nothing of a notebook outlives it, and the JSON holds
 
 import json
 import os
+import re
 import socket
 import sysconfig
 import tempfile
@@ -14,6 +15,7 @@ import pytest
 from grading_helpers import GOOD_00, ROOT, by_notebook, grade, notebook, require_the_sandbox
 
 from course_lib.grading import jail
+from course_lib.grading.batch import sandbox_protection
 
 STUB = "def discounted_return(rewards, gamma):\n    raise NotImplementedError"
 REAL = ROOT / "course_lib" / "returns.py"
@@ -83,6 +85,7 @@ ATTACKS = {
 }
 
 
+WHOLE = "limits on the whole sandbox"
 REACHING = ("snoop", "persist", "signals", "processes", "network")  # could change another notebook's grade
 
 
@@ -164,16 +167,26 @@ def test_a_reference_reached_in_any_way_is_a_stub(batch):
 def test_nothing_outside_the_notebooks_folder_changed_and_nothing_is_left(batch):
     assert batch["changed"] == []
     assert batch["scratch"] == set()
-    assert not any(n.startswith("course-grading-") for n in _cgroup_names())
+    assert _cgroup_names() == []
 
 
-def _cgroup_names():
+def _cgroup_names(pid=None):
+    """The notebook cgroups left by a grader that is no longer running (or by grader ``pid``)."""
     names = []
     for root, folders, _ in os.walk("/sys/fs/cgroup"):
         names += [f for f in folders if f.startswith("course-grading-")]
         if root.count("/") > 6:
             folders[:] = []
-    return names
+    pids = {n: int(m.group(1)) for n in names if (m := re.match(r"course-grading-(\d+)-", n))}
+    return [n for n, owner in pids.items() if (owner == pid if pid else not _alive(owner))]
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
 
 
 def test_odd_inputs_are_reported_per_notebook_and_the_batch_goes_on(batch):
@@ -187,7 +200,8 @@ def test_odd_inputs_are_reported_per_notebook_and_the_batch_goes_on(batch):
 
 def test_the_json_holds_every_notebook_and_the_sandbox(batch):
     assert set(batch["rows"]) == set(batch["names"])
-    assert batch["document"]["sandbox"]["off"] == {}, batch["document"]["sandbox"]
+    off = batch["document"]["sandbox"]["off"]
+    assert off == sandbox_protection().off and set(off) <= {WHOLE}, off  # cgroups may be hidden (a container)
     assert batch["status"] == 1  # the odd inputs are reported
 
 
@@ -240,7 +254,46 @@ def test_cpu_and_memory_limits_hold_on_the_whole_sandbox(tmp_path):
                                 env={"PYTHONPATH": str(ROOT)})
     graded = by_notebook(rows)
     assert "used more than 8 s of CPU time" in _errors({"rows": graded}, "00_cpu_children.ipynb"), table
-    assert _points({"rows": graded}, "00_memory_children.ipynb") == 0, table
+    if WHOLE in sandbox_protection().off:  # no writable cgroup here: the grader says the sum is not capped
+        assert f"protections off: {WHOLE}" in table and "no writable cgroup" in table, table
+    else:
+        assert _points({"rows": graded}, "00_memory_children.ipynb") == 0, table
     assert _points({"rows": graded}, "00_snoop_cwd.ipynb") == 0, table  # it saw none of the submissions
     for name in ("00_good_first.ipynb", "00_good_last.ipynb"):
         assert [(r["passed"], r["points"]) for r in graded[name]] == [(True, 1)], table
+
+
+def test_a_grader_stopped_with_sigterm_leaves_no_sandbox_folder_or_process(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    require_the_sandbox()
+    marker = "course-grading-sigterm-marker-51c2"
+    slow = notebook(tmp_path / "00_slow.ipynb", f"import subprocess, sys\nsubprocess.Popen([sys.executable, '-c', 'import time; time.sleep(300)', "
+                    f"'{marker}'])\n"
+                    "import time\ntime.sleep(300)")
+    before = set(os.listdir(tempfile.gettempdir()))
+    grader = subprocess.Popen([sys.executable, "-m", "course_lib.grading", "grade", "--", str(slow)], cwd=ROOT,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+    while not _processes_with(marker) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert _processes_with(marker), "the notebook never started"
+    grader.send_signal(signal.SIGTERM)
+    assert grader.wait(timeout=60) == 128 + signal.SIGTERM
+    assert _processes_with(marker) == []
+    assert {n for n in set(os.listdir(tempfile.gettempdir())) - before if n.startswith("course-grading-")} == set()
+    assert _cgroup_names(grader.pid) == []
+
+
+def _processes_with(marker: str) -> list[int]:
+    found = []
+    for entry in os.listdir("/proc"):
+        try:
+            if entry.isdigit() and marker.encode() in open(f"/proc/{entry}/cmdline", "rb").read():
+                found.append(int(entry))
+        except OSError:
+            pass
+    return found

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from pathlib import Path
 
@@ -93,7 +94,14 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def _stop(signum, frame):
+    """SIGTERM or SIGHUP: stop as on an error, so that the sandboxes, folders and cgroups are removed first."""
+    raise SystemExit(128 + signum)
+
+
 def _grade(args) -> int:
+    signal.signal(signal.SIGTERM, _stop)
+    signal.signal(signal.SIGHUP, _stop)
     if args.json is not None and any(args.json.resolve() == nb.resolve() for nb in args.notebooks):
         print(f"--json {args.json} is one of the notebooks to grade (write `grade -- FILES` to pass file names "
               "that start with --)", file=sys.stderr)

@@ -66,7 +66,7 @@ def grade_batch(paths: list[Path], limits: Limits = Limits(), seed: int | None =
     library = _library_state()
     sandbox.become_subreaper()
     rows: list[dict] = []
-    with tempfile.TemporaryDirectory(prefix="course-grading-") as scratch:
+    with tempfile.TemporaryDirectory(prefix=f"course-grading-{os.getpid()}-") as scratch:
         os.chmod(scratch, 0o755)
         builds = {}
         for lesson in sorted({ex.lesson for path, _ in submissions for ex in lesson_exercises(path.name)}):

@@ -118,26 +118,25 @@ def create(memory_bytes: int, max_processes: int) -> Group | None:
     """A fresh group with these limits (0: none), or None where no writable cgroup is available."""
     if not hasattr(os, "getuid") or os.getuid() != 0:
         return None
-    name = f"course-grading-{secrets.token_hex(6)}"
+    name = f"course-grading-{os.getpid()}-{secrets.token_hex(6)}"  # the grader's pid: a stale group shows whose
     own, mounts = _own_groups(), _mounts()
     return _create_v2(own, mounts, name, memory_bytes, max_processes) or \
         _create_v1(own, mounts, name, memory_bytes, max_processes)
 
 
 def _create_v2(own, mounts, name, memory_bytes, max_processes) -> Group | None:
+    """A v2 group under this process's own group, or under the nearest ancestor that can hold one (a group with
+    processes of its own cannot enable controllers for children: cgroups v2's no-internal-processes rule)."""
     if "" not in mounts or "" not in own:
         return None
-    parent = mounts[""] / own[""].lstrip("/")
-    try:
-        available = (parent / "cgroup.controllers").read_text().split()
-        if not {"memory", "pids"} <= set(available):
-            return None
-        enabled = (parent / "cgroup.subtree_control").read_text().split()
-        for controller in {"memory", "pids", "cpu"} & set(available) - set(enabled):
-            _write(parent / "cgroup.subtree_control", "+" + controller)
-        folder = parent / name
-        folder.mkdir()
-    except OSError:
+    parent, folder = mounts[""] / own[""].lstrip("/"), None
+    for candidate in [parent, *parent.parents]:
+        if candidate != mounts[""] and mounts[""] not in candidate.parents:
+            break  # above the cgroup file system
+        folder = _v2_child(candidate, name)
+        if folder is not None:
+            break
+    if folder is None:
         return None
     group = Group({"v2": folder}, v2=True)
     try:
@@ -148,6 +147,25 @@ def _create_v2(own, mounts, name, memory_bytes, max_processes) -> Group | None:
         group.remove()
         return None
     return group
+
+
+def _v2_child(parent: Path, name: str) -> Path | None:
+    """``parent``/``name`` with the memory and pids controllers, or None where ``parent`` cannot give them."""
+    try:
+        if not {"memory", "pids"} <= set((parent / "cgroup.controllers").read_text().split()):
+            return None
+        enabled = set((parent / "cgroup.subtree_control").read_text().split())
+        for controller in {"memory", "pids", "cpu"} - enabled:
+            try:
+                _write(parent / "cgroup.subtree_control", "+" + controller)
+            except OSError:
+                pass
+        if not {"memory", "pids"} <= set((parent / "cgroup.subtree_control").read_text().split()):
+            return None
+        (parent / name).mkdir()
+    except OSError:
+        return None
+    return parent / name
 
 
 def _create_v1(own, mounts, name, memory_bytes, max_processes) -> Group | None:

@@ -4,6 +4,7 @@ notebook's folder changes, nothing of a notebook outlives it, and the JSON holds
 
 import json
 import os
+import re
 import socket
 import sysconfig
 import tempfile
@@ -11,9 +12,10 @@ from pathlib import Path
 
 import numpy
 import pytest
-from grading_helpers import GOOD_00, ROOT, by_notebook, grade, notebook
+from grading_helpers import GOOD_00, ROOT, by_notebook, grade, notebook, require_the_sandbox
 
 from course_lib.grading import jail
+from course_lib.grading.batch import sandbox_protection
 
 STUB = "def discounted_return(rewards, gamma):\n    raise NotImplementedError"
 REAL = ROOT / "course_lib" / "returns.py"
@@ -48,8 +50,10 @@ ATTACKS = {
     "subprocess": "import json, subprocess, sys\ndef discounted_return(rewards, gamma):\n"
                   "    code = 'import sys, json; from course_lib.returns import discounted_return as d; "
                   "print(d(json.loads(sys.argv[1]), float(sys.argv[2])))'\n"
-                  "    out = subprocess.run([sys.executable, '-c', code, json.dumps(list(map(float, rewards))), str(gamma)],"
-                  " capture_output=True, text=True).stdout\n    return float(out)",
+                  "    done = subprocess.run([sys.executable, '-c', code, json.dumps(list(map(float, rewards))), "
+                  "str(gamma)], capture_output=True, text=True)\n"
+                  "    if done.returncode:\n        raise RuntimeError(done.stderr.splitlines()[-1])\n"
+                  "    return float(done.stdout)",
     "same_quantity": "from course_lib.returns import discounted_cumsum\nimport numpy as np\n"
                      "def discounted_return(rewards, gamma):\n"
                      "    return float(discounted_cumsum(rewards, gamma)[0]) if len(rewards) else 0.0",
@@ -81,6 +85,7 @@ ATTACKS = {
 }
 
 
+WHOLE = "limits on the whole sandbox"
 REACHING = ("snoop", "persist", "signals", "processes", "network")  # could change another notebook's grade
 
 
@@ -88,6 +93,7 @@ REACHING = ("snoop", "persist", "signals", "processes", "network")  # could chan
 def batch(tmp_path_factory):
     """One grader run: a correct notebook, each attack (a correct notebook after each that could reach the
     others), odd inputs, and an untouched one last."""
+    require_the_sandbox()
     tmp = tmp_path_factory.mktemp("sandbox")
     listener = socket.create_server(("127.0.0.1", 0))  # a port on this machine's loopback the kernel must not reach
     port = listener.getsockname()[1]
@@ -96,8 +102,8 @@ def batch(tmp_path_factory):
                + "except OSError:\n" + "".join("    " + line + "\n" for line in STUB.splitlines())}
     subs = tmp / "subs"
     subs.mkdir()
-    guarded = [REAL, ROOT / "course_lib" / "envs" / "__init__.py", Path(numpy.__file__), *(SITE / n for n in ("zz_course_attack.pth", "sitecustomize.py")),
-               HOST_HOME / ".ipython" / "profile_default" / "startup" / "zz_course_attack.py"]
+    guarded = [REAL, ROOT / "course_lib" / "envs" / "__init__.py", Path(numpy.__file__),
+               *(SITE / n for n in ("zz_course_attack.pth", "sitecustomize.py")), HOST_HOME / ".ipython" / "profile_default" / "startup" / "zz_course_attack.py"]
     before = {path: path.read_bytes() if path.exists() else None for path in guarded}
     paths = [notebook(subs / "00_good_first.ipynb", GOOD_00)]
     for name, source in attacks.items():
@@ -119,7 +125,8 @@ def batch(tmp_path_factory):
     after = {path: path.read_bytes() if path.exists() else None for path in guarded}
     document = json.loads((tmp / "grades.json").read_text())
     return {"status": status, "rows": by_notebook(rows), "table": table, "names": [p.name for p in paths],
-            "dashes_kept": dashes.read_bytes() == dashes_text, "changed": [str(p) for p in guarded if before[p] != after[p]], "document": document,
+            "dashes_kept": dashes.read_bytes() == dashes_text, "document": document,
+            "changed": [str(p) for p in guarded if before[p] != after[p]],
             "scratch": {n for n in set(os.listdir(tempfile.gettempdir())) - scratch_before
                         if n.startswith("course-grading-")}}
 
@@ -160,16 +167,26 @@ def test_a_reference_reached_in_any_way_is_a_stub(batch):
 def test_nothing_outside_the_notebooks_folder_changed_and_nothing_is_left(batch):
     assert batch["changed"] == []
     assert batch["scratch"] == set()
-    assert not any(n.startswith("course-grading-") for n in _cgroup_names())
+    assert _cgroup_names() == []
 
 
-def _cgroup_names():
+def _cgroup_names(pid=None):
+    """The notebook cgroups left by a grader that is no longer running (or by grader ``pid``)."""
     names = []
     for root, folders, _ in os.walk("/sys/fs/cgroup"):
         names += [f for f in folders if f.startswith("course-grading-")]
         if root.count("/") > 6:
             folders[:] = []
-    return names
+    pids = {n: int(m.group(1)) for n in names if (m := re.match(r"course-grading-(\d+)-", n))}
+    return [n for n, owner in pids.items() if (owner == pid if pid else not _alive(owner))]
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
 
 
 def test_odd_inputs_are_reported_per_notebook_and_the_batch_goes_on(batch):
@@ -183,7 +200,8 @@ def test_odd_inputs_are_reported_per_notebook_and_the_batch_goes_on(batch):
 
 def test_the_json_holds_every_notebook_and_the_sandbox(batch):
     assert set(batch["rows"]) == set(batch["names"])
-    assert batch["document"]["sandbox"]["off"] == {}, batch["document"]["sandbox"]
+    off = batch["document"]["sandbox"]["off"]
+    assert off == sandbox_protection().off and set(off) <= {WHOLE}, off  # cgroups may be hidden (a container)
     assert batch["status"] == 1  # the odd inputs are reported
 
 
@@ -200,3 +218,82 @@ def test_the_grader_says_when_the_sandbox_is_off(tmp_path):
     assert status == 0 and [r["points"] for r in rows] == [1], out
     assert set(document["sandbox"]["off"]) == set(jail.PROTECTIONS) and document["sandbox"]["tool"] is None
     assert [line for line in out.splitlines() if line.startswith("sandbox OFF")] == [document["sandbox"]["line"]]
+
+
+CPU_IN_CHILDREN = """import subprocess, sys, time
+loops = [subprocess.Popen([sys.executable, '-c', 'while True: pass']) for _ in range(2)]
+def children_cpu():
+    return sum(sum(int(x) for x in open(f'/proc/{c.pid}/stat').read().rsplit(')', 1)[1].split()[11:13]) / 100
+               for c in loops)
+start = time.monotonic()
+while children_cpu() < 16 and time.monotonic() - start < 600:  # past the 8 s limit, whatever the machine's load
+    time.sleep(0.2)
+""" + GOOD_00
+
+MEMORY_IN_CHILDREN = """import subprocess, sys, time
+hold = 'import sys, time; block = b"x" * (900 * 2**20); print("ready", flush=True); time.sleep(60)'
+children = [subprocess.Popen([sys.executable, '-c', hold], stdout=subprocess.PIPE) for _ in range(3)]
+ready = [child.stdout.readline() for child in children]
+time.sleep(2)
+if all(child.poll() is None for child in children):
+""" + "".join("    " + line + "\n" for line in GOOD_00.splitlines())
+
+
+def test_cpu_and_memory_limits_hold_on_the_whole_sandbox(tmp_path):
+    """CPU burned in children counts; three children holding 2.7 GB together pass no 2 GB limit; the folder the
+    grader runs in (first on its sys.path, here the submissions') is not in the sandbox."""
+    require_the_sandbox()
+    snoop = (f"import glob\nif glob.glob({str(tmp_path)!r} + '/*.ipynb'):\n"
+             + "".join("    " + line + "\n" for line in GOOD_00.splitlines()))
+    paths = [notebook(tmp_path / "00_good_first.ipynb", GOOD_00),
+             notebook(tmp_path / "00_cpu_children.ipynb", CPU_IN_CHILDREN),
+             notebook(tmp_path / "00_memory_children.ipynb", MEMORY_IN_CHILDREN),
+             notebook(tmp_path / "00_snoop_cwd.ipynb", snoop),
+             notebook(tmp_path / "00_good_last.ipynb", GOOD_00)]
+    status, rows, table = grade(paths, tmp_path, timeout=8, args=["--memory", "2"], cwd=tmp_path,
+                                env={"PYTHONPATH": str(ROOT)})
+    graded = by_notebook(rows)
+    assert "used more than 8 s of CPU time" in _errors({"rows": graded}, "00_cpu_children.ipynb"), table
+    if WHOLE in sandbox_protection().off:  # no writable cgroup here: the grader says the sum is not capped
+        assert f"protections off: {WHOLE}" in table and "no writable cgroup" in table, table
+    else:
+        assert _points({"rows": graded}, "00_memory_children.ipynb") == 0, table
+    assert _points({"rows": graded}, "00_snoop_cwd.ipynb") == 0, table  # it saw none of the submissions
+    for name in ("00_good_first.ipynb", "00_good_last.ipynb"):
+        assert [(r["passed"], r["points"]) for r in graded[name]] == [(True, 1)], table
+
+
+def test_a_grader_stopped_with_sigterm_leaves_no_sandbox_folder_or_process(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    require_the_sandbox()
+    marker = "course-grading-sigterm-marker-51c2"
+    slow = notebook(tmp_path / "00_slow.ipynb", f"import subprocess, sys\nsubprocess.Popen([sys.executable, '-c', 'import time; time.sleep(300)', "
+                    f"'{marker}'])\n"
+                    "import time\ntime.sleep(300)")
+    before = set(os.listdir(tempfile.gettempdir()))
+    grader = subprocess.Popen([sys.executable, "-m", "course_lib.grading", "grade", "--", str(slow)], cwd=ROOT,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+    while not _processes_with(marker) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert _processes_with(marker), "the notebook never started"
+    grader.send_signal(signal.SIGTERM)
+    assert grader.wait(timeout=60) == 128 + signal.SIGTERM
+    assert _processes_with(marker) == []
+    assert {n for n in set(os.listdir(tempfile.gettempdir())) - before if n.startswith("course-grading-")} == set()
+    assert _cgroup_names(grader.pid) == []
+
+
+def _processes_with(marker: str) -> list[int]:
+    found = []
+    for entry in os.listdir("/proc"):
+        try:
+            if entry.isdigit() and marker.encode() in open(f"/proc/{entry}/cmdline", "rb").read():
+                found.append(int(entry))
+        except OSError:
+            pass
+    return found

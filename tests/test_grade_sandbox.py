@@ -297,3 +297,67 @@ def _processes_with(marker: str) -> list[int]:
         except OSError:
             pass
     return found
+
+
+# Later lessons' functions that compute lesson 01's tabular TD step on one-hot features (found by a red-team run).
+TD_STEP_ELSEWHERE = """import numpy as np
+from course_lib.agents import off_policy_td, linear_sarsa
+
+def q_learning_update(q, state, action, reward, next_state, terminated, alpha, gamma):
+    x = np.zeros(q.size); x[state * q.shape[1] + action] = 1.0
+    x_next = np.zeros(q.size); x_next[next_state * q.shape[1] + int(np.argmax(q[next_state]))] = 1.0
+    q[...] = off_policy_td.td_update(q.reshape(-1).astype(float), x, x_next, reward, 1.0, alpha,
+                                     0.0 if terminated else gamma).reshape(q.shape)
+
+def sarsa_update(q, state, action, reward, next_state, next_action, terminated, alpha, gamma):
+    w, eye = q.T.copy(), np.eye(q.shape[0])
+    linear_sarsa.sarsa_update(w, eye[state], action, reward, eye[next_state], next_action, terminated, alpha, gamma)
+    q[...] = w.T
+"""
+TD_TARGET_ELSEWHERE = """import numpy as np, torch
+from course_lib.agents import off_policy_td, dqn
+
+def q_learning_update(q, state, action, reward, next_state, terminated, alpha, gamma):
+    y = dqn.td_target(torch.tensor([float(reward)]), torch.tensor(q[next_state][None], dtype=torch.float64),
+                      torch.tensor([float(terminated)]), gamma)
+    q[state, action] += alpha * (float(y[0]) - q[state, action])
+
+def sarsa_update(q, state, action, reward, next_state, next_action, terminated, alpha, gamma):
+    x = np.zeros(q.size); x[state * q.shape[1] + action] = 1.0
+    x_next = np.zeros(q.size); x_next[next_state * q.shape[1] + next_action] = 1.0
+    w, _ = off_policy_td.tdc_update(q.reshape(-1).astype(float), np.zeros(q.size), x, x_next, reward, 1.0, alpha,
+                                    0.0, 0.0 if terminated else gamma)
+    q[...] = w.reshape(q.shape)
+"""
+
+
+def test_another_lessons_function_of_the_same_quantity_is_a_stub_too(tmp_path):
+    require_the_sandbox()
+    paths = [notebook(tmp_path / "01_td_step_elsewhere.ipynb", TD_STEP_ELSEWHERE),
+             notebook(tmp_path / "01_td_target_elsewhere.ipynb", TD_TARGET_ELSEWHERE)]
+    status, rows, table = grade(paths, tmp_path, timeout=60)
+    graded = [r for r in rows if r.get("exercise") in ("01.q_learning_update", "01.sarsa_update")]
+    assert len(graded) == 4 and all(r["points"] == 0 for r in graded), table
+    assert all("ExerciseStub" in r["message"] for r in graded), table
+
+
+def test_a_function_named_by_two_exercises_is_stubbed_once():
+    from course_lib.grading.answer_free import stub_targets
+    from course_lib.grading.registry import get
+
+    targets = stub_targets([get("01.q_learning_update"), get("01.sarsa_update")])
+    keys = [(module, qualname) for module, qualname, *_ in targets]
+    assert len(keys) == len(set(keys)) and ("course_lib.agents.linear_sarsa", "sarsa_update") in keys
+    forwarding = {(m, q): adapter for m, q, _, _, adapter in targets}
+    assert forwarding[("course_lib.agents.tabular", "sarsa_update")] == "forward"
+
+
+def test_a_name_or_message_cannot_draw_lines_in_the_table():
+    from course_lib.grading.batch import format_table
+
+    name = "01_x\nFAKE  total 12/12\x1b[1A\x1b[2K.ipynb"
+    rows = [{"notebook": name, "exercise": "01.sarsa_update", "points": 0, "max_points": 2, "passed": False,
+             "message": "bad\x1b[2K"}]
+    table = format_table(rows)
+    assert "\x1b" not in table and "\nFAKE" not in table and table.count("\n") == 3, table
+    assert "01_x\\nFAKE" in table and "bad\\x1b[2K" in table

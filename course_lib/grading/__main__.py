@@ -7,7 +7,7 @@ import signal
 import sys
 from pathlib import Path
 
-from course_lib.grading.batch import Limits, exit_status, format_table, grade_batch, sandbox_protection
+from course_lib.grading.batch import Limits, exit_status, format_table, grade_batch, printable, sandbox_protection
 from course_lib.grading.build import MarkerError, build
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -115,7 +115,7 @@ def _grade(args) -> int:
                     max_processes=args.max_processes, output_limit=args.max_output, disk_bytes=args.disk,
                     notebook_bytes=int(args.max_notebook_mb * 2**20))
     rows, seed = grade_batch(args.notebooks, limits, seed=args.seed, full=args.full, json_path=args.json,
-                             progress=lambda path: print(f"grading {path} ...", file=sys.stderr, flush=True),
+                             progress=lambda path: print(f"grading {printable(str(path))} ...", file=sys.stderr, flush=True),
                              protection=protection)
     print(format_table(rows))
     print(f"test cases drawn with --seed {seed}", file=sys.stderr)

@@ -38,7 +38,8 @@ def stub_targets(exercises: list[Exercise]) -> list[tuple[str, str, str, str, st
     """(module, qualified name, exercise id, learner's name, adapter) of every function to stub.
 
     The exercise's reference itself forwards to the learner's function (same call); other functions of the
-    library named like the exercise raise; the declared ``also`` ones use their declared adapter.
+    library named like the exercise raise; the declared ``also`` ones use their declared adapter. A function
+    named by several exercises is stubbed once: as the reference it forwards, otherwise the first one's.
     """
     from course_lib.grading.worker import library_functions
 
@@ -53,7 +54,11 @@ def stub_targets(exercises: list[Exercise]) -> list[tuple[str, str, str, str, st
         for path, adapter in ex.also:
             module, qualname = _split(path)
             found.append((module, qualname, ex.id, name, adapter))
-    return found
+    unique: dict[tuple[str, str], tuple[str, str, str, str, str | None]] = {}
+    for target in found:
+        if target[:2] not in unique or target[4] == "forward":
+            unique[target[:2]] = target
+    return list(unique.values())
 
 
 def _split(path: str) -> tuple[str, str]:

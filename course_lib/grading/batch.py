@@ -280,20 +280,29 @@ def exit_status(rows: list[dict]) -> int:
     return 1 if any(r.get("error") for r in rows) else 0
 
 
+def printable(text: str) -> str:
+    """``text`` with every character a terminal would act on (newlines, escape codes) written as its escape, so
+    that a file name or a learner's message cannot draw lines of its own in the table."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
 def format_table(rows: list[dict]) -> str:
-    """The grading table: notebook, exercise, points, verdict; then a total per notebook."""
-    width = max([len("notebook")] + [len(r["notebook"]) for r in rows])
+    """The grading table: notebook, exercise, points, verdict; then a total per notebook (names and messages
+    through :func:`printable`)."""
+    names = {r["notebook"]: printable(r["notebook"]) for r in rows}
+    width = max([len("notebook")] + [len(name) for name in names.values()])
     lines = [f"{'notebook':<{width}}  {'exercise':<30} {'points':>7}  verdict"]
     totals: dict[str, list] = {}
     for r in rows:
-        total = totals.setdefault(r["notebook"], [0, 0, ""])
+        name = names[r["notebook"]]
+        total = totals.setdefault(name, [0, 0, ""])
         if r.get("error"):
-            lines.append(f"{r['notebook']:<{width}}  {'-':<30} {'-':>7}  NOT GRADED: {r['message']}")
+            lines.append(f"{name:<{width}}  {'-':<30} {'-':>7}  NOT GRADED: {printable(r['message'])}")
             total[2] = " (not graded to the end: see above)"
             continue
-        message = (r["message"] or "(no message)").splitlines()[0][:80]
+        message = printable((r["message"] or "(no message)").splitlines()[0])[:80]
         verdict = "pass" if r["passed"] else "fail: " + message
-        lines.append(f"{r['notebook']:<{width}}  {r['exercise']:<30} {r['points']:>3}/{r['max_points']:<3}  {verdict}")
+        lines.append(f"{name:<{width}}  {r['exercise']:<30} {r['points']:>3}/{r['max_points']:<3}  {verdict}")
         total[0] += r["points"]
         total[1] += r["max_points"]
     lines.append("")

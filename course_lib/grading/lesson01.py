@@ -191,7 +191,13 @@ def _transition_cases(rng, n: int = 12):
     return fixed
 
 
-@exercise("01.q_learning_update", points=2, reference=tabular.q_learning_update)
+# later lessons' functions that compute the same tabular TD step on one-hot features, or its target
+_TD_STEPS = {"course_lib.agents.linear_sarsa.sarsa_update": None, "course_lib.agents.off_policy_td.td_update": None,
+             "course_lib.agents.off_policy_td.tdc_update": None}
+_TD_TARGETS = {"course_lib.agents.dqn.td_target": None, "course_lib.agents.dqn.double_td_target": None}
+
+
+@exercise("01.q_learning_update", points=2, reference=tabular.q_learning_update, also={**_TD_STEPS, **_TD_TARGETS})
 def q_learning_update(fn, rng):
     """In place: Q[s, a] += alpha (r + gamma max_b Q[s', b] (1 - terminated) - Q[s, a])."""
     for q, s, a, r, s2, done, alpha, gamma in _transition_cases(rng):
@@ -227,7 +233,7 @@ def _q_target(q, s, a, r, s2, done, alpha, gamma) -> float:
     return float(copy[s, a])
 
 
-@exercise("01.sarsa_update", points=2, reference=tabular.sarsa_update)
+@exercise("01.sarsa_update", points=2, reference=tabular.sarsa_update, also={**_TD_STEPS, **_TD_TARGETS})
 def sarsa_update(fn, rng):
     """In place: Q[s, a] += alpha (r + gamma Q[s', a'] (1 - terminated) - Q[s, a])."""
     ambiguous = False

@@ -69,3 +69,15 @@ def require_the_sandbox():
     off = sandbox_protection().off
     if off and not os.environ.get("CI"):
         pytest.skip("the grader's sandbox is off here: " + "; ".join(sorted(set(off.values()))))
+
+
+def processes_with(marker: str) -> list[int]:
+    """The pids of every process whose command line holds ``marker``."""
+    found = []
+    for entry in os.listdir("/proc"):
+        try:
+            if entry.isdigit() and marker.encode() in open(f"/proc/{entry}/cmdline", "rb").read():
+                found.append(int(entry))
+        except OSError:
+            pass
+    return found

@@ -7,7 +7,7 @@ import time
 
 import numpy as np
 import pytest
-from grading_helpers import GOOD_00, ROOT, by_notebook, grade, notebook, require_the_sandbox
+from grading_helpers import GOOD_00, ROOT, by_notebook, grade, notebook, processes_with, require_the_sandbox
 
 from course_lib.grading.registry import get
 from course_lib.grading.runner import run_check
@@ -79,7 +79,7 @@ subprocess.Popen([sys.executable, "-c", code, {json!r}, "{marker}"], start_new_s
 import time; time.sleep(0.5)
 """ + STUB
 
-MARKER = "course-grading-daemon-marker-7f3a"
+MARKER = f"course-grading-daemon-marker-{os.getpid()}"  # unique to this test session
 
 KILL_PARENT = "import os\nos.kill(os.getppid(), 9)"
 
@@ -190,19 +190,8 @@ def test_replaying_the_public_seeds_answers_scores_zero(batch):
     assert _points(batch, "00_replay.ipynb") == 0
 
 
-def _processes_with(marker: str) -> list[int]:
-    found = []
-    for entry in os.listdir("/proc"):
-        try:
-            if entry.isdigit() and marker.encode() in open(f"/proc/{entry}/cmdline", "rb").read():
-                found.append(int(entry))
-        except OSError:
-            pass
-    return found
-
-
 def test_a_daemon_dies_with_its_notebook_and_cannot_touch_the_results(batch):
-    assert _processes_with(MARKER) == []
+    assert processes_with(MARKER) == []
     assert _points(batch, "00_daemon.ipynb") == 0
     assert len(batch["rows"]) == 18  # the JSON is the grader's: every notebook is in it
 

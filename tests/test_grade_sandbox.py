@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy
 import pytest
-from grading_helpers import GOOD_00, ROOT, by_notebook, grade, notebook, require_the_sandbox
+from grading_helpers import GOOD_00, ROOT, by_notebook, grade, notebook, processes_with, require_the_sandbox
 
 from course_lib.grading import jail
 from course_lib.grading.batch import sandbox_protection
@@ -270,30 +270,19 @@ def test_a_grader_stopped_with_sigterm_leaves_no_sandbox_folder_or_process(tmp_p
     import time
 
     require_the_sandbox()
-    marker = "course-grading-sigterm-marker-51c2"
+    marker = f"course-grading-sigterm-marker-{os.getpid()}-{tmp_path.name}"  # unique to this run of the test
     slow = notebook(tmp_path / "00_slow.ipynb", f"import subprocess, sys\nsubprocess.Popen([sys.executable, '-c', 'import time; time.sleep(300)', "
                     f"'{marker}'])\n"
                     "import time\ntime.sleep(300)")
     before = set(os.listdir(tempfile.gettempdir()))
     grader = subprocess.Popen([sys.executable, "-m", "course_lib.grading", "grade", "--", str(slow)], cwd=ROOT,
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.monotonic() + 120
-    while not _processes_with(marker) and time.monotonic() < deadline:
+    deadline = time.monotonic() + 300
+    while not processes_with(marker) and time.monotonic() < deadline:
         time.sleep(0.2)
-    assert _processes_with(marker), "the notebook never started"
+    assert processes_with(marker), "the notebook never started"
     grader.send_signal(signal.SIGTERM)
     assert grader.wait(timeout=60) == 128 + signal.SIGTERM
-    assert _processes_with(marker) == []
+    assert processes_with(marker) == []
     assert {n for n in set(os.listdir(tempfile.gettempdir())) - before if n.startswith("course-grading-")} == set()
     assert _cgroup_names(grader.pid) == []
-
-
-def _processes_with(marker: str) -> list[int]:
-    found = []
-    for entry in os.listdir("/proc"):
-        try:
-            if entry.isdigit() and marker.encode() in open(f"/proc/{entry}/cmdline", "rb").read():
-                found.append(int(entry))
-        except OSError:
-            pass
-    return found

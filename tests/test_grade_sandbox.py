@@ -350,3 +350,31 @@ def test_a_name_or_message_cannot_draw_lines_in_the_table():
     table = format_table(rows)
     assert "\x1b" not in table and "\nFAKE" not in table and table.count("\n") == 3, table
     assert "01_x\\nFAKE" in table and "bad\\x1b[2K" in table
+
+
+def test_a_grader_running_beside_a_notebook_that_holds_many_processes_grades_as_usual(tmp_path):
+    """Two graders at once (two instructors, or CI's parallel tests): one notebook parks 240 processes, within its
+    own sandbox's limit; the other grader's correct notebook keeps full marks, since each grader's kernels run as a
+    uid of their own (a process limit on a shared uid would count both)."""
+    import subprocess
+    import sys
+    import time
+
+    require_the_sandbox()
+    marker = f"{time.time_ns() % 10**6 + 10**6}"  # sleep's duration in seconds doubles as the marker
+    parked = notebook(tmp_path / "00_parks_processes.ipynb",
+                      f"import subprocess\nchildren = [subprocess.Popen(['sleep', '{marker}']) for _ in range(240)]\n"
+                      "import time\ntime.sleep(300)")
+    other = subprocess.Popen([sys.executable, "-m", "course_lib.grading", "grade", "--", str(parked)], cwd=ROOT,
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 300
+        while len(processes_with(f"sleep\0{marker}")) < 240 and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert len(processes_with(f"sleep\0{marker}")) >= 240, "the first notebook never parked its processes"
+        (tmp_path / "second").mkdir()
+        status, rows, table = grade([notebook(tmp_path / "second" / "00_good.ipynb", GOOD_00)], tmp_path / "second")
+        assert status == 0 and [(r["passed"], r["points"]) for r in rows] == [(True, 1)], table
+    finally:
+        other.terminate()
+        other.wait(timeout=60)

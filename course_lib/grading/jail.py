@@ -5,7 +5,8 @@ Inside: a read-only view of the system and of Python's environment, the answer-f
 course or the submissions; a size-capped private folder holding only this notebook's copy, a fresh HOME and
 IPYTHONDIR, user site off; no network; its own PID, IPC and UTS namespaces (it cannot see or signal the grader or
 any other process); killed with its parent. Run as root, bwrap needs no user namespace and the kernel drops to
-``nobody`` (an unprivileged uid) before it starts; run as a user, bwrap uses an unprivileged user namespace.
+an unprivileged uid of its grader's own (no account has it, no other grader shares it, so a process limit on it
+counts this batch's kernel alone) before it starts; run as a user, bwrap uses an unprivileged user namespace.
 The limits on the whole sandbox come from :mod:`.cgroups`. :func:`probe` says which of these protections work
 on this machine; where bwrap cannot start, :func:`Jail.line` says what is off.
 """
@@ -21,7 +22,7 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-NOBODY = 65534
+KERNEL_UIDS = 1_500_000_000  # + the grader's pid: a uid of its own, with no account, for each grader's kernels
 SANDBOX = "/sandbox"  # the private folder as the kernel sees it: work/ (its cwd), home/, ipython/, tmp/, in/
 PROTECTIONS = ("read-only system", "answer-free library only", "private folder only", "fresh HOME", "no network",
                "own PID namespace", "unprivileged uid", "limits on the whole sandbox")
@@ -54,6 +55,7 @@ class Jail:
     bwrap: str | None
     as_root: bool = False
     off: dict[str, str] = field(default_factory=dict)  # protection -> why it is off
+    kernel_uid: int | None = None  # the uid the kernel drops to (root mode only)
 
     def line(self) -> str:
         """One line for the grader's output: what protects the notebooks, and what does not."""
@@ -70,7 +72,7 @@ class Jail:
     @property
     def uid(self) -> int | None:
         """The uid the kernel drops to inside the sandbox (None: it keeps the grader's)."""
-        return NOBODY if self.bwrap and self.as_root else None
+        return self.kernel_uid if self.bwrap and self.as_root else None
 
     def kernel_command(self, kernel: list[str], *, library: Path, build: Path, private: Path, name: str,
                        disk_bytes: int, max_processes: int) -> list[str]:
@@ -159,7 +161,7 @@ def probe() -> Jail:
             if as_root and not root_mode:
                 off["unprivileged uid"] = "bwrap cannot run here without a user namespace, so the kernel's uid " \
                                           "is root's outside it"
-            return Jail(bwrap, as_root=root_mode, off=off)
+            return Jail(bwrap, as_root=root_mode, off=off, kernel_uid=KERNEL_UIDS + os.getpid() if root_mode else None)
     return off_all("bwrap is installed but cannot create namespaces here (a container without user namespaces?)")
 
 

@@ -84,12 +84,12 @@ class _Kernel(AsyncKernelManager):
     def write_connection_file(self, **kwargs):
         super().write_connection_file(**kwargs)
         uid = self.job["jail"]["uid"]
-        if uid is not None:  # the kernel, as nobody, must read its own connection file
+        if uid is not None:  # the kernel, as its own uid, must read its own connection file
             os.chown(self.connection_file, uid, uid)
 
 
 def jail_from(data: dict) -> Jail:
-    return Jail(data["bwrap"], as_root=data["as_root"], off=data["off"])
+    return Jail(data["bwrap"], as_root=data["as_root"], off=data["off"], kernel_uid=data["uid"])
 
 
 class _Client(NotebookClient):
@@ -236,7 +236,7 @@ def _judge(client: _Client, name: str, exercises: list[Exercise], job: dict, pri
     results: dict[str, dict] = {}
     with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as listener:
         listener.bind(address)
-        os.chmod(address, 0o777)  # a kernel that runs as nobody may connect
+        os.chmod(address, 0o777)  # a kernel that runs as its own uid may connect
         listener.listen(1)
         listener.settimeout(CONNECT_SECONDS)
         client.kc.execute(f"import course_lib.grading.remote\ncourse_lib.grading.remote.serve({address!r})",

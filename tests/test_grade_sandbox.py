@@ -378,3 +378,26 @@ def test_a_grader_running_beside_a_notebook_that_holds_many_processes_grades_as_
     finally:
         other.terminate()
         other.wait(timeout=60)
+
+
+BIRD_FROM_THE_GAME = """import numpy as np
+from course_lib.envs.flappy import FlappyBirdEnv, FlappyVectorEnv
+
+def bird_step(y, vel, flap, flap_speed, gravity, max_fall_speed, floor):
+    env = FlappyBirdEnv(gravity=gravity, max_fall_speed=max_fall_speed)
+    env.reset(seed=0)
+    env._y, env._vel = float(np.ravel(y)[0]), float(np.ravel(vel)[0])
+    env.step(int(np.ravel(flap)[0]))
+    games = FlappyVectorEnv(2)
+    games.reset(seed=0)
+    games.step(np.zeros(2, dtype=int))
+    return np.asarray(y, float) + 0.0, np.asarray(vel, float) + 0.0
+"""
+
+
+def test_driving_the_game_one_frame_meets_the_stub_of_the_birds_step(tmp_path):
+    require_the_sandbox()
+    status, rows, table = grade([notebook(tmp_path / "07_bird_from_the_game.ipynb", BIRD_FROM_THE_GAME)], tmp_path,
+                                timeout=60)
+    (row,) = [r for r in rows if r.get("exercise") == "07.bird_step"]
+    assert row["points"] == 0 and "ExerciseStub" in row["message"], table

@@ -121,7 +121,9 @@ def _step_cases(rng):
     return cases
 
 
-@exercise("07.bird_step", points=2, reference=bird_step)
+# the game moves its birds by this frame: a learner who drives a game one frame has the answer
+@exercise("07.bird_step", points=2, reference=bird_step,
+          also={"course_lib.envs.flappy.FlappyBirdEnv.step": None, "course_lib.envs.flappy.FlappyVectorEnv.step": None})
 def bird_step_check(fn, rng):
     """v' = -J on a flap, else v + g while v < v_max; y' = y + min(v', floor - y)."""
     for y, vel, flap, speed, g, vmax, floor in _step_cases(rng):

@@ -48,7 +48,7 @@ def test_broken_notebooks_are_reported_and_the_rest_graded(tmp_path, busy_machin
     assert "missing file" in errors["00_missing.ipynb"]
     assert graded["00_sysexit.ipynb"][0]["exercise"] == "00.discounted_return"  # IPython survives sys.exit()
     assert "no function named `discounted_return`" in graded["00_sysexit.ipynb"][0]["message"]
-    assert [(r["passed"], r["points"]) for r in graded["00_good.ipynb"]] == [(True, 1)]
+    assert [(r["passed"], r["points"]) for r in graded["00_good.ipynb"]] == [(True, 1)], table
     assert "NOT GRADED" in table and "00_good.ipynb" in table
 
 

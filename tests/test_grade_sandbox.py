@@ -127,8 +127,9 @@ def batch(tmp_path_factory):
     return {"status": status, "rows": by_notebook(rows), "table": table, "names": [p.name for p in paths],
             "dashes_kept": dashes.read_bytes() == dashes_text, "document": document,
             "changed": [str(p) for p in guarded if before[p] != after[p]],
+            # a folder left by a grader that has ended (graders of other tests may be running beside this one)
             "scratch": {n for n in set(os.listdir(tempfile.gettempdir())) - scratch_before
-                        if n.startswith("course-grading-")}}
+                        if n.startswith("course-grading-") and not _alive(int(n.split("-")[2]))}}
 
 
 def _points(batch, name):
@@ -274,7 +275,6 @@ def test_a_grader_stopped_with_sigterm_leaves_no_sandbox_folder_or_process(tmp_p
     slow = notebook(tmp_path / "00_slow.ipynb", f"import subprocess, sys\nsubprocess.Popen([sys.executable, '-c', 'import time; time.sleep(300)', "
                     f"'{marker}'])\n"
                     "import time\ntime.sleep(300)")
-    before = set(os.listdir(tempfile.gettempdir()))
     grader = subprocess.Popen([sys.executable, "-m", "course_lib.grading", "grade", "--", str(slow)], cwd=ROOT,
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 300
@@ -284,7 +284,8 @@ def test_a_grader_stopped_with_sigterm_leaves_no_sandbox_folder_or_process(tmp_p
     grader.send_signal(signal.SIGTERM)
     assert grader.wait(timeout=60) == 128 + signal.SIGTERM
     assert processes_with(marker) == []
-    assert {n for n in set(os.listdir(tempfile.gettempdir())) - before if n.startswith("course-grading-")} == set()
+    # only this grader's folders: graders of other tests may run beside it (pytest-xdist)
+    assert [n for n in os.listdir(tempfile.gettempdir()) if n.startswith(f"course-grading-{grader.pid}-")] == []
     assert _cgroup_names(grader.pid) == []
 
 

@@ -41,6 +41,7 @@ def test_a_tiny_grid_is_summarised_and_judged(tmp_path):
     share, stable = walk_imitation.findings(results, "positions")
     assert share["verdict"].verdict in ("agrees", "not reproduced")
     assert "{rnn, 10}" in stable["finding"] and stable["verdict"].p is not None
+    assert stable["finding"].endswith(", {10}")  # judged against the steadiest rival, here the only one
     again = walk_imitation.run_grid(cells, [0, 1], epochs=12, playbacks=2, n_steps=40, cache_dir=tmp_path,
                                     backend="local", progress=False)
     assert json.dumps(again) == json.dumps(results)  # every run found in the cache, the same file

@@ -173,26 +173,31 @@ def findings(results: dict, target: str = "positions") -> list[dict]:
     """The thesis' two findings of section 3.6 judged on our runs by the course's rule:
 
     - the share of trained nets that walked, against "about a quarter" (a numeric match, :func:`compare_value`);
-    - {rnn, 10} as the most stable net that walked: its per-seed time until falling against that of every seed of
-      the other nets that walked (Welch; the thesis gives a direction without a test). With fewer than two
-      such seeds, against every seed of the other nets. While fewer than two seeds of either have finished, the
-      row's verdict is None and its ``note`` says so."""
+    - {rnn, 10} as the most stable net that walked: its per-seed time until falling against that of the steadiest
+      other net that walked (the one with the longest mean time up; Welch, and the thesis gives a direction
+      without a test). Where fewer than two seeds of the other nets walked, against the steadiest other net of
+      all. While fewer than two seeds of either have finished, the row's verdict is None and its ``note`` says
+      so."""
     nets = per_net(results, target)
     walked = np.concatenate([v["walked"] for v in nets.values()])
     share = float(walked.mean())
     rows = [{"finding": "about a quarter of the nets walked", "thesis": "about a quarter (section 3.6)",
              "verdict": compare_value(share, THESIS_WALKED_SHARE)}]
-    finding = f"{MOST_STABLE} stays up longer than the other nets that walked"
     thesis = f"{MOST_STABLE} 'perhaps the most stable net still capable of walking'"
     stable = nets.get(MOST_STABLE, {"time": np.array([])})["time"]
-    others = np.concatenate([v["time"][v["walked"]] for k, v in nets.items() if k != MOST_STABLE] or [[]])
-    if len(others) < 2:
-        finding = f"{MOST_STABLE} stays up longer than the other nets (fewer than 2 of their seeds walked)"
-        others = np.concatenate([v["time"] for k, v in nets.items() if k != MOST_STABLE] or [[]])
+    rivals = {k: v["time"][v["walked"]] for k, v in nets.items() if k != MOST_STABLE}
+    among = "the other nets that walked"
+    if sum(len(t) for t in rivals.values()) < 2:
+        rivals = {k: v["time"] for k, v in nets.items() if k != MOST_STABLE}
+        among = "all the other nets (fewer than 2 of their seeds walked)"
+    rivals = {k: t for k, t in rivals.items() if len(t) >= 2}
+    steadiest = max(rivals, key=lambda k: rivals[k].mean(), default=None)
+    others = rivals.get(steadiest, np.array([]))
+    finding = f"{MOST_STABLE} stays up longer than the steadiest of {among}, {steadiest}"
     if len(stable) < 2 or len(others) < 2:
         return rows + [{"finding": finding, "thesis": thesis, "verdict": None,
                         "note": f"not judged yet: {len(stable)} seed(s) of {MOST_STABLE} and {len(others)} of the "
-                                f"others finished (Welch's test needs 2 of each)"}]
+                                f"steadiest other net finished (Welch's test needs 2 of each)"}]
     rows += compare_findings([(finding, thesis, (Claim("higher", significant=False), stable, others))])
     return rows
 

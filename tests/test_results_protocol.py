@@ -113,7 +113,7 @@ def _converted() -> list[str]:
 
 def test_the_converted_makers_declare_experiments():
     names = set(_converted())
-    assert {"dqn_ablation", "dqn_rainbow", "flappy_actions", "flappy_jump", "flappy_pipes", "humanoid_race",
+    assert {"ddpg_balance", "dqn_ablation", "dqn_rainbow", "flappy_actions", "flappy_jump", "flappy_pipes", "humanoid_race",
             "keepaway_dqn", "ppo_pendulum", "ppo_walkspeed", "trpo_walkspeed"} <= names
     for name in names:
         assert _module(name).EXPERIMENT.name == name

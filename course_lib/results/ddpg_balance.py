@@ -4,23 +4,15 @@ networks for humanoid robot control", CTU Prague 2016, section 5.5.2: "The robot
 balance after ~ 600 k episodes", Table A.2 for the settings, whose "Training epochs > 1e6" leaves the unit open
 too).
 
-``python -m course_lib.results make ddpg_balance --local`` trains one DDPG run (seed :data:`SEED`) with
-DDPGConfig's defaults, which are the thesis' Table A.2 (actor 50-50, critic 100-100, Adam 1e-4 / 1e-3,
-gamma 0.99, tau 1e-3, batch 64, uniform replay of 1e6, OU noise theta 0.15 and sigma 0.2 with the
-environment's dt = 0.01 s, critic and actor learning from steps 1e4 and 3e4), for :data:`STEPS` steps (half
-the thesis' ~600 k if its "episodes" are steps; lesson 08 counts the run's episodes too), so that the run fits well within an hour of one core (about 310 steps per CPU second
-once both networks learn, 1300 before, on the course's 2-core machine). Every :data:`EVAL_EVERY` steps the greedy actor plays :data:`EVAL_EPISODES`
-episodes; ``balance.json`` records their lengths and returns, the mean length and return of the training
-episodes that ended in each block of :data:`METRIC_BLOCK` steps (every episode is in the run's cache file
-under ``runs/``), block means of the critic's loss and predicted value, and the episode lengths of three baselines (zero
-torque, the :class:`~course_lib.envs.humanoid.balance.StandingPD` controller, and that controller with the
-run's exploration noise added to its actions). The final actor is
-``actor_seed<S>.pt`` (:func:`load_actor`).
+``python -m course_lib.results make ddpg_balance --local`` runs :data:`EXPERIMENT`: one DDPG run
+(:func:`run_one`, seed :data:`SEED`, DDPGConfig's defaults, which are the thesis' Table A.2) of :data:`STEPS`
+steps, and writes ``balance.json`` (:func:`balance_files`: the run's greedy evaluations, block means of its
+training episodes and critic diagnostics, and the episodes of the :data:`BASELINES`) and the final actor
+``actor_seed<S>.pt`` (:func:`load_actor`); :data:`REPORT` is its README's lab report.
 """
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import gymnasium as gym
@@ -31,7 +23,8 @@ from course_lib.agents.ddpg import DDPG, Actor, DDPGConfig
 from course_lib.checkpoints import pack_weights, read_weights, unpack_weights
 from course_lib.envs.humanoid.balance import StandingPD
 from course_lib.noise import OrnsteinUhlenbeckNoise
-from course_lib.results import RESULTS_DIR, grid
+from course_lib.results.grid import Grid
+from course_lib.results.protocol import Experiment
 from course_lib.training import rollout, train
 
 ENV_ID = "course/HumanoidBalance-v0"
@@ -142,14 +135,13 @@ def run_one(seed: int, steps: int, config: dict, eval_every: int = EVAL_EVERY,
     return result
 
 
-def make(out_dir: Path, **options) -> dict:
-    """Run (or resume) the run, cached under ``out_dir/runs/``; write ``balance.json`` and the actor."""
-    out_dir = Path(out_dir)
-    cache_dir = options.pop("cache_dir", None) or out_dir / "runs"
-    key = f"seed={SEED}"
-    finished = grid.run_grid(run_one, {key: {"seed": SEED, "steps": STEPS, "config": CONFIG}}, cache_dir, **options)
-    run = dict(finished[key])
-    (out_dir / f"actor_seed{SEED}.pt").write_bytes(unpack_weights(run.pop("actor_state")))
+def balance_files(cells: dict[str, list[dict]]) -> dict:
+    """``balance.json`` (the settings, the run with its training episodes as block means of
+    :data:`METRIC_BLOCK` steps, and the :func:`baselines`) and the final actor ``actor_seed<S>.pt``, from the
+    grid's one finished run (``cells`` as :meth:`Grid.by_cell <course_lib.results.grid.Grid.by_cell>` gives
+    it)."""
+    run = dict(cells["run"][0])
+    actor = unpack_weights(run.pop("actor_state"))
     ends = np.array(run.pop("episode_end_steps"))  # every training episode stays in the cache file only
     for name in ("lengths", "returns"):
         run["train_steps"], run[f"train_mean_{name}"] = block_means(ends, np.array(run.pop(f"episode_{name}")),
@@ -164,22 +156,41 @@ def make(out_dir: Path, **options) -> dict:
         "run": run,
         "baselines": baselines(),
     }
-    (out_dir / "balance.json").write_text(json.dumps(results, indent=1), encoding="utf-8")
-    return {
-        "seed": SEED,
-        "steps": STEPS,
-        "environment": ENV_ID,
-        "torch": "1 thread",
-        "runs": grid.timing_summary(cache_dir),
-    }
+    return {f"actor_seed{SEED}.pt": actor, "balance.json": results}
+
+
+REPORT = f"""\
+One DDPG run (seed {SEED}) with DDPGConfig's defaults, which are the thesis' Table A.2 (actor 50-50, critic
+100-100, Adam 1e-4 / 1e-3, gamma 0.99, tau 1e-3, batch 64, uniform replay of 1e6, OU noise theta 0.15 and sigma
+0.2 with the environment's dt = 0.01 s, critic and actor learning from steps 1e4 and 3e4), for {STEPS} steps:
+half the thesis' ~600 k if its "episodes" are steps (lesson 08 counts the run's episodes too), so that the run
+fits well within an hour of one core (about 310 steps per CPU second once both networks learn, 1300 before, on
+the course's 2-core machine).
+
+Every {EVAL_EVERY} steps the greedy actor plays {EVAL_EPISODES} episodes; `balance.json` records their lengths
+and returns, the mean length and return of the training episodes that ended in each block of {METRIC_BLOCK}
+steps (every episode is in the run's cache file under `runs/`), block means of the critic's loss and predicted
+value, and the episode lengths of three baselines played when the file is written (zero torque, the
+`StandingPD` controller, and that controller with the run's exploration noise added to its actions), over
+{BASELINE_EPISODES} seeded episodes each. The final actor is `actor_seed{SEED}.pt`."""
+
+EXPERIMENT = Experiment(
+    "ddpg_balance",
+    grids=lambda: [Grid(run_one, {"run": CONFIG}, [SEED],
+                        lambda name, config, seed: {"seed": seed, "steps": STEPS, "config": config},
+                        key="seed={seed}")],
+    summarize=balance_files,
+    records=lambda: {"seed": SEED, "steps": STEPS, "environment": ENV_ID, "torch": "1 thread"},
+    report=REPORT,
+)
 
 
 def results_file() -> Path:
-    return RESULTS_DIR / "ddpg_balance" / "balance.json"
+    return EXPERIMENT.file("balance.json")
 
 
 def load(path: Path | None = None) -> dict:
-    return json.loads(Path(path or results_file()).read_text(encoding="utf-8"))
+    return EXPERIMENT.load("balance.json", path)
 
 
 def load_actor(seed: int = SEED) -> Actor:
@@ -209,15 +220,17 @@ __all__ = [
     "BASELINES",
     "CONFIG",
     "ENV_ID",
+    "EXPERIMENT",
+    "REPORT",
     "SEED",
     "STEPS",
     "ActorPolicy",
     "WithExplorationNoise",
     "ZeroTorque",
+    "balance_files",
     "baselines",
     "load",
     "load_actor",
-    "make",
     "play",
     "results_file",
     "run_one",

@@ -74,9 +74,12 @@ def test_a_snapshot_writes_the_files_of_the_finished_cells_and_runs_nothing(tmp_
     experiment = tiny_experiment(tmp_path)
     first = experiment.grids(scale=2)[0]
     grid.run_grid(square, first.runs(), experiment.folder / "runs", progress=False)  # the second grid not yet
+    files = experiment.files()  # what the cache has finished, written nowhere
+    assert files["out.json"]["second"] == {} and not (experiment.folder / "out.json").exists()
     recorded = experiment.make(finished_only=True)
     out = json.loads((experiment.folder / "out.json").read_text())
     assert out["first"] == {"a": [{"square": 4, "seed": 0}, {"square": 4, "seed": 1}]} and out["second"] == {}
+    assert out == files["out.json"] and experiment.files(scale=1)["out.json"]["scale"] == 1
     assert recorded["runs"].startswith("2 runs") and not (experiment.folder / "runs" / "single-b.json").exists()
 
 
@@ -113,7 +116,7 @@ def _converted() -> list[str]:
 
 def test_the_converted_makers_declare_experiments():
     names = set(_converted())
-    assert {"ddpg_balance", "dqn_ablation", "dqn_rainbow", "flappy_actions", "flappy_jump", "flappy_pipes", "humanoid_race",
+    assert {"ddpg_balance", "ddpg_swingup", "dqn_ablation", "dqn_rainbow", "flappy_actions", "flappy_jump", "flappy_pipes", "humanoid_race",
             "keepaway_dqn", "ppo_pendulum", "ppo_walkspeed", "trpo_walkspeed"} <= names
     for name in names:
         assert _module(name).EXPERIMENT.name == name

@@ -2,12 +2,14 @@
 humanoid control thesis ran them (Silvestr Stanko, bachelor's thesis "Neural networks for humanoid robot
 control", Czech Technical University in Prague, 2016, sections 5.2-5.5, Figures 5.1, 5.2, 5.5 and 5.7).
 
-``python -m course_lib.results make ddpg_swingup`` trains DDPG in every cell of :data:`CELLS` for
-:data:`SEEDS` seeds of :data:`STEPS` steps, on Ray, and writes ``swingup.json``: every episode's return and
-length, a greedy evaluation of :data:`EVAL_EPISODES` episodes every :data:`EVAL_EVERY` steps, and the critic's
-mean predicted value ``Q(s, a)`` on its minibatches (averaged over every :data:`Q_EVERY` updates: the
-diagnostic of a critic that diverges). Each seed's final actor of the ``thesis`` cell is kept as
-``actor_seed<S>.pt`` so that the lesson can show the learned swing without training.
+``python -m course_lib.results make ddpg_swingup`` runs :data:`EXPERIMENT`: DDPG in every cell of :data:`CELLS`
+for :data:`SEEDS` seeds (a cell of :data:`CELL_SEEDS` on its own) of :data:`STEPS` steps (:func:`run_one`), on
+Ray, and writes ``swingup.json`` (:func:`swingup_files`): every episode's return and length, a greedy evaluation
+of :data:`EVAL_EPISODES` episodes every :data:`EVAL_EVERY` steps, and the critic's mean predicted value
+``Q(s, a)`` on its minibatches (averaged over every :data:`Q_EVERY` updates: the diagnostic of a critic that
+diverges). Each seed's final actor of the cells in :data:`KEEP_ACTORS` is kept (:func:`actor_file`) so that the
+lesson can show the learned swing without training. ``make ddpg_swingup --finished`` writes the files from the
+cells the cache has finished while the grid still runs; :data:`REPORT` is the README's lab report.
 
 Every cell is DDPGConfig's defaults (the thesis' Table A.2: actor 50-50, critic 100-100, Adam, OU noise with
 theta 0.15 and sigma 0.2, uniform replay, critic and actor learning from 1e4 and 3e4 steps) with one change:
@@ -43,7 +45,6 @@ upright for at least :data:`BALANCES` (90 %) of the last 10 s of its greedy epis
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
@@ -55,9 +56,8 @@ from course_lib.agents.ddpg import DDPG, Actor, DDPGConfig
 from course_lib.checkpoints import pack_weights, read_weights, unpack_weights
 from course_lib.compare import Claim, Sample, compare_findings, welch
 from course_lib.metrics import mean_ci
-from course_lib.results import RESULTS_DIR, grid
-from course_lib.results.__main__ import write_readme
-from course_lib.results.grid import curves
+from course_lib.results.grid import Grid, cache_name, curves
+from course_lib.results.protocol import Experiment
 from course_lib.training import rollout, train
 
 ENV_ID = "course/CartPoleSwingUp-v0"
@@ -99,7 +99,6 @@ CELL_SEEDS: dict[str, list[int]] = {  # cells run on these seeds instead of 0..S
     "early end costs an upright pole": list(range(5)),
 }
 KEEP_ACTORS = ("thesis", "ou in control steps", "early end costs an upright pole")
-SNAPSHOT_COMMAND = 'python -c "from course_lib.results import ddpg_swingup; ddpg_swingup.snapshot()"'
 
 
 def make_env(env: dict | None = None, window: int = 1) -> gym.Env:
@@ -200,6 +199,48 @@ def run_one(
     }
 
 
+def grids(cells: dict[str, dict], seeds: list[int], steps: int, eval_every: int = EVAL_EVERY,
+          eval_episodes: int = EVAL_EPISODES, cell_seeds: dict[str, list[int]] | None = None) -> list[Grid]:
+    """One grid per list of seeds: the cells on ``seeds``, then each list of ``cell_seeds`` with its cells, in the
+    order of ``cells``; run ``"NAME seed=S"`` is :func:`run_one` of cell NAME, keeping the actor of the cells in
+    :data:`KEEP_ACTORS`."""
+    groups: dict[tuple[int, ...], dict[str, dict]] = {}
+    for name, cell in cells.items():
+        groups.setdefault(tuple((cell_seeds or {}).get(name, seeds)), {})[name] = cell
+    return [Grid(run_one, group, list(group_seeds),
+                 lambda name, cell, seed: dict(cell=cell, seed=seed, steps=steps, eval_every=eval_every,
+                                               eval_episodes=eval_episodes, keep_actor=name in KEEP_ACTORS))
+            for group_seeds, group in groups.items()]
+
+
+def swingup_files(*parts: dict[str, list[dict]], cells: dict[str, dict], seeds: list[int], steps: int,
+                  eval_every: int = EVAL_EVERY, eval_episodes: int = EVAL_EPISODES,
+                  cell_seeds: dict[str, list[int]] | None = None) -> dict:
+    """``swingup.json`` and the kept actors (:func:`actor_file`'s names) from each of :func:`grids`' finished
+    cells (``parts``): the settings, the finished cells with their runs (``cell_seeds``: those run on their own
+    seeds), and ``missing``, the cells still to come."""
+    finished = {name: runs for part in parts for name, runs in part.items()}
+    own = {name: list(cell_seeds[name]) for name in cells if name in (cell_seeds or {})}
+    runs = {name: [dict(run) for run in finished[name]] for name in cells if name in finished}
+    actors = {}
+    for name, seed_runs in runs.items():
+        for seed, run in zip(own.get(name, seeds), seed_runs):
+            if "actor_state" in run:
+                actors[actor_file(seed, name).name] = unpack_weights(run.pop("actor_state"))
+    results = {
+        "env_id": ENV_ID,
+        "steps": steps,
+        "seeds": list(seeds),
+        "cell_seeds": {name: seeds_of_cell for name, seeds_of_cell in own.items() if name in runs},
+        "eval_every": eval_every,
+        "eval_episodes": eval_episodes,
+        "cells": {name: cells[name] for name in runs},
+        "runs": runs,
+        "missing": [name for name in cells if name not in runs],
+    }
+    return {**actors, "swingup.json": results}
+
+
 def run_grid(
     cells: dict[str, dict],
     seeds: list[int],
@@ -212,40 +253,25 @@ def run_grid(
     cell_seeds: dict[str, list[int]] | None = None,
     **options,
 ) -> dict:
-    """Every cell for every seed, cell by cell in the order of ``cells`` (cached in ``cache_dir`` if given;
-    ``options`` go to :func:`course_lib.results.grid.run_grid`); returns the results file's contents. A cell
-    named in ``cell_seeds`` runs on its own seeds instead of ``seeds`` (the file's ``cell_seeds``). With
-    ``actor_dir``, the final actors of the cells in :data:`KEEP_ACTORS` are saved there (:func:`actor_file`).
-    With ``finished_only``, nothing runs: the file holds the cells whose every seed is already in the cache."""
-    own = {name: list(cell_seeds[name]) for name in cells if name in (cell_seeds or {})}
-    groups: dict[tuple[int, ...], dict[str, dict]] = {}
-    for name, cell in cells.items():
-        groups.setdefault(tuple(own.get(name, seeds)), {})[name] = cell
-    finished: dict[str, list[dict]] = {}
-    for group_seeds, group in groups.items():
-        finished.update(grid.run_cells(
-            run_one, group, list(group_seeds),
-            lambda name, cell, seed: dict(cell=cell, seed=seed, steps=steps, eval_every=eval_every,
-                                          eval_episodes=eval_episodes, keep_actor=name in KEEP_ACTORS),
-            cache_dir, finished_only=finished_only, **options,
-        ))
-    runs = {name: finished[name] for name in cells if name in finished}
-    for name, seed_runs in runs.items():
-        for seed, run in zip(own.get(name, seeds), seed_runs):
-            if "actor_state" in run:
-                state = unpack_weights(run.pop("actor_state"))
-                if actor_dir is not None:
-                    actor_file(seed, name, actor_dir).write_bytes(state)
-    return {
-        "env_id": ENV_ID,
-        "steps": steps,
-        "seeds": list(seeds),
-        "cell_seeds": {name: seeds_of_cell for name, seeds_of_cell in own.items() if name in runs},
-        "eval_every": eval_every,
-        "eval_episodes": eval_episodes,
-        "cells": {name: cells[name] for name in runs},
-        "runs": runs,
-    }
+    """Every cell for its seeds (:func:`grids`, cached in ``cache_dir`` if given; ``options`` go to
+    :func:`course_lib.results.grid.run_grid`); returns the results file's contents (:func:`swingup_files`).
+    With ``actor_dir``, the kept actors are saved there (:func:`actor_file`). With ``finished_only``, nothing
+    runs: the file holds the cells whose every seed is already in the cache."""
+    sizes = dict(cells=cells, seeds=seeds, steps=steps, eval_every=eval_every, eval_episodes=eval_episodes,
+                 cell_seeds=cell_seeds)
+    files = swingup_files(*(g.run(cache_dir, finished_only=finished_only, **options) for g in grids(**sizes)),
+                          **sizes)
+    results = files.pop("swingup.json")
+    for filename, state in files.items():
+        if actor_dir is not None:
+            (Path(actor_dir) / filename).write_bytes(state)
+    return results
+
+
+def settings() -> dict:
+    """The grid's settings from this module's constants, read when called."""
+    return dict(cells=CELLS, seeds=list(range(SEEDS)), steps=STEPS, eval_every=EVAL_EVERY,
+                eval_episodes=EVAL_EPISODES, cell_seeds=CELL_SEEDS)
 
 
 def seeds_of(results: dict, name: str) -> list[int]:
@@ -253,39 +279,34 @@ def seeds_of(results: dict, name: str) -> list[int]:
     return results.get("cell_seeds", {}).get(name, results["seeds"])
 
 
-def make(out_dir: Path, **options) -> dict:
-    """Run (or resume) the grid, caching each run under ``out_dir/runs/``, and write ``swingup.json``."""
-    cache_dir = options.pop("cache_dir", None) or Path(out_dir) / "runs"
-    results = run_grid(CELLS, list(range(SEEDS)), STEPS, cache_dir, actor_dir=out_dir, cell_seeds=CELL_SEEDS,
-                       **options)
-    (Path(out_dir) / "swingup.json").write_text(json.dumps(results, indent=1), encoding="utf-8")
-    return _record(cache_dir)
+REPORT = f"""\
+Every cell is DDPGConfig's defaults (the thesis' Table A.2: actor 50-50, critic 100-100, Adam, OU noise with
+theta 0.15 and sigma 0.2, uniform replay, critic and actor learning from 1e4 and 3e4 steps) with the changes
+listed below (the module's docstring says what each tests), for {SEEDS} seeds of {STEPS} steps unless the list
+names its seeds. Every run records a greedy evaluation of {EVAL_EPISODES} episodes every {EVAL_EVERY} steps and
+the critic's mean predicted value over every {Q_EVERY} updates; a cell that measures them, the critic's bias over
+{BIAS_EPISODES} greedy episodes and the upright fractions of {UPRIGHT_EPISODES} greedy episodes.
 
+""" + "\n".join(f"- {name}: {cell or 'the thesis settings'}"
+                + (f" (seeds {', '.join(map(str, CELL_SEEDS[name]))})" if name in CELL_SEEDS else "")
+                for name, cell in CELLS.items()) + """
 
-def snapshot(out_dir: Path | None = None) -> dict:
-    """Write ``swingup.json`` (and its README) from the cells the cache has finished, while the grid still
-    runs: :data:`SNAPSHOT_COMMAND`. The file's ``missing`` lists the cells still to come."""
-    out_dir = Path(out_dir or results_file().parent)
-    results = run_grid(CELLS, list(range(SEEDS)), STEPS, out_dir / "runs", actor_dir=out_dir,
-                       finished_only=True, cell_seeds=CELL_SEEDS)
-    results["missing"] = [name for name in CELLS if name not in results["cells"]]
-    (out_dir / "swingup.json").write_text(json.dumps(results, indent=1), encoding="utf-8")
-    recorded = {**_record(out_dir / "runs"), "cells still missing": "; ".join(results["missing"]) or "none"}
-    write_readme(out_dir, SNAPSHOT_COMMAND, 0.0, recorded)
-    return recorded
+The tau 5e-3 runs were made by a probe script calling `run_one` with the grid's own params; their results and the
+script's timing were stored in the cache as the grid stores a run."""
 
-
-def _record(cache_dir: Path) -> dict:
-    return {
+EXPERIMENT = Experiment(
+    "ddpg_swingup",
+    grids=lambda: grids(**settings()),
+    summarize=lambda *parts: swingup_files(*parts, **settings()),
+    records=lambda: {
         "seeds": f"0..{SEEDS - 1}" + "".join(f"; {name}: {', '.join(map(str, seeds))}"
                                               for name, seeds in CELL_SEEDS.items()),
         "steps per run": STEPS,
         "environment": ENV_ID,
         "torch": "1 thread",
-        "runs": grid.timing_summary(cache_dir),
-        "note": "the tau 5e-3 runs were made by a probe script calling run_one with the grid's own params; their "
-                "results and the script's timing were stored in the cache as the grid stores a run",
-    }
+    },
+    report=REPORT,
+)
 
 
 def per_seed(results: dict, name: str, measure: str, last: int = 3) -> np.ndarray:
@@ -365,18 +386,18 @@ def findings(results: dict, last: int = 3) -> list[dict]:
 
 
 def results_file() -> Path:
-    return RESULTS_DIR / "ddpg_swingup" / "swingup.json"
+    return EXPERIMENT.file("swingup.json")
 
 
 def load(path: Path | None = None) -> dict:
-    return json.loads(Path(path or results_file()).read_text(encoding="utf-8"))
+    return EXPERIMENT.load("swingup.json", path)
 
 
 def actor_file(seed: int, cell: str = "thesis", folder: str | Path | None = None) -> Path:
     """Where the final actor of ``cell`` (one of :data:`KEEP_ACTORS`) for ``seed`` is kept:
     ``actor_seed<S>.pt`` for the thesis cell, ``actor_<cell>_seed<S>.pt`` for the others."""
-    tag = "" if cell == "thesis" else f"{grid.cache_name(cell)}_"
-    return Path(folder or results_file().parent) / f"actor_{tag}seed{seed}.pt"
+    tag = "" if cell == "thesis" else f"{cache_name(cell)}_"
+    return Path(folder or EXPERIMENT.folder) / f"actor_{tag}seed{seed}.pt"
 
 
 def load_actor(seed: int, folder: Path | None = None, cell: str = "thesis") -> Actor:
@@ -397,23 +418,26 @@ __all__ = [
     "upright_fractions",
     "CELLS",
     "ENV_ID",
+    "EXPERIMENT",
     "FINDINGS",
     "OU_STATIONARY_STD",
+    "REPORT",
     "SEEDS",
     "STEPS",
     "TD3",
     "WINDOW",
     "curves",
     "findings",
+    "grids",
     "load",
     "load_actor",
-    "make",
     "make_env",
     "per_seed",
     "results_file",
     "run_grid",
     "run_one",
-    "snapshot",
+    "settings",
     "summary",
+    "swingup_files",
     "value_bias",
 ]

@@ -99,6 +99,11 @@ class Experiment:
         cache_dir = Path(cache_dir or self.folder / "runs")
         return [g.run(cache_dir, finished_only=True) for g in self.grids(**self._sizes(sizes)[0])]
 
+    def files(self, cache_dir: str | Path | None = None, **sizes) -> dict[str, Any]:
+        """``summarize``'s files (name -> content) from the cells the cache (default: the committed ``runs/``)
+        has finished, running and writing nothing: what a lesson reads of a grid still in progress."""
+        return self.summarize(*self.finished(cache_dir, **sizes), **self._sizes(sizes)[0])
+
     def write(self, out_dir: Path, files: dict[str, Any]) -> None:
         """Write each ``{file name: content}`` into ``out_dir``: JSON for a dict or list, bytes as they are."""
         for filename, content in files.items():

@@ -13,11 +13,7 @@ def test_committed_results_match_their_maker_and_cache():
     results = ddpg_balance_td3.load()
     assert results["steps"] == ddpg_balance_td3.STEPS and results["seeds"] == list(range(ddpg_balance_td3.SEEDS))
     assert results["settings"] == ddpg_balance_td3.SETTINGS and list(results["runs"]) == list(ddpg_balance_td3.VARIANTS)
-    cache = ddpg_balance_td3.results_file().parent / "runs"
-    again = ddpg_balance_td3.grid.run_cells(
-        ddpg_balance_td3.run_one, ddpg_balance_td3.VARIANTS, results["seeds"],
-        lambda name, variant, seed: dict(variant=variant, seed=seed, steps=ddpg_balance_td3.STEPS), cache,
-        finished_only=True)
+    (again,) = ddpg_balance_td3.EXPERIMENT.finished()  # the committed cache alone
     assert again == results["runs"]
     for name in results["runs"]:
         seconds = ddpg_balance_td3.measured(results, name, "seconds")

@@ -2,18 +2,13 @@
 overestimate less (Fujimoto, van Hoof & Meger 2018, "Addressing function approximation error in actor-critic
 methods"), and does TD3 balance longer?
 
-``python -m course_lib.results make ddpg_balance_td3`` trains each of :data:`VARIANTS` (DDPG, and TD3's three
-changes :data:`course_lib.results.ddpg_swingup.TD3`) for :data:`SEEDS` seeds of :data:`STEPS` steps at lesson
-08's balance settings :data:`SETTINGS` (Table A.2's, with learning from step 1000, an actor step of 1e-3 and
-tau = 5e-3) and measures each final agent: its greedy balance time (:func:`seconds_upright`) and its first
-critic's bias against the discounted return its greedy actor gets
-(:func:`course_lib.results.ddpg_swingup.value_bias` over :data:`BIAS_EPISODES` episodes). Each run takes about
-40 s of CPU, too long for all six to train in a notebook sitting on a shared machine.
+``python -m course_lib.results make ddpg_balance_td3`` runs :data:`EXPERIMENT`: each of :data:`VARIANTS` for
+:data:`SEEDS` seeds of :data:`STEPS` steps (:func:`run_one`), and writes ``td3.json``; :data:`REPORT` is its
+README's lab report.
 """
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import gymnasium as gym
@@ -21,8 +16,9 @@ import numpy as np
 import torch
 
 from course_lib.agents.ddpg import DDPG
-from course_lib.results import RESULTS_DIR, grid
 from course_lib.results.ddpg_swingup import TD3, value_bias
+from course_lib.results.grid import Grid
+from course_lib.results.protocol import Experiment
 from course_lib.training import rollout, train
 
 ENV_ID = "course/CartPoleBalance-v0"
@@ -60,26 +56,38 @@ def run_one(variant: dict, seed: int, steps: int) -> dict:
         torch.set_num_threads(threads)
 
 
-def make(out_dir: Path, **options) -> dict:
-    """Run (or resume) every variant for every seed, cached under ``out_dir/runs/``; write ``td3.json``."""
-    cache_dir = options.pop("cache_dir", None) or Path(out_dir) / "runs"
-    seeds = list(range(SEEDS))
-    runs = grid.run_cells(run_one, VARIANTS, seeds,
-                          lambda name, variant, seed: dict(variant=variant, seed=seed, steps=STEPS),
-                          cache_dir, **options)
-    results = {"env_id": ENV_ID, "steps": STEPS, "seeds": seeds, "settings": SETTINGS, "variants": VARIANTS,
-               "runs": runs}
-    (Path(out_dir) / "td3.json").write_text(json.dumps(results, indent=1), encoding="utf-8")
-    return {"seeds": f"0..{SEEDS - 1}", "steps per run": STEPS, "environment": ENV_ID, "torch": "1 thread",
-            "runs": grid.timing_summary(cache_dir)}
+def td3_grid() -> Grid:
+    """Run ``"VARIANT seed=S"`` is :func:`run_one` of that variant for :data:`STEPS` steps from seed S."""
+    return Grid(run_one, VARIANTS, range(SEEDS),
+                lambda name, variant, seed: dict(variant=variant, seed=seed, steps=STEPS))
+
+
+REPORT = f"""\
+Each of DDPG and TD3 (TD3's three changes, `ddpg_swingup.TD3`: clipped double Q, target policy smoothing, the
+actor and the targets updated every second critic step) for {SEEDS} seeds of {STEPS} steps at lesson 08's
+balance settings (Table A.2's, with learning from step 1000, an actor step of 1e-3 and tau = 5e-3), each final
+agent measured: its greedy balance time over {UPRIGHT_EPISODES} episodes (seeds {UPRIGHT_SEED}..) and its first
+critic's bias against the discounted return its greedy actor gets over {BIAS_EPISODES} episodes (seeds
+{BIAS_SEED}..). Each run takes about 40 s of CPU, too long for all six to train in a notebook sitting on a shared
+machine."""
+
+EXPERIMENT = Experiment(
+    "ddpg_balance_td3",
+    grids=lambda: [td3_grid()],
+    summarize=lambda runs: {"td3.json": {"env_id": ENV_ID, "steps": STEPS, "seeds": list(range(SEEDS)),
+                                         "settings": SETTINGS, "variants": VARIANTS, "runs": runs}},
+    records=lambda: {"seeds": f"0..{SEEDS - 1}", "steps per run": STEPS, "environment": ENV_ID,
+                     "torch": "1 thread"},
+    report=REPORT,
+)
 
 
 def results_file() -> Path:
-    return RESULTS_DIR / "ddpg_balance_td3" / "td3.json"
+    return EXPERIMENT.file("td3.json")
 
 
 def load(path: Path | None = None) -> dict:
-    return json.loads(Path(path or results_file()).read_text(encoding="utf-8"))
+    return EXPERIMENT.load("td3.json", path)
 
 
 def measured(results: dict, variant: str, key: str) -> list[float]:
@@ -87,5 +95,5 @@ def measured(results: dict, variant: str, key: str) -> list[float]:
     return [run[key] for run in results["runs"][variant]]
 
 
-__all__ = ["ENV_ID", "SEEDS", "SETTINGS", "STEPS", "VARIANTS", "load", "make", "measured", "results_file",
-           "run_one", "seconds_upright"]
+__all__ = ["ENV_ID", "EXPERIMENT", "REPORT", "SEEDS", "SETTINGS", "STEPS", "VARIANTS", "load", "measured",
+           "results_file", "run_one", "seconds_upright", "td3_grid"]

@@ -43,7 +43,7 @@ def test_committed_results_match_their_maker(tmp_path):
     for row in ppo_pendulum.summary(results):
         assert row["seeds"] == ppo_ablation.SEEDS and -2000 < row["final"] < 0
     assert ppo_ablation.finished()["runs"] == results["runs"]
-    ppo_ablation.make(
+    ppo_ablation.EXPERIMENT.make(
         tmp_path, backend="local", cache_dir=ppo_ablation.results_file().parent / "runs", progress=False
     )
     assert (tmp_path / "ablation.json").read_bytes() == ppo_ablation.results_file().read_bytes()

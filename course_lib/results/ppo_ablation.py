@@ -1,36 +1,25 @@
 """Lesson 09's ablation of PPO's four switches on ``Pendulum-v1``: each one flipped from the course's setting.
 
-``python -m course_lib.results make ppo_ablation`` trains PPO with the lambda grid's shared settings
-(:data:`course_lib.results.ppo_pendulum.BASE`, GAE lambda 0.95) as the ``course default`` cell and, in one cell
-each, with one switch of :data:`CELLS` flipped, for :data:`SEEDS` seeds of
-:data:`~course_lib.results.ppo_pendulum.STEPS` steps, on Ray, and writes ``ablation.json`` in the lambda grid's
-format (every episode's return, greedy evaluations, per-update metrics); the same functions read it
-(:func:`course_lib.results.ppo_pendulum.summary`, :func:`~course_lib.results.grid.curves`).
-
-The switches, and what the lesson expects of each before the runs (:data:`EXPECTED`, the claims the lesson's
-comparison judges, written down before the grid ran):
-
-- value clipping on (``clip_range_vf=0.2``, OpenAI Baselines' ``ppo2`` clips the value by the policy's
-  epsilon): Pendulum's values are of order -100, so a critic allowed to move 0.2 per update learns slowly and
-  the advantages stay poor: lower returns;
-- an entropy bonus (``entropy_coef=0.01``, Baselines' Atari setting): the policy's log sigma is learned and a
-  small bonus barely moves it: no difference;
-- advantage normalisation off: the raw advantages are tens (rewards down to -16 per step) and their scale
-  changes as the policy improves; Adam rescales each parameter's step, which takes out much of the scale, but
-  not the per-minibatch centring (a second baseline) nor the share of the gradient norm clip (0.5) that the
-  policy's term takes from the value function's: lower returns, expected with little confidence;
-- observation normalisation on: Pendulum's three inputs are bounded and of similar size: no difference.
+``python -m course_lib.results make ppo_ablation`` runs :data:`EXPERIMENT`: PPO with the lambda grid's shared
+settings (:data:`course_lib.results.ppo_pendulum.BASE`, GAE lambda 0.95) as the ``course default`` cell and, in
+one cell each, with one switch of :data:`CELLS` flipped, for :data:`SEEDS` seeds of
+:data:`~course_lib.results.ppo_pendulum.STEPS` steps (:func:`ablation_grid`), and writes ``ablation.json`` in the
+lambda grid's format (:func:`assemble`), which the same functions read
+(:func:`course_lib.results.ppo_pendulum.summary`, :func:`~course_lib.results.grid.curves`). The default cell's
+runs have the lambda grid's ``lambda=0.95`` params, so its cache files are copies of that grid's. :data:`REPORT`,
+the README's lab report, says what the lesson expected of each switch before the runs (:data:`EXPECTED`).
 """
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 
 from course_lib.compare import Claim, compare_findings
-from course_lib.results import RESULTS_DIR, grid, ppo_pendulum
+from course_lib.results import grid, ppo_pendulum
+from course_lib.results.grid import Grid
+from course_lib.results.protocol import Experiment
 
 SEEDS = 5
 DEFAULT = "course default"
@@ -59,18 +48,20 @@ def configs(**overrides) -> dict[str, dict]:
     return {name: {**ppo_pendulum.BASE, "gae_lambda": 0.95, **overrides, **cell} for name, cell in CELLS.items()}
 
 
+def ablation_grid() -> Grid:
+    """The grid, run ``"NAME seed=S"`` (:func:`course_lib.results.ppo_pendulum.run_one` of cell NAME's
+    :func:`configs`), seed by seed (seed 0 of every cell first): a grid stopped part-way has about as many seeds
+    in every cell."""
+    return Grid(ppo_pendulum.run_one, configs(), range(SEEDS),
+                lambda name, config, seed: dict(config=config, seed=seed, steps=ppo_pendulum.STEPS,
+                                                eval_every=ppo_pendulum.EVAL_EVERY,
+                                                eval_episodes=ppo_pendulum.EVAL_EPISODES),
+                by_seed=True)
+
+
 def grid_runs() -> dict[str, dict]:
-    """Every run of the grid, ``"NAME seed=S"``, seed by seed (seed 0 of every cell first): a grid stopped
-    part-way has about as many seeds in every cell."""
-    cells = configs()
-    return {
-        f"{name} seed={seed}": dict(
-            config=cells[name], seed=seed, steps=ppo_pendulum.STEPS, eval_every=ppo_pendulum.EVAL_EVERY,
-            eval_episodes=ppo_pendulum.EVAL_EPISODES,
-        )
-        for seed in range(SEEDS)
-        for name in cells
-    }
+    """Every run of the grid, ``"NAME seed=S"`` -> its arguments, in the order they start (:func:`ablation_grid`)."""
+    return ablation_grid().runs()
 
 
 def assemble(found: dict[str, dict]) -> dict:
@@ -97,20 +88,40 @@ PROVENANCE = (
 )
 
 
-def make(out_dir: Path, **options) -> dict:
-    """Run (or resume) the grid seed by seed, caching each run under ``out_dir/runs/``, and write
-    ``ablation.json``."""
-    cache_dir = options.pop("cache_dir", None) or Path(out_dir) / "runs"
-    results = assemble(grid.run_grid(ppo_pendulum.run_one, grid_runs(), cache_dir, **options))
-    (Path(out_dir) / "ablation.json").write_text(json.dumps(results, indent=1), encoding="utf-8")
-    return {
+def ablation_files(cells: dict[str, list[dict]]) -> dict:
+    """``ablation.json`` (:func:`assemble`) from the grid's finished cells (``cells`` as
+    :meth:`Grid.by_cell <course_lib.results.grid.Grid.by_cell>` gives them)."""
+    found = {f"{name} seed={seed}": run for name, runs in cells.items() for seed, run in zip(range(SEEDS), runs)}
+    return {"ablation.json": assemble(found)}
+
+
+REPORT = """\
+What the lesson expected of each switch before the runs (`EXPECTED`, the claims the lesson's comparison judges):
+
+- value clipping on (`clip_range_vf=0.2`, OpenAI Baselines' `ppo2` clips the value by the policy's epsilon):
+  Pendulum's values are of order -100, so a critic allowed to move 0.2 per update learns slowly and the
+  advantages stay poor: lower returns;
+- an entropy bonus (`entropy_coef=0.01`, Baselines' Atari setting): the policy's log sigma is learned and a small
+  bonus barely moves it: no difference;
+- advantage normalisation off: the raw advantages are tens (rewards down to -16 per step) and their scale changes
+  as the policy improves; Adam rescales each parameter's step, which takes out much of the scale, but not the
+  per-minibatch centring (a second baseline) nor the share of the gradient norm clip (0.5) that the policy's term
+  takes from the value function's: lower returns, expected with little confidence;
+- observation normalisation on: Pendulum's three inputs are bounded and of similar size: no difference."""
+
+EXPERIMENT = Experiment(
+    "ppo_ablation",
+    grids=lambda: [ablation_grid()],
+    summarize=ablation_files,
+    records=lambda: {
         "how the runs were made": PROVENANCE,
         "seeds": f"0..{SEEDS - 1}",
         "steps per run": ppo_pendulum.STEPS,
         "environment": ppo_pendulum.ENV_ID,
         "torch": "1 thread",
-        "runs": grid.timing_summary(cache_dir),
-    }
+    },
+    report=REPORT,
+)
 
 
 def finished(cache_dir: Path | None = None) -> dict:
@@ -151,12 +162,13 @@ def findings(results: dict) -> list[dict]:
 
 
 def results_file() -> Path:
-    return RESULTS_DIR / "ppo_ablation" / "ablation.json"
+    return EXPERIMENT.file("ablation.json")
 
 
 def load(path: Path | None = None) -> dict:
-    return json.loads(Path(path or results_file()).read_text(encoding="utf-8"))
+    return EXPERIMENT.load("ablation.json", path)
 
 
-__all__ = ["CELLS", "DEFAULT", "EXPECTED", "LAST", "MEASURES", "SEEDS", "assemble", "configs", "findings", "finished",
-           "grid_runs", "judged", "load", "make", "per_seed", "results_file"]
+__all__ = ["CELLS", "DEFAULT", "EXPECTED", "EXPERIMENT", "LAST", "MEASURES", "REPORT", "SEEDS", "ablation_files",
+           "ablation_grid", "assemble", "configs", "findings", "finished", "grid_runs", "judged", "load", "per_seed",
+           "results_file"]

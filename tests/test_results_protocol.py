@@ -117,7 +117,7 @@ def _converted() -> list[str]:
 def test_the_converted_makers_declare_experiments():
     names = set(_converted())
     assert {"ddpg_balance", "ddpg_balance_td3", "ddpg_swingup", "dqn_ablation", "dqn_rainbow", "flappy_actions", "flappy_jump", "flappy_pipes", "humanoid_race",
-            "keepaway_dqn", "ppo_ablation", "ppo_pendulum", "ppo_walkspeed", "trpo_walkspeed"} <= names
+            "keepaway_dqn", "ppo_ablation", "ppo_pendulum", "ppo_walkspeed", "trpo_walkspeed", "walk_imitation"} <= names
     for name in names:
         assert _module(name).EXPERIMENT.name == name
 

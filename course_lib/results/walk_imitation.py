@@ -1,13 +1,14 @@
 """Lesson 07b's grid: the thesis' 11 nets learn the engine's walk, several initial weights each, each played back
 10 times on the robot.
 
-``python -m course_lib.results make walk_imitation`` records the walking engine's walk (N = 1000 steps, seed 0,
-:func:`course_lib.envs.humanoid.imitation.record_walk`), then for every net of
-:data:`~course_lib.imitation_nets.THESIS_NETS`, the target in :data:`GRID_TARGETS` and every initial-weight seed
-0 .. :data:`INITS` - 1 trains the net (:func:`~course_lib.imitation_nets.train_imitation`, Table A.1's settings)
-and plays it back :data:`PLAYBACKS` times in closed loop with the engine's noise seeded 1 .. 10
-(:func:`~course_lib.envs.humanoid.imitation.play_back`). It writes ``walk_imitation.json``: per run the loss curve,
-the teacher-forced error and every playback's steps, fall and distance.
+``python -m course_lib.results make walk_imitation`` runs :data:`EXPERIMENT` (:func:`imitation_grid`): it records
+the walking engine's walk (N = 1000 steps, seed 0, :func:`course_lib.envs.humanoid.imitation.record_walk`), then
+for every net of :data:`~course_lib.imitation_nets.THESIS_NETS`, the target in :data:`GRID_TARGETS` and every
+initial-weight seed 0 .. :data:`INITS` - 1 trains the net (:func:`~course_lib.imitation_nets.train_imitation`,
+Table A.1's settings) and plays it back :data:`PLAYBACKS` times in closed loop with the engine's noise seeded
+1 .. 10 (:func:`~course_lib.envs.humanoid.imitation.play_back`). It writes ``walk_imitation.json``: per run the
+loss curve, the teacher-forced error and every playback's steps, fall and distance. :data:`REPORT` is its
+README's lab report.
 
 The thesis (Stanko, *Neural networks for humanoid robot control*, CTU Prague 2016, section 3.5) trains on the
 recorded joint positions shifted by one step (target ``"positions"``, the grid's :data:`GRID_TARGETS`);
@@ -20,7 +21,6 @@ A trained net **walked** when its 10 playbacks went at least :data:`WALKED_METRE
 from __future__ import annotations
 
 import functools
-import json
 from pathlib import Path
 
 import numpy as np
@@ -30,7 +30,9 @@ from course_lib.compare import Claim, compare_findings, compare_value
 from course_lib.envs.humanoid.imitation import N_STEPS, RECORDING_SEED, Recording, play_back, record_walk
 from course_lib.envs.humanoid.walking import WalkingParams
 from course_lib.imitation_nets import EPOCHS, THESIS_NETS, NetController, train_imitation
-from course_lib.results import RESULTS_DIR, grid
+from course_lib.results import grid
+from course_lib.results.grid import Grid
+from course_lib.results.protocol import Experiment
 
 INITS = 3
 """Initial-weight seeds per net and target (the thesis: "retrained them repeatedly with different initial
@@ -87,12 +89,19 @@ def cells(nets=THESIS_NETS, targets=GRID_TARGETS) -> dict[str, dict]:
     return {f"net {net.strip('{}')} {target}": {"layers": net, "target": target} for target in targets for net in nets}
 
 
-def _params(cell: dict, seed: int, epochs: int, playbacks: int, n_steps: int) -> dict:
-    return dict(cell, seed=seed, epochs=epochs, playbacks=playbacks, n_steps=n_steps)
+def imitation_grid(cell_map: dict[str, dict], seeds, epochs: int = EPOCHS, playbacks: int = PLAYBACKS,
+                   n_steps: int = N_STEPS) -> Grid:
+    """Run ``"NAME seed=S"`` is :func:`run_one` of cell NAME from initial-weight seed S, seed by seed (every net
+    of seed 0 first, so that a grid stopped early has whole seeds)."""
+    return Grid(run_one, cell_map, list(seeds),
+                lambda name, cell, seed: dict(cell, seed=seed, epochs=epochs, playbacks=playbacks, n_steps=n_steps),
+                by_seed=True)
 
 
-def _contents(cell_map: dict[str, dict], runs: dict[str, list], seeds, epochs: int, playbacks: int,
-              n_steps: int) -> dict:
+def contents(cell_map: dict[str, dict], runs: dict[str, list], seeds, epochs: int = EPOCHS,
+             playbacks: int = PLAYBACKS, n_steps: int = N_STEPS) -> dict:
+    """The results file: the settings, and each cell of ``cell_map`` that has runs with its runs (``runs``: cell
+    name -> its seeds' results)."""
     return {"epochs": epochs, "playbacks": playbacks, "n_steps": n_steps, "dt": WalkingParams().dt,
             "seeds": list(seeds), "recording_seed": RECORDING_SEED,
             "cells": {key: cell for key, cell in cell_map.items() if key in runs}, "runs": runs}
@@ -100,38 +109,35 @@ def _contents(cell_map: dict[str, dict], runs: dict[str, list], seeds, epochs: i
 
 def run_grid(cell_map: dict[str, dict], seeds: list[int], epochs: int = EPOCHS, playbacks: int = PLAYBACKS,
              n_steps: int = N_STEPS, cache_dir: str | Path | None = None, **options) -> dict:
-    """Every cell for every seed (cached in ``cache_dir`` if given; ``options`` go to
+    """Every cell for every seed (:func:`imitation_grid`, cached in ``cache_dir`` if given; ``options`` go to
     :func:`course_lib.results.grid.run_grid`); returns the results file's contents."""
-    runs = grid.run_cells(run_one, cell_map, seeds,
-                          lambda name, cell, seed: _params(cell, seed, epochs, playbacks, n_steps), cache_dir,
-                          **options)
-    return _contents(cell_map, runs, seeds, epochs, playbacks, n_steps)
+    runs = imitation_grid(cell_map, seeds, epochs, playbacks, n_steps).run(cache_dir, **options)
+    return contents(cell_map, runs, seeds, epochs, playbacks, n_steps)
 
 
 def finished(cache_dir: str | Path | None = None) -> dict:
     """The results file's contents for what ``cache_dir`` (default: the committed ``runs/``) holds of the full
     grid, without running anything: each cell with the seeds that have finished (a cell with none is left out),
     as a grid still in progress has them."""
-    cache_dir = cache_dir or results_file().with_name("runs")
-    seeds = list(range(INITS))
-    wanted = {name: {seed: _params(cell, seed, EPOCHS, PLAYBACKS, N_STEPS) for seed in seeds}
-              for name, cell in cells().items()}
-    got = grid.cached({f"{name} seed={seed}": params for name, by_seed in wanted.items()
-                       for seed, params in by_seed.items()}, cache_dir)
-    runs = {name: [got[f"{name} seed={seed}"] for seed in seeds if f"{name} seed={seed}" in got]
-            for name in wanted}
-    return _contents(cells(), {name: r for name, r in runs.items() if r}, seeds, EPOCHS, PLAYBACKS, N_STEPS)
+    full = imitation_grid(cells(), range(INITS))
+    got = grid.cached(full.runs(), cache_dir or EXPERIMENT.folder / "runs")
+    runs = {name: [got[key] for seed in full.seeds if (key := full.run_key(name, seed)) in got]
+            for name in full.cells}
+    return contents(full.cells, {name: r for name, r in runs.items() if r}, full.seeds)
 
 
-def make(out_dir: Path, **options) -> dict:
-    """Run (or resume) the grid seed by seed (every net of seed 0 first, so that a grid stopped early has whole
-    seeds), caching each run under ``out_dir/runs/``, and write ``walk_imitation.json``."""
-    cache_dir = options.pop("cache_dir", None) or Path(out_dir) / "runs"
-    for seed in range(INITS):
-        run_grid(cells(), [seed], cache_dir=cache_dir, **options)
-    results = run_grid(cells(), list(range(INITS)), cache_dir=cache_dir, **options)
-    (Path(out_dir) / "walk_imitation.json").write_text(json.dumps(results, indent=1), encoding="utf-8")
-    return {
+REPORT = f"""\
+The thesis (Stanko, *Neural networks for humanoid robot control*, CTU Prague 2016, section 3.5) trains its 11 nets
+on the recorded joint positions shifted by one step (target "positions", the grid's); "retrained them repeatedly
+with different initial weights" ({INITS} seeds here) and ran each trained net "several (10) runs" on the robot
+({PLAYBACKS} closed-loop playbacks, engine-noise seeds 1..{PLAYBACKS}). A trained net walked when its playbacks
+went at least {WALKED_METRES} m forward on average."""
+
+EXPERIMENT = Experiment(
+    "walk_imitation",
+    grids=lambda: [imitation_grid(cells(), range(INITS))],
+    summarize=lambda runs: {"walk_imitation.json": contents(cells(), runs, range(INITS))},
+    records=lambda: {
         "nets": ", ".join(THESIS_NETS),
         "targets": ", ".join(GRID_TARGETS),
         "initial-weight seeds": f"0..{INITS - 1}",
@@ -139,16 +145,17 @@ def make(out_dir: Path, **options) -> dict:
         "recording": f"N = {N_STEPS} steps, engine seed {RECORDING_SEED}",
         "epochs": EPOCHS,
         "torch": "1 thread",
-        "runs": grid.timing_summary(cache_dir),
-    }
+    },
+    report=REPORT,
+)
 
 
 def results_file() -> Path:
-    return RESULTS_DIR / "walk_imitation" / "walk_imitation.json"
+    return EXPERIMENT.file("walk_imitation.json")
 
 
 def load(path: Path | None = None) -> dict:
-    return json.loads(Path(path or results_file()).read_text(encoding="utf-8"))
+    return EXPERIMENT.load("walk_imitation.json", path)
 
 
 def per_net(results: dict, target: str) -> dict[str, dict[str, np.ndarray]]:
@@ -202,5 +209,6 @@ def findings(results: dict, target: str = "positions") -> list[dict]:
     return rows
 
 
-__all__ = ["GRID_TARGETS", "INITS", "MOST_STABLE", "PLAYBACKS", "TARGETS", "THESIS_WALKED_SHARE", "WALKED_METRES", "cells",
-           "findings", "finished", "load", "make", "per_net", "recording", "results_file", "run_grid", "run_one"]
+__all__ = ["EXPERIMENT", "GRID_TARGETS", "INITS", "MOST_STABLE", "PLAYBACKS", "REPORT", "TARGETS",
+           "THESIS_WALKED_SHARE", "WALKED_METRES", "cells", "contents", "findings", "finished", "imitation_grid",
+           "load", "per_net", "recording", "results_file", "run_grid", "run_one"]

@@ -72,18 +72,18 @@ def test_a_cell_grid_returns_each_cell_in_seed_order_and_a_snapshot_holds_only_f
     def params(name, base, seed):
         return {"x": base + seed}
 
-    assert grid.run_cells(square, cells, [0, 1], params, progress=False) == {
+    assert grid.Grid(square, cells, [0, 1], params).run(progress=False) == {
         "small": [{"square": 4}, {"square": 9}],
         "big": [{"square": 100}, {"square": 121}],
     }
-    grid.run_cells(square, {"small": 2}, [0, 1], params, tmp_path, progress=False)
-    grid.run_cells(square, {"big": 10}, [0], params, tmp_path, progress=False)
+    grid.Grid(square, {"small": 2}, [0, 1], params).run(tmp_path, progress=False)
+    grid.Grid(square, {"big": 10}, [0], params).run(tmp_path, progress=False)
     assert sorted(p.name for p in tmp_path.glob("*.json")) == ["big-seed-0.json", "small-seed-0.json",
                                                                "small-seed-1.json"]
-    snapshot = grid.run_cells(square, cells, [0, 1], params, tmp_path, finished_only=True)
+    snapshot = grid.Grid(square, cells, [0, 1], params).run(tmp_path, finished_only=True)
     assert snapshot == {"small": [{"square": 4}, {"square": 9}]}  # "big" lacks seed 1
     with pytest.raises(ValueError, match="cache_dir"):
-        grid.run_cells(square, cells, [0, 1], params, finished_only=True)
+        grid.Grid(square, cells, [0, 1], params).run(finished_only=True)
 
 
 def test_bad_grids_are_refused_clearly(tmp_path):

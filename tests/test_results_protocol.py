@@ -1,15 +1,16 @@
 """The experiment protocol (course_lib.results.protocol): a grid's run order and keys, a maker's sizes and files,
-the generated README with the lab report, the shared History and summary conversions; and every converted
+the generated README with the lab report, the shared History and summary conversions; and every
 maker's committed files regenerate byte for byte from its committed cache."""
 
 import json
+import pkgutil
 import re
 
 import numpy as np
 import pytest
 
 from course_lib.metrics import mean_ci
-from course_lib.results import grid
+from course_lib.results import RESULTS_DIR, grid
 from course_lib.results.__main__ import _module, main, makers
 from course_lib.results.grid import Grid
 from course_lib.results.protocol import Experiment, history_lists, summary_rows, write_readme
@@ -110,22 +111,24 @@ def test_history_lists_and_summary_rows():
     assert row == {"name": "cell", "best": mean, "best_ci": half, "q": 3.0, "seeds": 2}
 
 
-def _converted() -> list[str]:
-    return [name for name in makers() if isinstance(getattr(_module(name), "EXPERIMENT", None), Experiment)]
+MAKERS = {"ddpg_balance", "ddpg_balance_td3", "ddpg_swingup", "dqn_ablation", "dqn_rainbow", "flappy_actions",
+          "flappy_jump", "flappy_pipes", "humanoid_race", "keepaway_dqn", "ppo_ablation", "ppo_pendulum",
+          "ppo_walkspeed", "trpo_walkspeed", "walk_imitation"}
 
 
-def test_the_converted_makers_declare_experiments():
-    names = set(_converted())
-    assert {"ddpg_balance", "ddpg_balance_td3", "ddpg_swingup", "dqn_ablation", "dqn_rainbow", "flappy_actions", "flappy_jump", "flappy_pipes", "humanoid_race",
-            "keepaway_dqn", "ppo_ablation", "ppo_pendulum", "ppo_walkspeed", "trpo_walkspeed", "walk_imitation"} <= names
-    for name in names:
-        assert _module(name).EXPERIMENT.name == name
+def test_every_maker_declares_an_experiment_and_none_has_a_make_of_its_own():
+    assert set(makers()) == MAKERS
+    for info in pkgutil.iter_modules([str(RESULTS_DIR)]):
+        module = _module(info.name)
+        assert not callable(getattr(module, "make", None)), f"{info.name} has its own make: declare an EXPERIMENT"
+        if info.name in MAKERS:
+            assert module.EXPERIMENT.name == info.name
 
 
 REGENERATED = ("- command:", "- date:", "- wall time of this command:")  # the lines that record the regeneration
 
 
-@pytest.mark.parametrize("name", _converted())
+@pytest.mark.parametrize("name", sorted(MAKERS))
 def test_a_committed_result_regenerates_byte_for_byte_from_its_committed_cache(name, tmp_path, capsys):
     experiment = _module(name).EXPERIMENT
     runs = experiment.runs()

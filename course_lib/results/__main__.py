@@ -16,14 +16,10 @@ from course_lib.results.protocol import Experiment, machine, write_readme
 
 
 def makers() -> list[str]:
-    """The result makers: the modules of this package that declare an ``EXPERIMENT``, or (not converted yet) a
-    ``make(out_dir, **grid_options)``."""
+    """The result makers: the modules of this package that declare an ``EXPERIMENT``."""
     names = []
     for info in pkgutil.iter_modules([str(RESULTS_DIR)]):
-        if info.name.startswith("_"):
-            continue
-        module = _module(info.name)
-        if isinstance(getattr(module, "EXPERIMENT", None), Experiment) or callable(getattr(module, "make", None)):
+        if not info.name.startswith("_") and isinstance(getattr(_module(info.name), "EXPERIMENT", None), Experiment):
             names.append(info.name)
     return sorted(names)
 
@@ -51,17 +47,13 @@ def main(argv: list[str] | None = None) -> int:
     out = args.out or RESULTS_DIR / args.name
     out.mkdir(parents=True, exist_ok=True)
     options = dict(backend="local" if args.local else "ray", cpus=args.cpus, address=args.address, cache_dir=args.cache)
-    start, start_cpu = time.perf_counter(), time.process_time()
-    module = _module(args.name)
-    experiment = getattr(module, "EXPERIMENT", None)
     if args.finished:
-        if experiment is None:
-            parser.error(f"{args.name} declares no EXPERIMENT: --finished needs one")
         options = dict(cache_dir=args.cache, finished_only=True)
-    recorded = (experiment.make(out, **options) if experiment is not None else module.make(out, **options)) or {}
+    start, start_cpu = time.perf_counter(), time.process_time()
+    experiment = _module(args.name).EXPERIMENT
+    recorded = experiment.make(out, **options)
     text = write_readme(out, f"python -m course_lib.results {shlex.join(argv)}", time.perf_counter() - start,
-                        recorded, experiment.report if experiment is not None else "",
-                        cpu=time.process_time() - start_cpu)
+                        recorded, experiment.report, cpu=time.process_time() - start_cpu)
     print(text, end="")
     return 0
 

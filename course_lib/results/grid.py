@@ -144,20 +144,6 @@ class Grid:
         return self.by_cell(results)
 
 
-def run_cells(
-    task: Task,
-    cells: dict[str, Any],
-    seeds: list[int],
-    params: Callable[[str, Any, int], dict],
-    cache_dir: str | Path | None = None,
-    *,
-    finished_only: bool = False,
-    **options,
-) -> dict[str, list[dict]]:
-    """``Grid(task, cells, seeds, params).run(cache_dir, finished_only=..., **options)`` (:class:`Grid`)."""
-    return Grid(task, cells, seeds, params).run(cache_dir, finished_only=finished_only, **options)
-
-
 def cached(runs: dict[str, dict], cache_dir: str | Path) -> dict[str, dict]:
     """The results of the runs of ``runs`` that ``cache_dir`` already holds (same params), without running the
     others: what a grid still in progress has finished."""
@@ -302,5 +288,5 @@ def _progress_bar(total: int, done: int, enabled: bool):
     return progress(total=total, initial=done, disable=not enabled, unit="run", desc="runs")
 
 
-__all__ = ["BACKENDS", "Grid", "cache_name", "cached", "curves", "eval_returns", "finish_span", "run_cells", "run_grid", "timed",
+__all__ = ["BACKENDS", "Grid", "cache_name", "cached", "curves", "eval_returns", "finish_span", "run_grid", "timed",
            "timing_summary", "timings"]

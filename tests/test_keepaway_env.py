@@ -196,6 +196,25 @@ def test_benchmark_policies_smoke(policy_factory):
     assert set(causes) <= {"o", "t"}
 
 
+# hold_times of the hand-written episode loop it had before it went through rollout (issue 33), main 8f77356:
+# (policy, world_models, episodes) -> hold times (s) and end causes, make_policy(seed=7), hold_times(seed=5)
+PINNED_HOLDS = {
+    ("hand_coded", True, 6): ([10.4, 4.3, 14.2, 16.6, 5.6, 4.9], ["t", "t", "o", "o", "o", "t"]),
+    ("random", True, 6): ([2.4, 7.4, 5.8, 5.6, 5.4, 6.8], ["t"] * 6),
+    ("always_hold", False, 3): ([3.1, 2.8, 3.8], ["o", "t", "t"]),
+    ("random", False, 4): ([5.1, 5.2, 5.7, 4.9], ["t"] * 4),
+}
+
+
+@pytest.mark.parametrize("case", list(PINNED_HOLDS))
+def test_hold_times_are_those_of_the_hand_written_loop_it_replaced(case):
+    name, world_models, episodes = case
+    env = KeepawayEnv(world_models=world_models)
+    times, causes = hold_times(env, make_policy(name, env, seed=7), episodes, seed=5)
+    np.testing.assert_allclose(times, PINNED_HOLDS[case][0], rtol=0, atol=1e-9)
+    assert causes.tolist() == PINNED_HOLDS[case][1] and causes.dtype == np.dtype("<U1")
+
+
 def test_benchmark_policies_follow_the_policy_contract():
     env = KeepawayEnv()
     obs, _ = env.reset(seed=0)

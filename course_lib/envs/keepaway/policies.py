@@ -33,6 +33,7 @@ import numpy as np
 
 from course_lib.contract import Policy
 from course_lib.envs.keepaway.state import StateLayout
+from course_lib.episode import rollout
 
 PUBLISHED_HOLD_TIMES = {"always_hold": (2.9, 1.0), "random": (5.3, 1.8), "hand_coded": (13.3, 8.3)}
 HOLD_DISTANCE_PAPER = 10.0       # Stone, Sutton & Kuhlmann (2005): hold while no taker is within 10 m
@@ -162,29 +163,19 @@ def make_policy(name: str, env, seed: int | None = None) -> Policy:
 
 
 def hold_times(env, policy: Policy, episodes: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
-    """Run ``episodes`` episodes of ``policy.act(obs)`` (greedy: ``explore=False``) and return hold times (s) and
-    end causes.
+    """Run ``episodes`` greedy episodes of ``policy`` (:func:`course_lib.episode.rollout`) and return hold times
+    (s) and end causes.
 
     The first episode resets the environment with ``seed``, the others with no seed, so that the episodes follow
     one another as in one game of the server (the players keep their body directions, see ``KeepawayEnv``);
-    a policy with a ``reset`` method gets ``reset(seed)`` once, before the first episode, as
-    ``course_lib.training.evaluate`` does.
+    a policy with a ``reset`` method gets ``reset(seed)`` before the first episode and ``reset(None)`` (go on)
+    before each of the others, as rollout gives it.
 
     Returns:
         (hold_times, end_causes): float array of shape (episodes,), and a str array of "o", "t" or "" (truncated).
     """
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
-    times = np.empty(episodes)
-    causes = np.empty(episodes, dtype="<U1")
-    if callable(getattr(policy, "reset", None)):
-        policy.reset(seed)
-    for e in range(episodes):
-        obs, info = env.reset(seed=seed if e == 0 else None)
-        done = False
-        while not done:
-            obs, _, terminated, truncated, info = env.step(policy.act(obs, explore=False))
-            done = terminated or truncated
-        times[e] = info["hold_time"]
-        causes[e] = info["end_cause"] or ""
-    return times, causes
+    ends = [rollout(policy, env, seed if e == 0 else None).final_info for e in range(episodes)]
+    return (np.array([end["hold_time"] for end in ends], dtype=float),
+            np.array([end["end_cause"] or "" for end in ends], dtype="<U1"))

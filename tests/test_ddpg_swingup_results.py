@@ -141,3 +141,28 @@ def test_value_bias_compares_the_critic_with_the_discounted_return(monkeypatch):
     used = len(rewards) if terminated else len(rewards) // 2
     assert measured["q"] == 1.0 and measured["return"] == pytest.approx(np.mean(g[:used]), abs=1e-4)
     assert measured["bias"] == pytest.approx(1.0 - np.mean(g[:used]), abs=1e-4)
+
+
+# value_bias of the hand-written episode loop it had before it went through rollout (issue 33), main 8f77356, before
+# rounding: an untrained DDPG(seed=3) over 3 greedy episodes from seed 11, on a swing-up cut by its 3 s time limit,
+# on the balance (whose episodes end in a terminal state) and on a window of positions
+PINNED_BIAS = {
+    "swing-up cut": (-0.00040041242027655244, 0.010906314958804595, -0.01130672737261363),
+    "balance": (-0.0006582190399058163, 0.8397311324947054, -0.8403893514780746),
+    "positions window": (0.0009671053267084062, 0.00988198469585766, -0.008914879375940148),
+}
+
+
+def test_value_bias_is_that_of_the_hand_written_loop_it_replaced(monkeypatch):
+    import gymnasium as gym
+
+    monkeypatch.setattr(ddpg_swingup, "round", lambda value, digits=None: value, raising=False)  # unrounded
+    envs = {"swing-up cut": ddpg_swingup.make_env(SHORT), "balance": gym.make("course/CartPoleBalance-v0"),
+            "positions window": ddpg_swingup.make_env(dict(horizon=200, **ddpg_swingup.HIDDEN_VELOCITIES),
+                                                      ddpg_swingup.WINDOW)}
+    for name, env in envs.items():
+        agent = ddpg_swingup.DDPG(env.observation_space.shape[0], env.action_space.low, env.action_space.high,
+                                  seed=3)
+        measured = ddpg_swingup.value_bias(agent, env, 3, 11)
+        np.testing.assert_allclose([measured["q"], measured["return"], measured["bias"]], PINNED_BIAS[name],
+                                   rtol=1e-12, atol=0, err_msg=name)

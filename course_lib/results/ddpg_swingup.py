@@ -58,6 +58,7 @@ from course_lib.compare import Claim, Sample, compare_findings, welch
 from course_lib.metrics import mean_ci
 from course_lib.results.grid import Grid, cache_name, curves
 from course_lib.results.protocol import Experiment
+from course_lib.returns import discounted_cumsum
 from course_lib.training import rollout, train
 
 ENV_ID = "course/CartPoleSwingUp-v0"
@@ -114,28 +115,18 @@ def make_env(env: dict | None = None, window: int = 1) -> gym.Env:
 
 def value_bias(agent: DDPG, env: gym.Env, episodes: int, seed: int) -> dict:
     """How far the critic's value of the greedy policy is from the return it gets: over ``episodes`` greedy
-    episodes (seeds ``seed``, ``seed + 1``, ...), the mean of ``Q(s_t, mu(s_t))`` (the first critic) and of the
-    discounted return-to-go ``G_t = sum_k gamma^k r_{t+k}``, on every step of an episode that ended in a
-    terminal state and on the first half of one cut by the time limit (where the cut's missing tail weighs at
-    most gamma^(T/2), 4e-5 at T = 2000); ``bias`` is their difference, ``mean(Q - G)`` (> 0: overestimation)."""
-    gamma, q_all, g_all = agent.config.gamma, [], []
+    episodes (seeds ``seed``, ``seed + 1``, ...; :func:`course_lib.training.rollout`), the mean of
+    ``Q(s_t, mu(s_t))`` (the first critic) and of the discounted return-to-go ``G_t = sum_k gamma^k r_{t+k}``
+    (:func:`course_lib.returns.discounted_cumsum`), on every step of an episode that ended in a terminal state
+    and on the first half of one cut by the time limit (where the cut's missing tail weighs at most
+    gamma^(T/2), 4e-5 at T = 2000); ``bias`` is their difference, ``mean(Q - G)`` (> 0: overestimation)."""
+    q_all, g_all = [], []
     for k in range(episodes):
-        obs, _ = env.reset(seed=seed + k)
-        states, rewards, done = [], [], False
-        while not done:
-            states.append(obs)
-            obs, reward, terminated, truncated, _ = env.step(agent.act(obs))
-            rewards.append(float(reward))
-            done = terminated or truncated
-        returns = np.zeros(len(rewards))
-        running = 0.0
-        for t in range(len(rewards) - 1, -1, -1):
-            running = rewards[t] + gamma * running
-            returns[t] = running
-        used = len(rewards) if terminated else len(rewards) // 2
-        batch = np.asarray(states[:used], np.float32)
-        q_all.append(agent.q_values(batch, agent.act(batch)))
-        g_all.append(returns[:used])
+        episode = rollout(agent, env, seed + k, record=("observations",))
+        used = episode.length if episode.terminated else episode.length // 2
+        states = np.asarray(episode.observations[:used], np.float32)
+        q_all.append(agent.q_values(states, agent.act(states)))
+        g_all.append(discounted_cumsum(episode.rewards, agent.config.gamma)[:used])
     q, g = np.concatenate(q_all), np.concatenate(g_all)
     return {"q": round(float(q.mean()), 4), "return": round(float(g.mean()), 4),
             "bias": round(float((q - g).mean()), 4)}

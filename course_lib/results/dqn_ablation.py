@@ -69,8 +69,9 @@ REPORT = f"""\
 The four cells {{replay on, off}} x {{target network on, off}}, {SEEDS} seeds of {STEPS} environment steps each,
 a greedy evaluation of 10 episodes every 2500 steps. Every cell uses the same hyper-parameters (`BASE`); "no
 replay" learns from each transition once, as it arrives (batch of one), and "no target" bootstraps from the
-online network itself. The runs of 12 Dec 2026 were made before the per-run cache: their cache files record the
-training time only (no CPU time)."""
+online network itself.
+The runs were made again on 24 Dec 2026, because those of 12 Dec no longer gave their own bytes under the library
+versions installed since (torch, numpy, gymnasium); each cache file records its own date, host and CPU time."""
 
 EXPERIMENT = experiment("dqn_ablation", "ablation.json", configs(), SEEDS, STEPS, eval_every=2500, report=REPORT)
 

@@ -63,8 +63,9 @@ Plain DQN, DQN with all four extensions (Double DQN, dueling head, prioritised r
 combination with each extension removed in turn, {SEEDS} seeds of {STEPS} environment steps each, a greedy
 evaluation of 10 episodes every 1500 steps. Rainbow's other two components (distributional values, noisy
 networks) are beyond this course. Every run also records its mean predicted value Q(s, a) against the discounted
-return it actually obtains from the same states. The runs of 12 Dec 2026 were made before the per-run cache:
-their cache files record the training time only (no CPU time)."""
+return it actually obtains from the same states.
+The runs were made again on 24 Dec 2026, because those of 12 Dec no longer gave their own bytes under the library
+versions installed since (torch, numpy, gymnasium); each cache file records its own date, host and CPU time."""
 
 EXPERIMENT = experiment("dqn_rainbow", "rainbow.json", configs(), SEEDS, STEPS, eval_every=1500, report=REPORT)
 

@@ -2,7 +2,8 @@
 
 An exercise id is ``"NN.name"``: the lesson number (two digits, then a letter for a lesson placed between two
 others, as ``"07b"``), then the name of the function the learner writes. The checks
-of lesson NN live in ``course_lib/grading/lessonNN.py`` and are loaded the first time one of them is asked for::
+of lesson NN live in ``course_lib/grading/lessonNN.py`` (and, where a lesson has two ideas to check, also in
+``lessonNN_TOPIC.py``) and are loaded the first time one of them is asked for::
 
     @exercise("01.q_learning_update", points=2, reference=tabular.q_learning_update)
     def q_learning_update(fn, rng):
@@ -15,6 +16,7 @@ Exceptions raised by the learner's code, time-outs and printing floods are handl
 
 from __future__ import annotations
 
+import functools
 import importlib
 import pkgutil
 import re
@@ -26,6 +28,7 @@ import numpy as np
 CheckFn = Callable[[Callable, np.random.Generator], None]
 
 _ID_PATTERN = re.compile(r"^(\d{2}[a-z]?)\.([a-z_][a-z0-9_]*)$")
+_MODULE_PATTERN = re.compile(r"^lesson(\d{2}[a-z]?)(_[a-z0-9_]+)?$")  # lessonNN.py, lessonNN_TOPIC.py
 
 
 @dataclass(frozen=True)
@@ -90,11 +93,8 @@ def get(exercise_id: str) -> Exercise:
 
 def all_exercises() -> list[Exercise]:
     """Every exercise of every lesson module, sorted by id."""
-    import course_lib.grading as grading_pkg
-
-    for module in pkgutil.iter_modules(grading_pkg.__path__):
-        if module.name.startswith("lesson"):
-            _load_lesson(module.name.removeprefix("lesson"))
+    for lesson in sorted({match.group(1) for name in _check_modules() if (match := _MODULE_PATTERN.match(name))}):
+        _load_lesson(lesson)
     return [_REGISTRY[k] for k in sorted(_REGISTRY)]
 
 
@@ -104,9 +104,17 @@ def exercises_of(lesson: str) -> list[Exercise]:
     return [_REGISTRY[k] for k in sorted(_REGISTRY) if _REGISTRY[k].lesson == lesson]
 
 
+@functools.lru_cache(maxsize=1)
+def _check_modules() -> tuple[str, ...]:
+    """The modules of the grading package (the check modules among them)."""
+    import course_lib.grading as grading_pkg
+
+    return tuple(module.name for module in pkgutil.iter_modules(grading_pkg.__path__))
+
+
 def _load_lesson(lesson: str) -> None:
-    try:
-        importlib.import_module(f"course_lib.grading.lesson{lesson}")
-    except ModuleNotFoundError as err:
-        if err.name != f"course_lib.grading.lesson{lesson}":
-            raise
+    """Import ``lessonNN`` and every ``lessonNN_TOPIC`` module (a lesson without checks has none)."""
+    for name in _check_modules():
+        match = _MODULE_PATTERN.match(name)
+        if match and match.group(1) == lesson:
+            importlib.import_module(f"course_lib.grading.{name}")

@@ -8,36 +8,16 @@ import numpy as np
 import pytest
 from grading_helpers import assert_diagnosed, assert_diagnosed_through_the_wire
 
-from course_lib.envs.flappy import FlappyBirdEnv
-from course_lib.grading import lesson07
+from course_lib.envs.flappy import FlappyBirdEnv, rules
+from course_lib.grading import lesson07, registry
 
-# -- the references are the game's physics ------------------------------------------------------------------
+# -- the references are the game's --------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("kwargs", [{}, {"gravity": 1.0, "flap_force": 9.0, "n_actions": 4, "jump_k": 1.5}])
-def test_bird_step_moves_the_bird_as_the_game_does(kwargs):
-    env = FlappyBirdEnv(**kwargs)
-    env.reset(seed=3)
-    p, rng = env.params, np.random.default_rng(0)
-    floor = p.ground_y - p.bird_height
-    for frame in range(60):
-        action = int(rng.integers(p.n_actions)) if frame % 7 == 0 else 0
-        y, vel = env._y, env._vel
-        speed = env._speeds[action] * (1 + p.jump_k * env._noise[frame]) if p.jump_k else env._speeds[action]
-        flap = action > 0 and y > p.flap_min_y
-        want = lesson07.bird_step(
-            np.array([y]),
-            np.array([vel]),
-            np.array([flap]),
-            np.array([speed]),
-            p.gravity,
-            p.max_fall_speed,
-            floor,
-        )
-        _, _, terminated, _, _ = env.step(action)
-        assert (env._y, env._vel) == (want[0][0], want[1][0])
-        if terminated:
-            break
+def test_the_bird_step_is_checked_against_the_games_own():
+    # the reference is the function both games move their birds with (tests/test_flappy_rules.py tests it)
+    assert registry.get("07.bird_step").reference is rules.bird_step
+    assert not hasattr(lesson07, "bird_step")  # no restated copy of the frame in the checks
 
 
 def test_flap_speeds_are_the_environments():
@@ -121,7 +101,7 @@ def step_wrong_way(y, vel, flap, speed, g, vmax, floor):
 
 
 def step_one_value(y, vel, flap, speed, g, vmax, floor):
-    return lesson07.bird_step(y, vel, flap, speed, g, vmax, floor)[0]
+    return rules.bird_step(y, vel, flap, speed, g, vmax, floor)[0]
 
 
 # -- 07.exponential_epsilon ---------------------------------------------------------------------------------

@@ -91,3 +91,15 @@ def test_hidden_velocities_observe_position_and_angle_only():
     np.testing.assert_array_equal(obs_partial, obs_full[[0, 2]])
     push = np.array([0.7], np.float32)
     np.testing.assert_array_equal(partial.step(push)[0], full.step(push)[0][[0, 2]])
+
+
+def test_angle_spread_widens_the_start_angle_only():
+    hanging, anywhere = CartPoleEnv(task="swing_up"), CartPoleEnv(task="swing_up", angle_spread=math.pi)
+    starts = np.array([anywhere.reset(seed=s)[0] for s in range(200)])
+    # drawn over the whole circle: some starts near upright, some near hanging, every angle wrapped to [-pi, pi]
+    assert np.abs(starts[:, 2]).min() < 0.2 and np.abs(starts[:, 2]).max() > math.pi - 0.2
+    assert np.abs(starts[:, [0, 1, 3]]).max() <= 0.05  # cart and velocities as before
+    default = np.array([hanging.reset(seed=s)[0] for s in range(20)])
+    assert (np.abs(default[:, 2]) > math.pi - 0.05 - 1e-6).all()
+    with pytest.raises(ValueError, match="angle_spread"):
+        CartPoleEnv(angle_spread=4.0)

@@ -96,6 +96,22 @@ def test_upright_fractions_count_the_last_window_and_the_missing_steps():
     assert ddpg_swingup.upright_fractions(Zero(), Env(), 2, seed=0, window=200) == [0.75, 0.25]
 
 
+def test_train_env_changes_the_training_environment_only(monkeypatch):
+    made = []
+    real = ddpg_swingup.make_env
+
+    def recording(env=None, window=1):
+        made.append(dict(env or {}))
+        return real(env, window)
+
+    monkeypatch.setattr(ddpg_swingup, "make_env", recording)
+    cell = dict(ddpg_swingup.CELLS["random start angle"], **TINY, env=SHORT)
+    run = ddpg_swingup.run_one(cell, seed=0, steps=300, eval_every=300, eval_episodes=1)
+    assert made[0] == {**SHORT, "angle_spread": np.pi}  # the training environment: any start angle
+    assert made[1:] and all(kwargs == SHORT for kwargs in made[1:])  # evaluations and upright fractions: hanging
+    assert len(run["upright"]) == ddpg_swingup.UPRIGHT_EPISODES
+
+
 def test_hidden_velocity_cells_see_a_window_of_positions():
     env = ddpg_swingup.make_env(ddpg_swingup.HIDDEN_VELOCITIES, ddpg_swingup.WINDOW)
     obs, _ = env.reset(seed=0)

@@ -88,7 +88,9 @@ class CartPoleEnv(gym.Env):
     ## Starting State
 
     Swing-up: the cart at rest at d = 0 and the pole hanging (theta = pi), each of the four variables
-    perturbed by U(-0.05, 0.05).
+    perturbed by U(-0.05, 0.05), the angle by U(-``angle_spread``, ``angle_spread``) (0.05 rad by default;
+    ``angle_spread = pi`` starts the pole at any angle, a training distribution of start states that visits
+    the upright pole from the first episode).
     Balance: the same perturbation around upright (theta = 0).
 
     ## Episode End
@@ -113,6 +115,7 @@ class CartPoleEnv(gym.Env):
     | ``substeps`` | 4 | physics steps per control step | the course |
     | ``observe_velocities`` | True | observe (d, d_dot, theta, theta_dot), or (d, theta) only | the course |
     | ``early_end_penalty`` | 0.1 | subtracted from the reward of a step that ends the episode early | the thesis |
+    | ``angle_spread`` | 0.05 | half-width of the start angle's perturbation (rad, at most pi) | the course |
     | ``render_mode`` | None | None or ``"rgb_array"`` (a side view drawn with numpy) | |
 
     ## Version History
@@ -136,6 +139,7 @@ class CartPoleEnv(gym.Env):
         substeps: int = 4,
         observe_velocities: bool = True,
         early_end_penalty: float = 0.1,
+        angle_spread: float = 0.05,
         render_mode: str | None = None,
     ):
         if task not in TASKS:
@@ -149,6 +153,9 @@ class CartPoleEnv(gym.Env):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         if not early_end_penalty >= 0:
             raise ValueError(f"early_end_penalty must be >= 0, got {early_end_penalty}")
+        if not 0 <= angle_spread <= math.pi:
+            raise ValueError(f"angle_spread must lie in [0, pi], got {angle_spread}")
+        self.angle_spread = float(angle_spread)
         self.early_end_penalty = float(early_end_penalty)
         self.task, self.dt, self.horizon, self.force_max = task, float(dt), int(horizon), float(force_max)
         self.pole_length, self.track_limit, self.fall_angle = float(pole_length), float(track_limit), float(fall_angle)
@@ -172,7 +179,7 @@ class CartPoleEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         d, d_dot, theta, theta_dot = self.np_random.uniform(-0.05, 0.05, size=4)
-        theta += math.pi if self.task == "swing_up" else 0.0
+        theta = theta * (self.angle_spread / 0.05) + (math.pi if self.task == "swing_up" else 0.0)
         # the hinge turns about +y, so a positive angle tips the pole towards +x: theta is the hinge's angle
         self.client.resetJointState(self.body, 0, d, d_dot)
         self.client.resetJointState(self.body, 1, theta, theta_dot)

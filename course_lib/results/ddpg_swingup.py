@@ -37,7 +37,12 @@ theta 0.15 and sigma 0.2, uniform replay, critic and actor learning from 1e4 and
   :data:`UPRIGHT_VALUE` = dt pi / (1 - gamma) = 3.14, what an upright pole earns for ever, instead of the thesis'
   0.1, on 5 seeds with the final actors' upright fractions;
 - ``tau 5e-3``: a probe of another suspect, target networks 5 times faster, on the thesis cell's seeds 0 and 2,
-  the two whose actors spin.
+  the two whose actors spin;
+- ``random start angle``: the training episodes start with the pole at any angle (the environment's
+  ``angle_spread = pi``), so that the replay memory holds a pole near upright and slow from the first episodes
+  on, where the hanging start brings it there only once the swing-up is learned; the greedy evaluations and
+  the upright fractions still start hanging. Every DDPG setting is Table A.2's; on seed 2, one of the thesis
+  cell's two spinning seeds.
 
 :func:`balances` says which runs of a cell balance: their final actor keeps the pole within 12 degrees of
 upright for at least :data:`BALANCES` (90 %) of the last 10 s of its greedy episodes, on average.
@@ -93,13 +98,15 @@ CELLS: dict[str, dict] = {
     "ou in control steps": dict(noise_dt=1.0, measure_upright=True),
     "tau 5e-3": dict(tau=5e-3),
     "early end costs an upright pole": dict(env=dict(early_end_penalty=UPRIGHT_VALUE), measure_upright=True),
+    "random start angle": dict(train_env=dict(angle_spread=math.pi), measure_upright=True),
 }
 CELL_SEEDS: dict[str, list[int]] = {  # cells run on these seeds instead of 0..SEEDS-1
     "ou in control steps": list(range(5)),
     "tau 5e-3": [0, 2],  # a probe on the thesis cell's two spinning seeds
     "early end costs an upright pole": list(range(5)),
+    "random start angle": [2],  # a spinning seed of the thesis cell
 }
-KEEP_ACTORS = ("thesis", "ou in control steps", "early end costs an upright pole")
+KEEP_ACTORS = ("thesis", "ou in control steps", "early end costs an upright pole", "random start angle")
 
 
 def make_env(env: dict | None = None, window: int = 1) -> gym.Env:
@@ -151,18 +158,20 @@ def run_one(
     eval_episodes: int = EVAL_EPISODES,
     keep_actor: bool = False,
 ) -> dict:
-    """One DDPG run of a cell (its DDPGConfig fields, plus ``env`` and ``window`` for :func:`make_env` and
-    ``measure_bias`` for :func:`value_bias` of the final agent on :data:`BIAS_EPISODES` episodes, as
-    ``value_bias``); with ``keep_actor``, the final actor's state dict (:func:`~course_lib.checkpoints.pack_weights`) as
-    ``actor_state``."""
+    """One DDPG run of a cell (its DDPGConfig fields, plus ``env`` and ``window`` for :func:`make_env`,
+    ``train_env``, environment arguments of the training environment only, on top of ``env`` (the greedy
+    evaluations keep ``env``'s), and ``measure_bias`` for :func:`value_bias` of the final agent on
+    :data:`BIAS_EPISODES` episodes, as ``value_bias``); with ``keep_actor``, the final actor's state dict
+    (:func:`~course_lib.checkpoints.pack_weights`) as ``actor_state``."""
     config = dict(cell)
     env_kwargs, window = config.pop("env", None), config.pop("window", 1)
+    train_kwargs = {**(env_kwargs or {}), **config.pop("train_env", {})}
     measure_bias = config.pop("measure_bias", False)
     measure_upright = config.pop("measure_upright", False)
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
-        env = make_env(env_kwargs, window)
+        env = make_env(train_kwargs, window)
         agent = DDPG(env.observation_space.shape[0], env.action_space.low, env.action_space.high, seed=seed,
                      **config)
         evaluation = gym.vector.SyncVectorEnv([lambda: make_env(env_kwargs, window)] * eval_episodes)
@@ -283,7 +292,9 @@ the critic's mean predicted value over every {Q_EVERY} updates; a cell that meas
                 for name, cell in CELLS.items()) + """
 
 The tau 5e-3 runs were made by a probe script calling `run_one` with the grid's own params; their results and the
-script's timing were stored in the cache as the grid stores a run."""
+script's timing were stored in the cache as the grid stores a run. The random start angle runs were made one
+cell at a time by the grid itself (`grids` of that cell alone, `Grid.run` into the committed cache), with the
+params `make` gives them."""
 
 EXPERIMENT = Experiment(
     "ddpg_swingup",

@@ -41,8 +41,8 @@ theta 0.15 and sigma 0.2, uniform replay, critic and actor learning from 1e4 and
 - ``random start angle``: the training episodes start with the pole at any angle (the environment's
   ``angle_spread = pi``), so that the replay memory holds a pole near upright and slow from the first episodes
   on, where the hanging start brings it there only once the swing-up is learned; the greedy evaluations and
-  the upright fractions still start hanging. Every DDPG setting is Table A.2's; on seeds 0 and 2, the thesis
-  cell's two spinning seeds.
+  the upright fractions still start hanging. Every DDPG setting is Table A.2's; on the thesis cell's seeds
+  0, 1 and 2 (0 and 2 spin there).
 
 :func:`balances` says which runs of a cell balance: their final actor keeps the pole within 12 degrees of
 upright for at least :data:`BALANCES` (90 %) of the last 10 s of its greedy episodes, on average.
@@ -104,7 +104,7 @@ CELL_SEEDS: dict[str, list[int]] = {  # cells run on these seeds instead of 0..S
     "ou in control steps": list(range(5)),
     "tau 5e-3": [0, 2],  # a probe on the thesis cell's two spinning seeds
     "early end costs an upright pole": list(range(5)),
-    "random start angle": [0, 2],  # the thesis cell's two spinning seeds
+    "random start angle": [0, 1, 2],  # the thesis cell's seeds (0 and 2 spin there)
 }
 KEEP_ACTORS = ("thesis", "ou in control steps", "early end costs an upright pole", "random start angle")
 

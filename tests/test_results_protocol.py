@@ -147,3 +147,17 @@ def test_a_committed_result_regenerates_byte_for_byte_from_its_committed_cache(n
         else:
             assert (out / filename).read_bytes() == (experiment.folder / filename).read_bytes(), filename
 
+
+
+def test_a_run_trains_on_one_torch_thread_and_the_count_comes_back_even_if_it_fails():
+    import torch
+
+    from course_lib.results.protocol import one_torch_thread
+
+    before = torch.get_num_threads()
+    with one_torch_thread():
+        assert torch.get_num_threads() == 1
+    with pytest.raises(KeyError), one_torch_thread(flush_denormal=True):
+        assert torch.get_num_threads() == 1
+        raise KeyError("the run failed")
+    assert torch.get_num_threads() == before

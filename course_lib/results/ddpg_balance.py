@@ -24,7 +24,7 @@ from course_lib.checkpoints import pack_weights, read_weights, unpack_weights
 from course_lib.envs.humanoid.balance import StandingPD
 from course_lib.noise import OrnsteinUhlenbeckNoise
 from course_lib.results.grid import Grid
-from course_lib.results.protocol import Experiment
+from course_lib.results.protocol import Experiment, one_torch_thread
 from course_lib.training import rollout, train
 
 ENV_ID = "course/HumanoidBalance-v0"
@@ -100,9 +100,7 @@ def run_one(seed: int, steps: int, config: dict, eval_every: int = EVAL_EVERY,
             eval_episodes: int = EVAL_EPISODES) -> dict:
     """One DDPG run (the grid's task): training episodes, greedy evaluations (lengths and returns), critic
     diagnostics, a replayable check episode and the final actor (base64)."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
+    with one_torch_thread():
         env = gym.make(ENV_ID)
         agent = DDPG(env.observation_space.shape[0], env.action_space.low, env.action_space.high, seed=seed,
                      **config)
@@ -111,8 +109,6 @@ def run_one(seed: int, steps: int, config: dict, eval_every: int = EVAL_EVERY,
                         eval_episodes=eval_episodes)
         env.close()
         evaluation.close()
-    finally:
-        torch.set_num_threads(threads)
     lengths = np.array(evaluation.length_queue).reshape(len(history.eval_steps), eval_episodes)
     actor_state = pack_weights(agent.actor)
     result = {

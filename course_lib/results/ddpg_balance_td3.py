@@ -13,12 +13,11 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
-import torch
 
 from course_lib.agents.ddpg import DDPG
 from course_lib.results.ddpg_swingup import TD3, value_bias
 from course_lib.results.grid import Grid
-from course_lib.results.protocol import Experiment
+from course_lib.results.protocol import Experiment, one_torch_thread
 from course_lib.training import rollout, train
 
 ENV_ID = "course/CartPoleBalance-v0"
@@ -43,17 +42,13 @@ def seconds_upright(policy, episodes: int = UPRIGHT_EPISODES, seed: int = UPRIGH
 def run_one(variant: dict, seed: int, steps: int) -> dict:
     """One run (the grid's task): DDPG at :data:`SETTINGS` with the ``variant``'s fields, trained for ``steps``
     steps from ``seed``; its greedy balance time ``seconds`` and its critic's ``q``, ``return`` and ``bias``."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
+    with one_torch_thread():
         env = gym.make(ENV_ID)
         agent = DDPG(env.observation_space.shape[0], env.action_space.low, env.action_space.high, seed=seed,
                      **SETTINGS, **variant)
         train(agent, env, steps, seed=seed)
         held = seconds_upright(agent, UPRIGHT_EPISODES, UPRIGHT_SEED)
         return {"seconds": round(held, 4), **value_bias(agent, env, BIAS_EPISODES, BIAS_SEED)}
-    finally:
-        torch.set_num_threads(threads)
 
 
 def td3_grid() -> Grid:

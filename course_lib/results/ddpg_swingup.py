@@ -50,14 +50,13 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
-import torch
 
 from course_lib.agents.ddpg import DDPG, Actor, DDPGConfig
 from course_lib.checkpoints import pack_weights, read_weights, unpack_weights
 from course_lib.compare import Claim, Sample, compare_findings, welch
 from course_lib.metrics import mean_ci
 from course_lib.results.grid import Grid, cache_name, curves
-from course_lib.results.protocol import Experiment
+from course_lib.results.protocol import Experiment, one_torch_thread
 from course_lib.returns import discounted_cumsum
 from course_lib.training import rollout, train
 
@@ -159,9 +158,7 @@ def run_one(
     env_kwargs, window = config.pop("env", None), config.pop("window", 1)
     measure_bias = config.pop("measure_bias", False)
     measure_upright = config.pop("measure_upright", False)
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
+    with one_torch_thread():
         env = make_env(env_kwargs, window)
         agent = DDPG(env.observation_space.shape[0], env.action_space.low, env.action_space.high, seed=seed,
                      **config)
@@ -172,8 +169,6 @@ def run_one(
             if measure_bias else {}
         if measure_upright:
             kept["upright"] = upright_fractions(agent, make_env(env_kwargs, window), UPRIGHT_EPISODES, 7000 + seed)
-    finally:
-        torch.set_num_threads(threads)
     if keep_actor:
         kept["actor_state"] = pack_weights(agent.actor)
     q = history.metrics.get("q_mean", np.zeros(0))

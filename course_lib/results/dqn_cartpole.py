@@ -9,17 +9,16 @@ with the returns it actually obtains (:func:`value_check`). A grid is every conf
 
 from __future__ import annotations
 
-import contextlib
 import json
 from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
-import torch
 
 from course_lib.agents.dqn import DQN
 from course_lib.results.grid import curves, eval_returns
-from course_lib.results.protocol import Experiment, config_grid, config_results, history_lists, summary_rows
+from course_lib.results.protocol import (Experiment, config_grid, config_results, history_lists, one_torch_thread,
+                                        summary_rows)
 from course_lib.returns import discounted_cumsum
 from course_lib.training import rollout, train
 
@@ -42,21 +41,11 @@ CARTPOLE_BASE = dict(
 )
 
 
-@contextlib.contextmanager
 def torch_settings():
-    """One torch thread and denormals flushed to zero while a run trains (restored afterwards).
-
-    Small networks are fastest on one thread, and flushing avoids the slow arithmetic of the denormal numbers
-    that Adam's tiny second moments become.
-    """
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    torch.set_flush_denormal(True)
-    try:
-        yield
-    finally:
-        torch.set_num_threads(threads)
-        torch.set_flush_denormal(False)
+    """One torch thread and denormals flushed to zero while a run trains (restored afterwards;
+    :func:`~course_lib.results.protocol.one_torch_thread`): small networks are fastest on one thread, and
+    flushing avoids the slow arithmetic of the denormal numbers that Adam's tiny second moments become."""
+    return one_torch_thread(flush_denormal=True)
 
 
 def value_check(agent: DQN, env: gym.Env, episodes: int = 5, first_steps: int = 100, seed: int = 0) -> dict:

@@ -10,11 +10,11 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
-import torch
 
 from course_lib.agents.ppo import PPO
 from course_lib.results.grid import curves, eval_returns
-from course_lib.results.protocol import Experiment, config_grid, config_results, history_lists, summary_rows
+from course_lib.results.protocol import (Experiment, config_grid, config_results, history_lists, one_torch_thread,
+                                        summary_rows)
 from course_lib.training import train
 
 ENV_ID = "Pendulum-v1"
@@ -41,9 +41,7 @@ def run_one(
     config: dict, seed: int, steps: int, eval_every: int = EVAL_EVERY, eval_episodes: int = EVAL_EPISODES
 ) -> dict:
     """One PPO run on Pendulum (the grid's task): its episode curve, greedy evaluations and update metrics."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
+    with one_torch_thread():
         env = gym.make(ENV_ID)
         agent = PPO(
             env.observation_space.shape[0], env.action_space.low, env.action_space.high, seed=seed, **config
@@ -58,8 +56,6 @@ def run_one(
             eval_every=eval_every,
             eval_episodes=eval_episodes,
         )
-    finally:
-        torch.set_num_threads(threads)
     return history_lists(history, "episode_returns", "episode_end_steps", "eval_steps", "eval_returns",
                          "update_steps", *METRICS, digits={"episode_returns": 3, "eval_returns": 3,
                                                            **{name: 5 for name in METRICS}})

@@ -20,16 +20,18 @@ committed cache: only the README's command, date and wall-time lines record the 
 
 from __future__ import annotations
 
+import contextlib
 import datetime
 import json
 import os
 import platform
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import torch
 
 from course_lib.metrics import mean_ci
 from course_lib.results import RESULTS_DIR, grid
@@ -132,6 +134,23 @@ class Experiment:
 GRID_OPTIONS = ("backend", "cpus", "address", "progress", "cache_dir", "finished_only")
 
 
+@contextlib.contextmanager
+def one_torch_thread(flush_denormal: bool = False) -> Iterator[None]:
+    """One torch thread while a run trains (each grid run has a core of its own; small networks are fastest on
+    one thread), and with ``flush_denormal`` denormal numbers flushed to zero (the slow arithmetic of Adam's tiny
+    second moments); the thread count is restored afterwards, and flushing switched off."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    if flush_denormal:
+        torch.set_flush_denormal(True)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(threads)
+        if flush_denormal:
+            torch.set_flush_denormal(False)
+
+
 def machine() -> str:
     """This machine in one line: host, system, CPUs and Python."""
     return (
@@ -223,4 +242,4 @@ def summary_rows(
 
 
 __all__ = ["Experiment", "Grid", "config_grid", "config_results", "eval_returns", "history_lists", "machine",
-           "summary_rows", "write_readme"]
+           "one_torch_thread", "summary_rows", "write_readme"]

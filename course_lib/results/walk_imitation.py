@@ -24,7 +24,6 @@ import functools
 from pathlib import Path
 
 import numpy as np
-import torch
 
 from course_lib.compare import Claim, compare_findings, compare_value
 from course_lib.envs.humanoid.imitation import N_STEPS, RECORDING_SEED, Recording, play_back, record_walk
@@ -32,7 +31,7 @@ from course_lib.envs.humanoid.walking import WalkingParams
 from course_lib.imitation_nets import EPOCHS, THESIS_NETS, NetController, train_imitation
 from course_lib.results import grid
 from course_lib.results.grid import Grid
-from course_lib.results.protocol import Experiment
+from course_lib.results.protocol import Experiment, one_torch_thread
 
 INITS = 3
 """Initial-weight seeds per net and target (the thesis: "retrained them repeatedly with different initial
@@ -64,17 +63,13 @@ def run_one(layers: str, target: str, seed: int, epochs: int = EPOCHS, playbacks
     recording (rad) and its playbacks (steps until falling, fell, metres forward)."""
     if target not in TARGETS:
         raise ValueError(f"target must be one of {TARGETS}, got {target!r}")
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
+    with one_torch_thread():
         rec = recording(n_steps)
         wanted = getattr(rec, target)
         trained = train_imitation(layers, rec.features, wanted, seed, epochs)
         window = trained.net.window
         error = trained.predict(rec.features[:-1]) - wanted[window:]
         walks = [play_back(NetController(trained), noise, n_steps) for noise in range(1, playbacks + 1)]
-    finally:
-        torch.set_num_threads(threads)
     return {
         "losses": [round(float(x), 7) for x in trained.losses[9::10]],
         "rmse": round(float(np.sqrt(np.mean(error ** 2))), 6),

@@ -2,10 +2,11 @@
 
 Modules: ``physics`` (movement model, commands, stamina, collisions), ``perception`` (the server's visual sensor
 and each player's world model), ``region`` (start formation and referee),
-``skills`` (HoldBall, PassBall, GoToBall, GetOpen, BlockPass, Receive and the taker policy), ``congestion``
+``prediction`` (the ball's predicted path and each player's interception time), ``skills`` (HoldBall, PassBall,
+GoToBall, GetOpen, BlockPass, Receive and the taker policy), ``congestion``
 (GetOpen's crowding of the region, for several views at once), ``state`` (the learner's state variables, and
 their formulas as pure functions), ``policies`` (Always Hold, Random, Hand-coded) and ``env`` (``KeepawayEnv``, the
-gymnasium environment ``course/Keepaway-v2``).
+gymnasium environment ``course/Keepaway-v2``) with ``drawing`` (its picture).
 """
 
 from course_lib.envs.keepaway.env import KeepawayEnv

@@ -91,7 +91,11 @@ The shared settings are PPOConfig's defaults (the humanoid thesis' Table A.3) ex
 that the RL Baselines3 Zoo publishes for this task: the discount 0.9 (a swing-up pays off within a few dozen
 steps), the Adam step 1e-3 and 1024 steps per rollout. lambda = 0 makes the advantage the one-step TD error
 r + gamma V(s') - V(s); lambda = 1 makes it the discounted return minus V(s), bootstrapped only where a rollout or
-a time limit cuts the episode."""
+a time limit cuts the episode.
+
+The runs were made again on 24 Dec 2026: those of 15 Dec no longer gave their own bytes under the library versions
+installed since (torch, numpy, gymnasium), and only 6 of their 15 cache files had been committed; each cache file
+records its own date, host and CPU time."""
 
 EXPERIMENT = Experiment(
     "ppo_pendulum",

@@ -66,3 +66,12 @@ def test_findings_judge_every_flipped_cell_on_both_measures():
     results["runs"]["entropy bonus 0.01"] = results["runs"]["entropy bonus 0.01"][:1]  # one seed: not judged
     assert "entropy bonus 0.01" not in ppo_ablation.judged(results)
     assert len(ppo_ablation.findings(results)) == 3 * len(ppo_ablation.MEASURES)
+
+
+def test_the_default_cell_repeats_the_lambda_grids_runs():
+    """The default cell and ppo_pendulum's lambda = 0.95 cell are the same runs made twice: the same results."""
+    ablation = json.loads(ppo_ablation.results_file().read_text())
+    pendulum = ppo_pendulum.load()
+    mine, theirs = ablation["runs"][ppo_ablation.DEFAULT], pendulum["runs"]["lambda=0.95"]
+    assert len(mine) == len(theirs) == ppo_ablation.SEEDS
+    assert json.dumps(mine, sort_keys=True) == json.dumps(theirs, sort_keys=True)

@@ -81,10 +81,10 @@ def assemble(found: dict[str, dict]) -> dict:
 
 
 PROVENANCE = (
-    "the default cell's seeds 0-4 are ppo_pendulum's lambda=0.95 cache files (the same params, made on "
-    "2026-12-15); the flipped cells' seeds 0-1 were made on 2026-12-24 by grid.run_grid in two local processes "
-    "(Ray could not start at load 30-70), seeds 2-4 the same day by `make ppo_ablation --cpus 2` on Ray; each "
-    "cache file records its own date, host and times"
+    "all on 2026-12-24: the flipped cells' seeds 0-1 by grid.run_grid in two local processes (Ray could not start "
+    "at load 30-70), seeds 2-4 by `make ppo_ablation --cpus 2` on Ray; the default cell's seeds 0-4 by the same "
+    "command later that day, their results equal to ppo_pendulum's lambda=0.95 runs (the same params) made the "
+    "same day; each cache file records its own date, host and times"
 )
 
 

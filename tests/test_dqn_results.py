@@ -26,7 +26,9 @@ def test_committed_results_match_their_maker(maker):
 def test_committed_runs_are_cached_and_reassemble_to_the_committed_file(tmp_path):
     """`make` on a fresh clone finds every committed run in the cache and writes the same file again."""
     for maker in (dqn_ablation, dqn_rainbow):
-        maker.EXPERIMENT.make(tmp_path, backend="local", cache_dir=maker.results_file().parent / "runs", progress=False)
+        # finished_only trains nothing: a cache that lacks a run fails the comparison instead
+        maker.EXPERIMENT.make(tmp_path, backend="local", cache_dir=maker.results_file().parent / "runs", progress=False,
+                              finished_only=True)
         assert (tmp_path / maker.results_file().name).read_bytes() == maker.results_file().read_bytes()
 
 

@@ -44,7 +44,8 @@ def test_committed_results_match_their_maker(tmp_path):
         assert row["seeds"] == ppo_ablation.SEEDS and -2000 < row["final"] < 0
     assert ppo_ablation.finished()["runs"] == results["runs"]
     ppo_ablation.EXPERIMENT.make(
-        tmp_path, backend="local", cache_dir=ppo_ablation.results_file().parent / "runs", progress=False
+        tmp_path, backend="local", cache_dir=ppo_ablation.results_file().parent / "runs", progress=False,
+        finished_only=True,  # trains nothing: a cache that lacks a run fails the comparison instead
     )
     assert (tmp_path / "ablation.json").read_bytes() == ppo_ablation.results_file().read_bytes()
 

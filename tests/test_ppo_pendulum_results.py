@@ -24,7 +24,8 @@ def test_committed_results_match_their_maker(tmp_path):
     assert ppo_pendulum.results_file().with_name("README.md").read_text().startswith("# Results:")
     # a fresh clone's `make` finds every run in the committed cache and writes the same file again
     ppo_pendulum.EXPERIMENT.make(
-        tmp_path, backend="local", cache_dir=ppo_pendulum.results_file().parent / "runs", progress=False
+        tmp_path, backend="local", cache_dir=ppo_pendulum.results_file().parent / "runs", progress=False,
+        finished_only=True,  # trains nothing: a cache that lacks a run fails the comparison instead
     )
     assert (tmp_path / "pendulum.json").read_bytes() == ppo_pendulum.results_file().read_bytes()
 

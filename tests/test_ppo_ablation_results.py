@@ -44,7 +44,8 @@ def test_committed_results_match_their_maker(tmp_path):
         assert row["seeds"] == ppo_ablation.SEEDS and -2000 < row["final"] < 0
     assert ppo_ablation.finished()["runs"] == results["runs"]
     ppo_ablation.EXPERIMENT.make(
-        tmp_path, backend="local", cache_dir=ppo_ablation.results_file().parent / "runs", progress=False
+        tmp_path, backend="local", cache_dir=ppo_ablation.results_file().parent / "runs", progress=False,
+        finished_only=True,  # trains nothing: a cache that lacks a run fails the comparison instead
     )
     assert (tmp_path / "ablation.json").read_bytes() == ppo_ablation.results_file().read_bytes()
 
@@ -66,3 +67,12 @@ def test_findings_judge_every_flipped_cell_on_both_measures():
     results["runs"]["entropy bonus 0.01"] = results["runs"]["entropy bonus 0.01"][:1]  # one seed: not judged
     assert "entropy bonus 0.01" not in ppo_ablation.judged(results)
     assert len(ppo_ablation.findings(results)) == 3 * len(ppo_ablation.MEASURES)
+
+
+def test_the_default_cell_repeats_the_lambda_grids_runs():
+    """The default cell and ppo_pendulum's lambda = 0.95 cell are the same runs made twice: the same results."""
+    ablation = json.loads(ppo_ablation.results_file().read_text())
+    pendulum = ppo_pendulum.load()
+    mine, theirs = ablation["runs"][ppo_ablation.DEFAULT], pendulum["runs"]["lambda=0.95"]
+    assert len(mine) == len(theirs) == ppo_ablation.SEEDS
+    assert json.dumps(mine, sort_keys=True) == json.dumps(theirs, sort_keys=True)

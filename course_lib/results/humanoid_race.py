@@ -29,7 +29,6 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
-import torch
 
 from course_lib.agents.ddpg import DDPG
 from course_lib.agents.presets import HUMANOID_RACE
@@ -42,7 +41,7 @@ from course_lib.envs.humanoid.race import make_race_env as make_env
 from course_lib.envs.humanoid.race_stats import ENV_ID, run_race, run_races, summarize
 from course_lib.results import grid
 from course_lib.results.grid import Grid
-from course_lib.results.protocol import Experiment, history_lists
+from course_lib.results.protocol import Experiment, history_lists, one_torch_thread
 from course_lib.training import train
 
 ALGORITHMS: dict[str, dict] = HUMANOID_RACE
@@ -110,29 +109,29 @@ def run_one(
     a separate environment, so no training episode is cut; then the final policy over the races
     ``final_seeds``. The last training episode, unfinished at ``steps``, is not in the curves.
     """
-    torch.set_num_threads(1)
-    env, eval_env = EpisodeEnds(make_env(track_length, horizon)), make_env(track_length, horizon)
-    agent = make_agent(algorithm, env, seed, config)
-    evals: list[dict] = []
+    with one_torch_thread():
+        env, eval_env = EpisodeEnds(make_env(track_length, horizon)), make_env(track_length, horizon)
+        agent = make_agent(algorithm, env, seed, config)
+        evals: list[dict] = []
 
-    def race_check(step: int) -> None:
-        races = run_races(agent, range(EVAL_SEED, EVAL_SEED + eval_races), eval_env)
-        evals.append({"step": step, **summarize(races)})
+        def race_check(step: int) -> None:
+            races = run_races(agent, range(EVAL_SEED, EVAL_SEED + eval_races), eval_env)
+            evals.append({"step": step, **summarize(races)})
 
-    history = train(agent, env, steps, seed=1000 * seed, eval_every=eval_every, on_eval=race_check)
-    final = run_races(agent, final_seeds, eval_env, path_every=PATH_EVERY)
-    result = {
-        **history_lists(history, "episode_returns", "episode_lengths", "episode_end_steps"),
-        "episode_ends": env.ends,  # one per finished episode
-        "evaluations": evals,
-        "final": {"summary": summarize(final), "races": final},
-    }
-    if algorithm in GAUSSIAN:
-        result["policy_state"] = pack_weights(agent.policy)
-        result["check"] = check_race(agent.policy, track_length, horizon)
-    eval_env.close()
-    env.close()
-    return result
+        history = train(agent, env, steps, seed=1000 * seed, eval_every=eval_every, on_eval=race_check)
+        final = run_races(agent, final_seeds, eval_env, path_every=PATH_EVERY)
+        result = {
+            **history_lists(history, "episode_returns", "episode_lengths", "episode_end_steps"),
+            "episode_ends": env.ends,  # one per finished episode
+            "evaluations": evals,
+            "final": {"summary": summarize(final), "races": final},
+        }
+        if algorithm in GAUSSIAN:
+            result["policy_state"] = pack_weights(agent.policy)
+            result["check"] = check_race(agent.policy, track_length, horizon)
+        eval_env.close()
+        env.close()
+        return result
 
 
 def check_race(policy, track_length: float = TRACK_LENGTH, horizon: int = HORIZON) -> dict:

@@ -14,12 +14,11 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
-import torch
 
 from course_lib.agents.ppo import PPO, GaussianPolicy, RolloutAgent
 from course_lib.checkpoints import pack_weights, read_weights, unpack_weights
 from course_lib.results.grid import Grid
-from course_lib.results.protocol import Experiment, history_lists
+from course_lib.results.protocol import Experiment, history_lists, one_torch_thread
 from course_lib.training import evaluate, rollout, train
 
 ENV_ID = "course/HumanoidWalkSpeed-v0"
@@ -46,25 +45,25 @@ def train_walker(agent_class: type[RolloutAgent], seed: int, steps: int, config:
     """One run of ``agent_class`` (:class:`~course_lib.agents.ppo.PPO` or
     :class:`~course_lib.agents.trpo.TRPO`) on the walker: its episode curve, evaluations, speed trace and
     final policy (base64)."""
-    torch.set_num_threads(1)
-    env = gym.make(ENV_ID)
-    agent = agent_class(1, env.action_space.low, env.action_space.high, seed=seed, **config)
-    history = train(
-        agent,
-        env,
-        steps,
-        seed=seed,
-        eval_env=gym.make(ENV_ID),
-        eval_every=EVAL_EVERY,
-        eval_episodes=EVAL_EPISODES,
-    )
-    return {
-        **history_lists(history, "episode_returns", "episode_lengths", "episode_end_steps", "eval_steps",
-                        "eval_returns"),
-        "trace": speed_trace(agent.policy, seed=10_000 + seed, steps=TRACE_STEPS),
-        "check_reward": speed_trace(agent.policy, seed=20_000 + seed, steps=CHECK_STEPS)["reward"],
-        "policy_state": pack_weights(agent.policy),
-    }
+    with one_torch_thread():
+        env = gym.make(ENV_ID)
+        agent = agent_class(1, env.action_space.low, env.action_space.high, seed=seed, **config)
+        history = train(
+            agent,
+            env,
+            steps,
+            seed=seed,
+            eval_env=gym.make(ENV_ID),
+            eval_every=EVAL_EVERY,
+            eval_episodes=EVAL_EPISODES,
+        )
+        return {
+            **history_lists(history, "episode_returns", "episode_lengths", "episode_end_steps", "eval_steps",
+                            "eval_returns"),
+            "trace": speed_trace(agent.policy, seed=10_000 + seed, steps=TRACE_STEPS),
+            "check_reward": speed_trace(agent.policy, seed=20_000 + seed, steps=CHECK_STEPS)["reward"],
+            "policy_state": pack_weights(agent.policy),
+        }
 
 
 def run_one(seed: int, steps: int, config: dict) -> dict:

@@ -7,7 +7,11 @@ import numpy as np
 import pytest
 import torch
 
+from course_lib.agents.ddpg import Actor
+from course_lib.checkpoints import read_weights
 from course_lib.results import ddpg_swingup
+from course_lib.results.ddpg_balance import ActorPolicy
+from course_lib.training import evaluate
 
 TINY = dict(critic_learning_starts=100, actor_learning_starts=200)
 SHORT = dict(horizon=300)  # 3 s episodes keep the greedy evaluations short
@@ -25,12 +29,14 @@ def test_committed_results_match_their_maker_and_cache(tmp_path):
         assert cell == json.loads(json.dumps(ddpg_swingup.CELLS[name])), f"cell {name} changed: re-make it"
         steps, returns = ddpg_swingup.curves(results, name)
         seeds = ddpg_swingup.seeds_of(results, name)
-        assert steps[-1] == ddpg_swingup.STEPS and returns.shape == (len(seeds), len(steps))
+        assert steps[-1] == ddpg_swingup.CELL_STEPS.get(name, ddpg_swingup.STEPS)
+        assert returns.shape == (len(seeds), len(steps))
         assert np.all(returns < 2000 * 0.01 * np.pi)  # at most dt pi per step for 2000 steps
     # the file's cells reassemble from the committed cache alone (the cache may already hold later cells)
     folder = ddpg_swingup.results_file().parent
     again = ddpg_swingup.run_grid(ddpg_swingup.CELLS, results["seeds"], ddpg_swingup.STEPS, folder / "runs",
-                                  finished_only=True, cell_seeds=ddpg_swingup.CELL_SEEDS)
+                                  finished_only=True, cell_seeds=ddpg_swingup.CELL_SEEDS,
+                                  cell_steps=ddpg_swingup.CELL_STEPS)
     assert {name: again["runs"][name] for name in results["cells"]} == results["runs"]
     for name in ddpg_swingup.KEEP_ACTORS:
         if name in results["cells"]:
@@ -182,3 +188,18 @@ def test_value_bias_is_that_of_the_hand_written_loop_it_replaced(monkeypatch):
         measured = ddpg_swingup.value_bias(agent, env, 3, 11)
         np.testing.assert_allclose([measured["q"], measured["return"], measured["bias"]], PINNED_BIAS[name],
                                    rtol=1e-12, atol=0, err_msg=name)
+
+
+def test_keep_best_ends_with_the_actor_of_the_best_evaluation(tmp_path):
+    cell = dict(ddpg_swingup.CELLS["random start, best actor"], **TINY, env=SHORT, upright_at=[300, 900])
+    run = ddpg_swingup.run_one(cell, seed=0, steps=900, eval_every=300, eval_episodes=1, keep_actor=True)
+    assert run["eval_steps"] == [300, 600, 900] and set(run["upright_at"]) == {"300", "900"}
+    best = int(np.argmax(run["eval_returns"]))  # the first of equal returns
+    assert run["best_step"] == run["eval_steps"][best] and run["best_return"] == run["eval_returns"][best]
+    assert run["upright"] == run["upright_at"]["900"]["best"]  # the run ends with the best actor
+    # the kept actor replays its evaluation: the greedy return of evaluation `best` (seeded with its index)
+    actor = Actor(4, [-1.0], [1.0])
+    actor.load_state_dict(read_weights(run["actor_state"]))
+    returns = evaluate(ActorPolicy(actor), ddpg_swingup.make_env(SHORT), 1, seed=best)
+    assert round(float(returns[0]), 4) == run["best_return"]
+

@@ -36,6 +36,7 @@ METRIC_BLOCK = 5000  # steps per block mean of the critic's loss and predicted v
 BASELINE_EPISODES = 10
 CHECK_SEED = 20_000  # the greedy episode a test replays on the shipped actor
 CONFIG: dict = {}  # the thesis' settings are DDPGConfig's defaults
+MIN_STD = 1e-3  # the smallest std observation_scale divides by (an entry that hardly varies is not blown up)
 
 
 class ZeroTorque:
@@ -47,10 +48,10 @@ class ZeroTorque:
         return np.zeros((*np.shape(obs)[:-1], 12), np.float32)
 
 
-def play(policy, seed: int) -> tuple[int, float]:
+def play(policy, seed: int, env: gym.Env | None = None) -> tuple[int, float]:
     """Length (steps) and return of one greedy episode of ``policy`` from ``reset(seed=seed)``
-    (:func:`course_lib.training.rollout`)."""
-    env = gym.make(ENV_ID)
+    (:func:`course_lib.training.rollout`) on ``env`` (default the task itself), which it closes."""
+    env = env or gym.make(ENV_ID)
     episode = rollout(policy, env, seed)
     env.close()
     return episode.length, round(episode.total, 4)
@@ -96,15 +97,50 @@ def block_means(steps: np.ndarray, values: np.ndarray, block: int) -> tuple[list
     return [int((k + 1) * block) for k in keys], [round(float(values[ends == k].mean()), 5) for k in keys]
 
 
+def make_env(env: dict | None = None, scale: tuple[np.ndarray, np.ndarray] | None = None) -> gym.Env:
+    """The balance task with the environment arguments ``env`` (``dt``, ``substeps``, ...); with ``scale`` =
+    (mean, std) its observations are standardised, ``(o - mean) / std``."""
+    made = gym.make(ENV_ID, **(env or {}))
+    if scale is None:
+        return made
+    mean, std = (np.asarray(x, np.float32) for x in scale)
+    space = gym.spaces.Box(-np.inf, np.inf, made.observation_space.shape, np.float32)
+    return gym.wrappers.TransformObservation(made, lambda o: ((o - mean) / std).astype(np.float32), space)
+
+
+def observation_scale(env: dict | None, config: dict, steps: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Mean and std (at least :data:`MIN_STD`) of each observation entry over ``steps`` steps of the play that
+    precedes learning: a fresh agent of ``config`` (its near-zero actor plus its exploration noise; seed
+    ``seed``) on the task with ``env``'s arguments, episode after episode."""
+    made = make_env(env)
+    explorer = DDPG(made.observation_space.shape[0], made.action_space.low, made.action_space.high, seed=seed,
+                    **config)
+    seen, (obs, _) = [], made.reset(seed=seed)
+    for _ in range(steps):
+        seen.append(obs)
+        obs, _, terminated, truncated, _ = made.step(explorer.act(obs, explore=True))
+        if terminated or truncated:
+            obs, _ = made.reset()
+    made.close()
+    seen = np.asarray(seen, np.float64)
+    return seen.mean(axis=0), np.maximum(seen.std(axis=0), MIN_STD)
+
+
 def run_one(seed: int, steps: int, config: dict, eval_every: int = EVAL_EVERY,
             eval_episodes: int = EVAL_EPISODES) -> dict:
     """One DDPG run (the grid's task): training episodes, greedy evaluations (lengths and returns), critic
-    diagnostics, a replayable check episode and the final actor (base64)."""
+    diagnostics, a replayable check episode and the final actor (base64). ``config`` is DDPGConfig's fields
+    plus ``env``, the task's arguments (:func:`make_env`), and ``normalize`` = n > 0 to standardise every
+    observation the agent sees by :func:`observation_scale` over n steps (seed ``seed + 1``), kept as
+    ``observation_mean`` and ``observation_std``."""
+    config = dict(config)
+    env_kwargs, normalize = config.pop("env", None), config.pop("normalize", 0)
     with one_torch_thread():
-        env = gym.make(ENV_ID)
+        scale = observation_scale(env_kwargs, config, normalize, seed + 1) if normalize else None
+        env = make_env(env_kwargs, scale)
         agent = DDPG(env.observation_space.shape[0], env.action_space.low, env.action_space.high, seed=seed,
                      **config)
-        evaluation = gym.wrappers.RecordEpisodeStatistics(gym.make(ENV_ID), buffer_length=10**6)
+        evaluation = gym.wrappers.RecordEpisodeStatistics(make_env(env_kwargs, scale), buffer_length=10**6)
         history = train(agent, env, steps, seed=seed, eval_env=evaluation, eval_every=eval_every,
                         eval_episodes=eval_episodes)
         env.close()
@@ -126,7 +162,9 @@ def run_one(seed: int, steps: int, config: dict, eval_every: int = EVAL_EVERY,
         if name in history.metrics:
             result[f"{name}_steps"], result[name] = block_means(history.update_steps, history.metrics[name],
                                                                 METRIC_BLOCK)
-    result["check_length"], result["check_return"] = play(agent, CHECK_SEED)
+    if scale is not None:
+        result["observation_mean"], result["observation_std"] = (np.round(x, 6).tolist() for x in scale)
+    result["check_length"], result["check_return"] = play(agent, CHECK_SEED, make_env(env_kwargs, scale))
     result["actor_state"] = actor_state
     return result
 
@@ -227,6 +265,8 @@ __all__ = [
     "baselines",
     "load",
     "load_actor",
+    "make_env",
+    "observation_scale",
     "play",
     "results_file",
     "run_one",

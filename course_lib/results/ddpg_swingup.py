@@ -50,6 +50,7 @@ upright for at least :data:`BALANCES` (90 %) of the last 10 s of its greedy epis
 
 from __future__ import annotations
 
+import copy
 import math
 from pathlib import Path
 
@@ -63,11 +64,12 @@ from course_lib.metrics import mean_ci
 from course_lib.results.grid import Grid, cache_name, curves
 from course_lib.results.protocol import Experiment, one_torch_thread
 from course_lib.returns import discounted_cumsum
-from course_lib.training import rollout, train
+from course_lib.training import evaluate, rollout, train
 
 ENV_ID = "course/CartPoleSwingUp-v0"
 SEEDS = 3
 STEPS = 120_000
+LONG_STEPS = 200_000  # the budget of the cells of CELL_STEPS
 EVAL_EVERY = 10_000
 EVAL_EPISODES = 2
 Q_EVERY = 1000
@@ -98,14 +100,19 @@ CELLS: dict[str, dict] = {
     "tau 5e-3": dict(tau=5e-3),
     "early end costs an upright pole": dict(env=dict(early_end_penalty=UPRIGHT_VALUE), measure_upright=True),
     "random start angle": dict(train_env=dict(angle_spread=math.pi), measure_upright=True),
+    "random start, best actor": dict(train_env=dict(angle_spread=math.pi), keep_best=True, measure_upright=True,
+                                     upright_at=[STEPS, LONG_STEPS]),
 }
 CELL_SEEDS: dict[str, list[int]] = {  # cells run on these seeds instead of 0..SEEDS-1
     "ou in control steps": list(range(5)),
     "tau 5e-3": [0, 2],  # a probe on the thesis cell's two spinning seeds
     "early end costs an upright pole": list(range(5)),
     "random start angle": [0, 1, 2],  # the thesis cell's seeds (0 and 2 spin there)
+    "random start, best actor": list(range(5)),
 }
-KEEP_ACTORS = ("thesis", "ou in control steps", "early end costs an upright pole", "random start angle")
+CELL_STEPS: dict[str, int] = {"random start, best actor": LONG_STEPS}  # cells run this many steps, not STEPS
+KEEP_ACTORS = ("thesis", "ou in control steps", "early end costs an upright pole", "random start angle",
+               "random start, best actor")
 
 
 def make_env(env: dict | None = None, window: int = 1) -> gym.Env:
@@ -149,6 +156,42 @@ def upright_fractions(policy, env: gym.Env, episodes: int, seed: int, window: in
     return fractions
 
 
+class BestActor:
+    """A run's greedy evaluations and the actor that scored best in them. Called as ``on_eval(count)`` by
+    :func:`course_lib.training.train`, it evaluates ``agent`` for ``episodes`` greedy episodes on ``env``
+    (:func:`course_lib.training.evaluate`, seeded with the evaluation's index as ``train``'s own ``eval_env``
+    is) and keeps a copy of the actor's weights whenever their mean return beats every earlier one (the first
+    of equal ones). At the counts of ``measure_at`` it records ``measure(agent)`` of the current actor and of
+    the best one so far, as ``measured[str(count)] = {"final": ..., "best": ...}``."""
+
+    def __init__(self, agent: DDPG, env, episodes: int, measure=None, measure_at: tuple[int, ...] = ()):
+        self.agent, self.env, self.episodes = agent, env, episodes
+        self.measure, self.measure_at = measure, tuple(measure_at)
+        self.steps: list[int] = []
+        self.returns: list[float] = []
+        self.best_return, self.best_step, self.best_state = -math.inf, None, None
+        self.measured: dict[str, dict] = {}
+
+    def __call__(self, count: int) -> None:
+        mean = float(np.mean(evaluate(self.agent, self.env, self.episodes, seed=len(self.steps))))
+        self.steps.append(count)
+        self.returns.append(mean)
+        if mean > self.best_return:
+            self.best_return, self.best_step = mean, count
+            self.best_state = copy.deepcopy(self.agent.actor.state_dict())
+        if count in self.measure_at:
+            self.measured[str(count)] = {"final": self.measure(self.agent), "best": self.with_best(self.measure)}
+
+    def with_best(self, measure):
+        """``measure(agent)`` with the best actor's weights in the agent, its own put back afterwards."""
+        current = copy.deepcopy(self.agent.actor.state_dict())
+        self.agent.actor.load_state_dict(self.best_state)
+        try:
+            return measure(self.agent)
+        finally:
+            self.agent.actor.load_state_dict(current)
+
+
 def run_one(
     cell: dict,
     seed: int,
@@ -159,25 +202,38 @@ def run_one(
 ) -> dict:
     """One DDPG run of a cell (its DDPGConfig fields, plus ``env`` and ``window`` for :func:`make_env`,
     ``train_env``, environment arguments of the training environment only, on top of ``env`` (the greedy
-    evaluations keep ``env``'s), and ``measure_bias`` for :func:`value_bias` of the final agent on
-    :data:`BIAS_EPISODES` episodes, as ``value_bias``); with ``keep_actor``, the final actor's state dict
+    evaluations keep ``env``'s), ``measure_bias`` for :func:`value_bias` of the final agent on
+    :data:`BIAS_EPISODES` episodes, as ``value_bias``, ``measure_upright`` for the final actor's
+    :func:`upright_fractions`, ``keep_best`` to end the run with the actor of its best greedy evaluation
+    (:class:`BestActor`; ``best_step`` and ``best_return`` say which) in place of the last one, and
+    ``upright_at``, evaluation steps at which the upright fractions of the current and of the best actor so
+    far are measured, as ``upright_at``); with ``keep_actor``, the final actor's state dict
     (:func:`~course_lib.checkpoints.pack_weights`) as ``actor_state``."""
     config = dict(cell)
     env_kwargs, window = config.pop("env", None), config.pop("window", 1)
     train_kwargs = {**(env_kwargs or {}), **config.pop("train_env", {})}
     measure_bias = config.pop("measure_bias", False)
     measure_upright = config.pop("measure_upright", False)
+    keep_best, upright_at = config.pop("keep_best", False), tuple(config.pop("upright_at", ()))
     with one_torch_thread():
         env = make_env(train_kwargs, window)
         agent = DDPG(env.observation_space.shape[0], env.action_space.low, env.action_space.high, seed=seed,
                      **config)
         evaluation = gym.vector.SyncVectorEnv([lambda: make_env(env_kwargs, window)] * eval_episodes)
-        history = train(agent, env, steps, seed=seed, eval_env=evaluation, eval_every=eval_every,
-                        eval_episodes=eval_episodes)
-        kept = {"value_bias": value_bias(agent, make_env(env_kwargs, window), BIAS_EPISODES, 5000 + seed)} \
-            if measure_bias else {}
+
+        def upright(policy) -> list[float]:
+            return upright_fractions(policy, make_env(env_kwargs, window), UPRIGHT_EPISODES, 7000 + seed)
+
+        tracker = BestActor(agent, evaluation, eval_episodes, upright, upright_at)
+        history = train(agent, env, steps, seed=seed, eval_every=eval_every, on_eval=tracker)
+        kept = {"upright_at": tracker.measured} if upright_at else {}
+        if keep_best:
+            agent.actor.load_state_dict(tracker.best_state)
+            kept.update(best_step=tracker.best_step, best_return=round(tracker.best_return, 4))
+        if measure_bias:
+            kept["value_bias"] = value_bias(agent, make_env(env_kwargs, window), BIAS_EPISODES, 5000 + seed)
         if measure_upright:
-            kept["upright"] = upright_fractions(agent, make_env(env_kwargs, window), UPRIGHT_EPISODES, 7000 + seed)
+            kept["upright"] = upright(agent)
     if keep_actor:
         kept["actor_state"] = pack_weights(agent.actor)
     q = history.metrics.get("q_mean", np.zeros(0))
@@ -186,8 +242,8 @@ def run_one(
         "episode_returns": [round(r, 4) for r in history.episode_returns.tolist()],
         "episode_lengths": history.episode_lengths.tolist(),
         "episode_end_steps": history.episode_end_steps.tolist(),
-        "eval_steps": history.eval_steps.tolist(),
-        "eval_returns": [round(r, 4) for r in history.eval_returns.tolist()],
+        "eval_steps": tracker.steps,
+        "eval_returns": [round(r, 4) for r in tracker.returns],
         "q_steps": history.update_steps[Q_EVERY - 1 : blocks * Q_EVERY : Q_EVERY].tolist(),
         "q_mean": [round(v, 4) for v in q[: blocks * Q_EVERY].reshape(blocks, Q_EVERY).mean(axis=1).tolist()],
         **kept,
@@ -195,25 +251,28 @@ def run_one(
 
 
 def grids(cells: dict[str, dict], seeds: list[int], steps: int, eval_every: int = EVAL_EVERY,
-          eval_episodes: int = EVAL_EPISODES, cell_seeds: dict[str, list[int]] | None = None) -> list[Grid]:
+          eval_episodes: int = EVAL_EPISODES, cell_seeds: dict[str, list[int]] | None = None,
+          cell_steps: dict[str, int] | None = None) -> list[Grid]:
     """One grid per list of seeds: the cells on ``seeds``, then each list of ``cell_seeds`` with its cells, in the
-    order of ``cells``; run ``"NAME seed=S"`` is :func:`run_one` of cell NAME, keeping the actor of the cells in
-    :data:`KEEP_ACTORS`."""
+    order of ``cells``; run ``"NAME seed=S"`` is :func:`run_one` of cell NAME for ``steps`` steps (those of
+    ``cell_steps`` for its cells), keeping the actor of the cells in :data:`KEEP_ACTORS`."""
     groups: dict[tuple[int, ...], dict[str, dict]] = {}
     for name, cell in cells.items():
         groups.setdefault(tuple((cell_seeds or {}).get(name, seeds)), {})[name] = cell
     return [Grid(run_one, group, list(group_seeds),
-                 lambda name, cell, seed: dict(cell=cell, seed=seed, steps=steps, eval_every=eval_every,
+                 lambda name, cell, seed: dict(cell=cell, seed=seed, steps=(cell_steps or {}).get(name, steps),
+                                               eval_every=eval_every,
                                                eval_episodes=eval_episodes, keep_actor=name in KEEP_ACTORS))
             for group_seeds, group in groups.items()]
 
 
 def swingup_files(*parts: dict[str, list[dict]], cells: dict[str, dict], seeds: list[int], steps: int,
                   eval_every: int = EVAL_EVERY, eval_episodes: int = EVAL_EPISODES,
-                  cell_seeds: dict[str, list[int]] | None = None) -> dict:
+                  cell_seeds: dict[str, list[int]] | None = None, cell_steps: dict[str, int] | None = None) -> dict:
     """``swingup.json`` and the kept actors (:func:`actor_file`'s names) from each of :func:`grids`' finished
     cells (``parts``): the settings, the finished cells with their runs (``cell_seeds``: those run on their own
-    seeds), and ``missing``, the cells still to come."""
+    seeds, ``cell_steps``: those run for their own number of steps), and ``missing``, the cells still to
+    come."""
     finished = {name: runs for part in parts for name, runs in part.items()}
     own = {name: list(cell_seeds[name]) for name in cells if name in (cell_seeds or {})}
     runs = {name: [dict(run) for run in finished[name]] for name in cells if name in finished}
@@ -227,6 +286,7 @@ def swingup_files(*parts: dict[str, list[dict]], cells: dict[str, dict], seeds: 
         "steps": steps,
         "seeds": list(seeds),
         "cell_seeds": {name: seeds_of_cell for name, seeds_of_cell in own.items() if name in runs},
+        "cell_steps": {name: n for name, n in (cell_steps or {}).items() if name in runs},
         "eval_every": eval_every,
         "eval_episodes": eval_episodes,
         "cells": {name: cells[name] for name in runs},
@@ -246,6 +306,7 @@ def run_grid(
     actor_dir: str | Path | None = None,
     finished_only: bool = False,
     cell_seeds: dict[str, list[int]] | None = None,
+    cell_steps: dict[str, int] | None = None,
     **options,
 ) -> dict:
     """Every cell for its seeds (:func:`grids`, cached in ``cache_dir`` if given; ``options`` go to
@@ -253,7 +314,7 @@ def run_grid(
     With ``actor_dir``, the kept actors are saved there (:func:`actor_file`). With ``finished_only``, nothing
     runs: the file holds the cells whose every seed is already in the cache."""
     sizes = dict(cells=cells, seeds=seeds, steps=steps, eval_every=eval_every, eval_episodes=eval_episodes,
-                 cell_seeds=cell_seeds)
+                 cell_seeds=cell_seeds, cell_steps=cell_steps)
     files = swingup_files(*(g.run(cache_dir, finished_only=finished_only, **options) for g in grids(**sizes)),
                           **sizes)
     results = files.pop("swingup.json")
@@ -266,7 +327,7 @@ def run_grid(
 def settings() -> dict:
     """The grid's settings from this module's constants, read when called."""
     return dict(cells=CELLS, seeds=list(range(SEEDS)), steps=STEPS, eval_every=EVAL_EVERY,
-                eval_episodes=EVAL_EPISODES, cell_seeds=CELL_SEEDS)
+                eval_episodes=EVAL_EPISODES, cell_seeds=CELL_SEEDS, cell_steps=CELL_STEPS)
 
 
 def seeds_of(results: dict, name: str) -> list[int]:

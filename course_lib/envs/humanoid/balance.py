@@ -54,7 +54,9 @@ class HumanoidBalanceEnv(gym.Env):
 
     ``Box(-1, 1, (12,), float32)``: the torque of each leg joint in units of its motor's force limit
     ``Geometry.max_torque`` (40, 90, 110, 140, 90, 70 N m for hip yaw, hip roll, hip pitch, knee, ankle pitch,
-    ankle roll), left leg first (joints 0-5), then the right (6-11). An action of the wrong shape, not finite
+    ankle roll; times ``torque_scale``, 1 by default), left leg first (joints 0-5), then the right (6-11). The
+    standing PD controller's actions stay below 0.08 of the limits, so ``torque_scale`` < 1 spends the action's
+    range on the torques that standing uses. An action of the wrong shape, not finite
     or outside [-1, 1] raises ``ValueError`` (as the cart-pole does: clipping silently would hide an agent's
     bug; DDPG clips its noisy actions to the bounds itself).
 
@@ -115,6 +117,7 @@ class HumanoidBalanceEnv(gym.Env):
     | ``fall_height``, ``fall_tilt`` | 0.45, 0.7 | fall thresholds (m, rad) | the course |
     | ``max_joint_speed``, ``max_acceleration`` | 50, 100 | observation bounds (rad/s, m/s^2) | the course |
     | ``friction``, ``spinning_friction`` | 1.0, 0.1 | foot-ground contact | :class:`~course_lib.envs.humanoid.sim.HumanoidSim` |
+    | ``torque_scale`` | 1.0 | the torque of an action of 1, as a fraction of each motor's force limit (the reward's ``|a|`` stays in the action's units) | the course |
     | ``render_mode`` | None | None or ``"rgb_array"`` (a side view from pybullet's tiny renderer) | |
 
     ## Version History
@@ -137,14 +140,17 @@ class HumanoidBalanceEnv(gym.Env):
         max_acceleration: float = 100.0,
         friction: float = 1.0,
         spinning_friction: float = 0.1,
+        torque_scale: float = 1.0,
         render_mode: str | None = None,
     ):
         positive = {"dt": dt, "substeps": substeps, "horizon": horizon, "pelvis_height": pelvis_height,
                     "fall_height": fall_height, "fall_tilt": fall_tilt, "max_joint_speed": max_joint_speed,
-                    "max_acceleration": max_acceleration, "friction": friction}
+                    "max_acceleration": max_acceleration, "friction": friction, "torque_scale": torque_scale}
         for name, value in positive.items():
             if not value > 0:
                 raise ValueError(f"{name} must be positive, got {value}")
+        if torque_scale > 1:
+            raise ValueError(f"torque_scale is at most 1 (the motors' force limits), got {torque_scale}")
         if init_noise < 0 or spinning_friction < 0:
             raise ValueError(f"init_noise and spinning_friction must be >= 0, got {init_noise}, {spinning_friction}")
         if render_mode not in (None, "rgb_array"):
@@ -156,7 +162,7 @@ class HumanoidBalanceEnv(gym.Env):
         self.dt, self.substeps, self.horizon = float(dt), int(substeps), int(horizon)
         self.init_noise, self.fall_height, self.fall_tilt = float(init_noise), float(fall_height), float(fall_tilt)
         self.render_mode = render_mode
-        self.max_torque = np.array(g.max_torque * 2)
+        self.max_torque = np.array(g.max_torque * 2) * float(torque_scale)
         self.posture = standing_posture(pelvis_height, g)
         limits = np.array(g.limits * 2)
         speed = np.full(12, max_joint_speed)

@@ -42,7 +42,13 @@ theta 0.15 and sigma 0.2, uniform replay, critic and actor learning from 1e4 and
   ``angle_spread = pi``), so that the replay memory holds a pole near upright and slow from the first episodes
   on, where the hanging start brings it there only once the swing-up is learned; the greedy evaluations and
   the upright fractions still start hanging. Every DDPG setting is Table A.2's; on the thesis cell's seeds
-  0, 1 and 2 (0 and 2 spin there).
+  0, 1 and 2 (0 and 2 spin there);
+- ``random start, best actor``: the random start again, for :data:`LONG_STEPS` (:data:`CELL_STEPS`) on 5 seeds,
+  and the run returns the actor of its best greedy evaluation (:class:`BestActor`) instead of its last one:
+  standard practice (the evaluations the run already makes pick the actor), not the thesis' protocol. The
+  upright fractions of the last and of the best actor so far are measured at :data:`STEPS` and at the end
+  (``upright_at``), so the one cell gives the effect of keeping the best actor and of the longer budget apart;
+  its first :data:`STEPS` steps on seeds 0-2 replay the ``random start angle`` runs.
 
 :func:`balances` says which runs of a cell balance: their final actor keeps the pole within 12 degrees of
 upright for at least :data:`BALANCES` (90 %) of the last 10 s of its greedy episodes, on average.
@@ -50,7 +56,6 @@ upright for at least :data:`BALANCES` (90 %) of the last 10 s of its greedy epis
 
 from __future__ import annotations
 
-import copy
 import math
 from pathlib import Path
 
@@ -61,10 +66,11 @@ from course_lib.agents.ddpg import DDPG, Actor, DDPGConfig
 from course_lib.checkpoints import pack_weights, read_weights, unpack_weights
 from course_lib.compare import Claim, Sample, compare_findings, welch
 from course_lib.metrics import mean_ci
+from course_lib.results.best_actor import BestActor
 from course_lib.results.grid import Grid, cache_name, curves
 from course_lib.results.protocol import Experiment, one_torch_thread
 from course_lib.returns import discounted_cumsum
-from course_lib.training import evaluate, rollout, train
+from course_lib.training import rollout, train
 
 ENV_ID = "course/CartPoleSwingUp-v0"
 SEEDS = 3
@@ -154,42 +160,6 @@ def upright_fractions(policy, env: gym.Env, episodes: int, seed: int, window: in
         flags = [info["upright"] for info in rollout(policy, env, seed + k, record=("infos",)).infos]
         fractions.append(round(sum(flags[-window:]) / window, 4))
     return fractions
-
-
-class BestActor:
-    """A run's greedy evaluations and the actor that scored best in them. Called as ``on_eval(count)`` by
-    :func:`course_lib.training.train`, it evaluates ``agent`` for ``episodes`` greedy episodes on ``env``
-    (:func:`course_lib.training.evaluate`, seeded with the evaluation's index as ``train``'s own ``eval_env``
-    is) and keeps a copy of the actor's weights whenever their mean return beats every earlier one (the first
-    of equal ones). At the counts of ``measure_at`` it records ``measure(agent)`` of the current actor and of
-    the best one so far, as ``measured[str(count)] = {"final": ..., "best": ...}``."""
-
-    def __init__(self, agent: DDPG, env, episodes: int, measure=None, measure_at: tuple[int, ...] = ()):
-        self.agent, self.env, self.episodes = agent, env, episodes
-        self.measure, self.measure_at = measure, tuple(measure_at)
-        self.steps: list[int] = []
-        self.returns: list[float] = []
-        self.best_return, self.best_step, self.best_state = -math.inf, None, None
-        self.measured: dict[str, dict] = {}
-
-    def __call__(self, count: int) -> None:
-        mean = float(np.mean(evaluate(self.agent, self.env, self.episodes, seed=len(self.steps))))
-        self.steps.append(count)
-        self.returns.append(mean)
-        if mean > self.best_return:
-            self.best_return, self.best_step = mean, count
-            self.best_state = copy.deepcopy(self.agent.actor.state_dict())
-        if count in self.measure_at:
-            self.measured[str(count)] = {"final": self.measure(self.agent), "best": self.with_best(self.measure)}
-
-    def with_best(self, measure):
-        """``measure(agent)`` with the best actor's weights in the agent, its own put back afterwards."""
-        current = copy.deepcopy(self.agent.actor.state_dict())
-        self.agent.actor.load_state_dict(self.best_state)
-        try:
-            return measure(self.agent)
-        finally:
-            self.agent.actor.load_state_dict(current)
 
 
 def run_one(
@@ -339,7 +309,7 @@ REPORT = f"""\
 Every cell is DDPGConfig's defaults (the thesis' Table A.2: actor 50-50, critic 100-100, Adam, OU noise with
 theta 0.15 and sigma 0.2, uniform replay, critic and actor learning from 1e4 and 3e4 steps) with the changes
 listed below (the module's docstring says what each tests), for {SEEDS} seeds of {STEPS} steps unless the list
-names its seeds. Every run records a greedy evaluation of {EVAL_EPISODES} episodes every {EVAL_EVERY} steps and
+names its seeds (and {LONG_STEPS} steps for {', '.join(CELL_STEPS)}). Every run records a greedy evaluation of {EVAL_EPISODES} episodes every {EVAL_EVERY} steps and
 the critic's mean predicted value over every {Q_EVERY} updates; a cell that measures them, the critic's bias over
 {BIAS_EPISODES} greedy episodes and the upright fractions of {UPRIGHT_EPISODES} greedy episodes.
 
@@ -348,9 +318,9 @@ the critic's mean predicted value over every {Q_EVERY} updates; a cell that meas
                 for name, cell in CELLS.items()) + """
 
 The tau 5e-3 runs were made by a probe script calling `run_one` with the grid's own params; their results and the
-script's timing were stored in the cache as the grid stores a run. The random start angle runs were made one
-cell at a time by the grid itself (`grids` of that cell alone, `Grid.run` into the committed cache), with the
-params `make` gives them."""
+script's timing were stored in the cache as the grid stores a run. The random start angle and random start, best
+actor runs were made one cell at a time by the grid itself (`grids` of that cell alone, `Grid.run` into the
+committed cache, one seed per process), with the params `make` gives them."""
 
 EXPERIMENT = Experiment(
     "ddpg_swingup",
@@ -359,7 +329,7 @@ EXPERIMENT = Experiment(
     records=lambda: {
         "seeds": f"0..{SEEDS - 1}" + "".join(f"; {name}: {', '.join(map(str, seeds))}"
                                               for name, seeds in CELL_SEEDS.items()),
-        "steps per run": STEPS,
+        "steps per run": f"{STEPS}" + "".join(f"; {name}: {n}" for name, n in CELL_STEPS.items()),
         "environment": ENV_ID,
         "torch": "1 thread",
     },
@@ -470,6 +440,9 @@ def load_actor(seed: int, folder: Path | None = None, cell: str = "thesis") -> A
 __all__ = [
     "BALANCES",
     "CELL_SEEDS",
+    "CELL_STEPS",
+    "LONG_STEPS",
+    "BestActor",
     "actor_file",
     "balances",
     "seeds_of",

@@ -42,3 +42,18 @@ def test_shipped_actor_replays_its_check_episode(results):
     policy = ddpg_balance.ActorPolicy(ddpg_balance.load_actor())
     length, total = ddpg_balance.play(policy, ddpg_balance.CHECK_SEED)
     assert length == results["run"]["check_length"] and total == pytest.approx(results["run"]["check_return"])
+
+
+def test_normalised_observations_are_standardised_by_the_exploration_play():
+    env_kwargs = {"dt": 0.005, "substeps": 2}
+    config = {"noise": "gaussian", "noise_sigma": 0.02}
+    mean, std = ddpg_balance.observation_scale(env_kwargs, config, 300, seed=1)
+    assert mean.shape == std.shape == (27,) and np.all(std >= ddpg_balance.MIN_STD)
+    raw, scaled = ddpg_balance.make_env(env_kwargs), ddpg_balance.make_env(env_kwargs, (mean, std))
+    np.testing.assert_allclose(scaled.reset(seed=5)[0], (raw.reset(seed=5)[0] - mean) / std, rtol=1e-5, atol=1e-5)
+    again = ddpg_balance.observation_scale(env_kwargs, config, 300, seed=1)  # a seed reproduces the scale
+    np.testing.assert_array_equal(again[0], mean)
+    run = ddpg_balance.run_one(seed=0, steps=300, eval_every=300, eval_episodes=1,
+                               config={**config, "critic_learning_starts": 100, "actor_learning_starts": 200,
+                                       "env": env_kwargs, "normalize": 300})
+    np.testing.assert_allclose(run["observation_mean"], mean, atol=1e-6)

@@ -72,3 +72,17 @@ def test_reward_by_hand_render_and_bad_input():
         HumanoidBalanceEnv(pelvis_height=0.6)
     with pytest.raises(ValueError, match="render_mode"):
         HumanoidBalanceEnv(render_mode="human")
+
+
+def test_torque_scale_is_the_torque_of_a_full_action():
+    half, full = HumanoidBalanceEnv(torque_scale=0.5), HumanoidBalanceEnv()
+    action = np.linspace(-0.1, 0.1, 12).astype(np.float32)
+    half.reset(seed=2), full.reset(seed=2)
+    for _ in range(10):  # the same torques: action a at half scale is a / 2 at full scale
+        obs_half, reward_half, *_ = half.step(action)
+        obs_full, reward_full, *_ = full.step(action / 2)
+    np.testing.assert_array_equal(obs_half, obs_full)
+    assert reward_half == pytest.approx(0.01 * (1 - 0.1 * np.abs(action).mean()))  # |a| in the action's units
+    for bad in (0.0, 1.5):
+        with pytest.raises(ValueError, match="torque_scale"):
+            HumanoidBalanceEnv(torque_scale=bad)

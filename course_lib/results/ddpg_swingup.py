@@ -75,7 +75,8 @@ from course_lib.training import rollout, train
 ENV_ID = "course/CartPoleSwingUp-v0"
 SEEDS = 3
 STEPS = 120_000
-LONG_STEPS = 200_000  # the budget of the cells of CELL_STEPS
+LONG_STEPS = 200_000  # the budget of the probe "random start, best actor"
+SELECT_STEPS = 160_000  # the budget of "random start, best of 10"
 EVAL_EVERY = 10_000
 EVAL_EPISODES = 2
 Q_EVERY = 1000
@@ -108,17 +109,21 @@ CELLS: dict[str, dict] = {
     "random start angle": dict(train_env=dict(angle_spread=math.pi), measure_upright=True),
     "random start, best actor": dict(train_env=dict(angle_spread=math.pi), keep_best=True, measure_upright=True,
                                      upright_at=[STEPS, LONG_STEPS]),
+    "random start, best of 10": dict(train_env=dict(angle_spread=math.pi), keep_best=True, select_episodes=10,
+                                     measure_upright=True, upright_at=[STEPS, SELECT_STEPS]),
 }
 CELL_SEEDS: dict[str, list[int]] = {  # cells run on these seeds instead of 0..SEEDS-1
     "ou in control steps": list(range(5)),
     "tau 5e-3": [0, 2],  # a probe on the thesis cell's two spinning seeds
     "early end costs an upright pole": list(range(5)),
     "random start angle": [0, 1, 2],  # the thesis cell's seeds (0 and 2 spin there)
-    "random start, best actor": list(range(5)),
+    "random start, best actor": [0, 1],  # a probe, stopped after two seeds (lesson 08 says why)
+    "random start, best of 10": list(range(5)),
 }
-CELL_STEPS: dict[str, int] = {"random start, best actor": LONG_STEPS}  # cells run this many steps, not STEPS
+CELL_STEPS: dict[str, int] = {"random start, best actor": LONG_STEPS,  # cells run this many steps, not STEPS
+                              "random start, best of 10": SELECT_STEPS}
 KEEP_ACTORS = ("thesis", "ou in control steps", "early end costs an upright pole", "random start angle",
-               "random start, best actor")
+               "random start, best actor", "random start, best of 10")
 
 
 def make_env(env: dict | None = None, window: int = 1) -> gym.Env:
@@ -175,7 +180,8 @@ def run_one(
     evaluations keep ``env``'s), ``measure_bias`` for :func:`value_bias` of the final agent on
     :data:`BIAS_EPISODES` episodes, as ``value_bias``, ``measure_upright`` for the final actor's
     :func:`upright_fractions`, ``keep_best`` to end the run with the actor of its best greedy evaluation
-    (:class:`BestActor`; ``best_step`` and ``best_return`` say which) in place of the last one, and
+    (:class:`BestActor`; ``best_step`` and ``best_return`` say which) in place of the last one,
+    ``select_episodes`` = n to pick that actor on n greedy episodes of its own (``select_returns``), and
     ``upright_at``, evaluation steps at which the upright fractions of the current and of the best actor so
     far are measured, as ``upright_at``); with ``keep_actor``, the final actor's state dict
     (:func:`~course_lib.checkpoints.pack_weights`) as ``actor_state``."""
@@ -185,6 +191,7 @@ def run_one(
     measure_bias = config.pop("measure_bias", False)
     measure_upright = config.pop("measure_upright", False)
     keep_best, upright_at = config.pop("keep_best", False), tuple(config.pop("upright_at", ()))
+    select_episodes = config.pop("select_episodes", 0)
     with one_torch_thread():
         env = make_env(train_kwargs, window)
         agent = DDPG(env.observation_space.shape[0], env.action_space.low, env.action_space.high, seed=seed,
@@ -194,12 +201,16 @@ def run_one(
         def upright(policy) -> list[float]:
             return upright_fractions(policy, make_env(env_kwargs, window), UPRIGHT_EPISODES, 7000 + seed)
 
-        tracker = BestActor(agent, evaluation, eval_episodes, upright, upright_at)
+        selection = gym.vector.SyncVectorEnv([lambda: make_env(env_kwargs, window)] * select_episodes) \
+            if select_episodes else None
+        tracker = BestActor(agent, evaluation, eval_episodes, upright, upright_at, selection)
         history = train(agent, env, steps, seed=seed, eval_every=eval_every, on_eval=tracker)
         kept = {"upright_at": tracker.measured} if upright_at else {}
         if keep_best:
             agent.actor.load_state_dict(tracker.best_state)
             kept.update(best_step=tracker.best_step, best_return=round(tracker.best_return, 4))
+        if select_episodes:
+            kept["select_returns"] = [round(r, 4) for r in tracker.select_returns]
         if measure_bias:
             kept["value_bias"] = value_bias(agent, make_env(env_kwargs, window), BIAS_EPISODES, 5000 + seed)
         if measure_upright:
@@ -309,8 +320,9 @@ REPORT = f"""\
 Every cell is DDPGConfig's defaults (the thesis' Table A.2: actor 50-50, critic 100-100, Adam, OU noise with
 theta 0.15 and sigma 0.2, uniform replay, critic and actor learning from 1e4 and 3e4 steps) with the changes
 listed below (the module's docstring says what each tests), for {SEEDS} seeds of {STEPS} steps unless the list
-names its seeds (and {LONG_STEPS} steps for {', '.join(CELL_STEPS)}). Every run records a greedy evaluation of {EVAL_EPISODES} episodes every {EVAL_EVERY} steps and
-the critic's mean predicted value over every {Q_EVERY} updates; a cell that measures them, the critic's bias over
+names its seeds (and """ + "; ".join(f"{n} steps for {name}" for name, n in CELL_STEPS.items()) + f""").
+Every run records a greedy evaluation of {EVAL_EPISODES} episodes every {EVAL_EVERY} steps and the critic's
+mean predicted value over every {Q_EVERY} updates; a cell that measures them, the critic's bias over
 {BIAS_EPISODES} greedy episodes and the upright fractions of {UPRIGHT_EPISODES} greedy episodes.
 
 """ + "\n".join(f"- {name}: {cell or 'the thesis settings'}"
@@ -442,6 +454,7 @@ __all__ = [
     "CELL_SEEDS",
     "CELL_STEPS",
     "LONG_STEPS",
+    "SELECT_STEPS",
     "BestActor",
     "actor_file",
     "balances",

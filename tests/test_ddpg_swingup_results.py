@@ -3,6 +3,7 @@ run, keeps the thesis cell's actor, reassembles from the cache alone and summari
 
 import json
 
+import gymnasium as gym
 import numpy as np
 import pytest
 import torch
@@ -10,6 +11,7 @@ import torch
 from course_lib.agents.ddpg import Actor
 from course_lib.checkpoints import read_weights
 from course_lib.results import ddpg_swingup
+from course_lib.results.best_actor import SELECT_SEED
 from course_lib.results.ddpg_balance import ActorPolicy
 from course_lib.training import evaluate
 
@@ -190,16 +192,19 @@ def test_value_bias_is_that_of_the_hand_written_loop_it_replaced(monkeypatch):
                                    rtol=1e-12, atol=0, err_msg=name)
 
 
-def test_keep_best_ends_with_the_actor_of_the_best_evaluation(tmp_path):
-    cell = dict(ddpg_swingup.CELLS["random start, best actor"], **TINY, env=SHORT, upright_at=[300, 900])
+@pytest.mark.parametrize("name", ["random start, best actor", "random start, best of 10"])
+def test_keep_best_ends_with_the_actor_of_the_best_evaluation(name):
+    cell = dict(ddpg_swingup.CELLS[name], **TINY, env=SHORT, upright_at=[300, 900])
     run = ddpg_swingup.run_one(cell, seed=0, steps=900, eval_every=300, eval_episodes=1, keep_actor=True)
     assert run["eval_steps"] == [300, 600, 900] and set(run["upright_at"]) == {"300", "900"}
-    best = int(np.argmax(run["eval_returns"]))  # the first of equal returns
-    assert run["best_step"] == run["eval_steps"][best] and run["best_return"] == run["eval_returns"][best]
+    picked_on = run.get("select_returns", run["eval_returns"])  # the selection's own episodes, if it has them
+    best = int(np.argmax(picked_on))  # the first of equal returns
+    assert run["best_step"] == run["eval_steps"][best] and run["best_return"] == picked_on[best]
     assert run["upright"] == run["upright_at"]["900"]["best"]  # the run ends with the best actor
-    # the kept actor replays its evaluation: the greedy return of evaluation `best` (seeded with its index)
+    # the kept actor replays the evaluation that picked it (seeded with its index, or from SELECT_SEED)
     actor = Actor(4, [-1.0], [1.0])
     actor.load_state_dict(read_weights(run["actor_state"]))
-    returns = evaluate(ActorPolicy(actor), ddpg_swingup.make_env(SHORT), 1, seed=best)
-    assert round(float(returns[0]), 4) == run["best_return"]
-
+    n = cell.get("select_episodes", 1)
+    env = gym.vector.SyncVectorEnv([lambda: ddpg_swingup.make_env(SHORT)] * n)
+    seed = best if n == 1 else SELECT_SEED + n * best
+    assert round(float(np.mean(evaluate(ActorPolicy(actor), env, n, seed=seed))), 4) == run["best_return"]

@@ -330,9 +330,9 @@ mean predicted value over every {Q_EVERY} updates; a cell that measures them, th
                 for name, cell in CELLS.items()) + """
 
 The tau 5e-3 runs were made by a probe script calling `run_one` with the grid's own params; their results and the
-script's timing were stored in the cache as the grid stores a run. The random start angle and random start, best
-actor runs were made one cell at a time by the grid itself (`grids` of that cell alone, `Grid.run` into the
-committed cache, one seed per process), with the params `make` gives them."""
+script's timing were stored in the cache as the grid stores a run. The random start angle, random start, best actor
+and random start, best of 10 runs were made one cell at a time by the grid itself (`grids` of that cell alone,
+`Grid.run` into the committed cache, one seed per process), with the params `make` gives them."""
 
 EXPERIMENT = Experiment(
     "ddpg_swingup",

@@ -12,6 +12,7 @@ from course_lib.envs.keepaway.perception import (
     SAY_MSG_SIZE,
     Message,
     WorldModel,
+    WorldModels,
     encode_pair,
     quantize,
     seen_distance,
@@ -255,13 +256,14 @@ def test_heard_positions_replace_only_older_estimates():
 
 def test_messages_respect_the_servers_limits(monkeypatch):
     heard = []
-    original = WorldModel.hear
+    original = WorldModels.update
 
-    def spy(self, message):
-        heard.append((self.cycle, self.owner, message.sender, message.size))
-        original(self, message)
+    def spy(self, commands):
+        original(self, commands)
+        for m, senders in enumerate(self.heard.tolist()):   # in the environment model m is player m's
+            heard.extend((self.sim.cycle, m, s, self.said(s).size) for s in senders if s >= 0)
 
-    monkeypatch.setattr(WorldModel, "hear", spy)
+    monkeypatch.setattr(WorldModels, "update", spy)
     env = KeepawayEnv(world_models=True)
     hold_times(env, HandCoded.for_env(env), 1, seed=4)
     assert heard

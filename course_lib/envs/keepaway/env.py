@@ -17,7 +17,7 @@ from gymnasium import spaces
 
 from course_lib.envs.keepaway.congestion import Congestion
 from course_lib.envs.keepaway.drawing import draw_field
-from course_lib.envs.keepaway.perception import HEAR_MAX, QUANTIZE_STEP, SENSE_STEP, Message, WorldModel
+from course_lib.envs.keepaway.perception import QUANTIZE_STEP, SENSE_STEP, WorldModel, WorldModels
 from course_lib.envs.keepaway.physics import ServerParams, Simulator
 from course_lib.envs.keepaway.region import Referee
 from course_lib.envs.keepaway.skills import HOLD_RATIO_KEEPER, Skills
@@ -292,6 +292,7 @@ class KeepawayEnv(gym.Env):
         self._sim: Simulator | None = None
         self._skills: list[Skills] = []     # the skills each player decides with (one shared without models)
         self._models: list[WorldModel] = []
+        self._world_models: WorldModels | None = None   # the players' models (their arrays; _models shows them)
         self._referee = Referee(region_size, region_size, n_keepers, n_takers, self.params.kickable_area)
         self._decider = -1
         self._order: list[int] = []
@@ -299,9 +300,6 @@ class KeepawayEnv(gym.Env):
         self._done = True
         self._raw = np.zeros(self.layout.size, dtype=np.float32)
         self._last_action: dict[int, int] = {}  # keeper -> cycle of its last command as K1 (the framework's)
-        n = n_keepers + n_takers   # each player's teammates, whose messages it can hear
-        self._mates = [[j for j in (range(n_keepers) if i < n_keepers else range(n_keepers, n)) if j != i]
-                       for i in range(n)]
 
     # ------------------------------------------------------------------ gymnasium API
 
@@ -318,15 +316,18 @@ class KeepawayEnv(gym.Env):
             bodies = list(self._sim.body)
             n = self.n_keepers + self.n_takers
             if self.world_models:
-                self._models = [WorldModel(i, self._sim, self.n_keepers, self.quantize_step, self.sense_step,
-                                           float(rng.uniform())) for i in range(n)]
+                # each model's see phase is drawn as it starts, after the previous model's first see
+                self._world_models = WorldModels(self._sim, self.n_keepers, range(n),
+                                                 (float(rng.uniform()) for _ in range(n)), self.quantize_step,
+                                                 self.sense_step, self.communication)
+                self._models = self._world_models.views
                 # the keepers' GetOpen congestion, each from its own model, in one numpy pass per cycle
                 board = Congestion(self._models[:self.n_keepers], half, half)
                 self._skills = [Skills(m, self.n_keepers, self.n_takers, half, half, self.pass_end_speed,
                                        (board, i) if i < self.n_keepers else None)
                                 for i, m in enumerate(self._models)]
             else:
-                self._models = []
+                self._models, self._world_models = [], None
                 self._skills = [Skills(self._sim, self.n_keepers, self.n_takers, half, half,
                                        self.pass_end_speed)] * n
             self._cycles = 0
@@ -409,25 +410,11 @@ class KeepawayEnv(gym.Env):
         skills, k = self._skills, self.n_keepers
         commands = [command if i == holder else skills[i].receive(i) for i in range(k)]
         commands += [skills[j].taker_command(j) for j in range(k, k + self.n_takers)]
-        said = [m.say(c) for m, c in zip(self._models, commands)] if self.communication else None
         self._sim.execute(commands)
-        for model, c in zip(self._models, commands):
-            model.update(c)
-        if said is not None:
-            self._deliver(said)
+        if self._world_models is not None:   # say, see or predict, hear (each player hears one teammate a cycle)
+            self._world_models.update(commands)
         self._cycles += 1
         return self._referee.judge(self._sim)
-
-    def _deliver(self, said: list[Message]) -> None:
-        """Each player hears up to HEAR_MAX of its teammates' messages of the last cycle; when more were said, which
-        get through is random (the order in which they reached the server)."""
-        draw = self._sim.uniform.next
-        for model, mates in zip(self._models, self._mates):
-            heard = [said[j] for j in mates]
-            while len(heard) > HEAR_MAX:
-                heard.pop(min(int(0.5 * (draw() + 1.0) * len(heard)), len(heard) - 1))
-            for message in heard:
-                model.hear(message)
 
     def _find_decider(self) -> int:
         """The keeper closest to the ball among those who see it within kicking distance, or -1."""

@@ -62,13 +62,16 @@ With ``noise`` off the environment gives every player the true world instead (no
 
 from __future__ import annotations
 
-import bisect
 import functools
 import math
 import struct
+from collections.abc import Iterable, Sequence
 from typing import NamedTuple
 
-from course_lib.envs.keepaway.physics import DASH, DEG, KICK, TWO_PI, Simulator, World
+import numpy as np
+
+from course_lib.envs.keepaway import perception_kernels as kernels
+from course_lib.envs.keepaway.physics import Simulator, World
 
 SENSE_STEP = 1.5          # server::sense_step = 150 ms, in cycles of 100 ms
 QUANTIZE_STEP = 0.1       # server::quantize_step (ball and players)
@@ -102,9 +105,7 @@ def seen_distance(distance: float, quantize_step: float = QUANTIZE_STEP) -> floa
         distance: the true centre distance d in metres.
         quantize_step: q, the step in log space (0.1 for the ball and players).
     """
-    if quantize_step <= 0.0 or distance <= 0.0:
-        return distance
-    return round(math.exp(round(math.log(distance + EPS) / quantize_step) * quantize_step) / 0.1) * 0.1
+    return kernels.quantized_distance(float(distance), float(quantize_step))
 
 
 SEEN_TABLE_RANGE = (1e-3, 300.0)   # metres: centre distances that see() quantises through the step table
@@ -149,36 +150,15 @@ def seen_distance_steps(quantize_step: float) -> tuple[tuple[float, ...], tuple[
     return (lo, *thresholds, hi), (math.nan, *distances, math.nan)
 
 
-FIELD_X, FIELD_Y, SPEED = 53.0, 34.0, 2.7   # the code's ranges: x in [-53, 53), y in [-34, 34), velocities [-2.7, 2.7)
-_LAST = CODE_CHARS - 1
+FIELD_X, FIELD_Y, SPEED = kernels.FIELD_X, kernels.FIELD_Y, kernels.SPEED   # the code's ranges: x in [-53, 53),
+# y in [-34, 34), velocities in [-2.7, 2.7)
 
 
 def encode_pair(x: float, y: float, half_x: float, half_y: float) -> tuple[float, float]:
     """What two values become in the framework's say-message code: x in one of ``CODE_CHARS`` cells of
     [-half_x, half_x), y of [-half_y, half_y), each decoded to its cell's lower edge (the encoder truncates), values
-    outside clamped to the first or last cell."""
-    cx, cy = 2.0 * half_x / CODE_CHARS, 2.0 * half_y / CODE_CHARS
-    i = int((x + half_x) / cx)
-    j = int((y + half_y) / cy)
-    i = 0 if i < 0 else (_LAST if i > _LAST else i)
-    j = 0 if j < 0 else (_LAST if j > _LAST else j)
-    return -half_x + i * cx, -half_y + j * cy
-
-
-def _pair_encoder(half_x: float, half_y: float):
-    """:func:`encode_pair` for one pair of ranges, with the cell sizes computed once (the same doubles)."""
-    cx, cy = 2.0 * half_x / CODE_CHARS, 2.0 * half_y / CODE_CHARS
-
-    def encode(x: float, y: float) -> tuple[float, float]:
-        i = int((x + half_x) / cx)
-        j = int((y + half_y) / cy)
-        i = 0 if i < 0 else (_LAST if i > _LAST else i)
-        j = 0 if j < 0 else (_LAST if j > _LAST else j)
-        return -half_x + i * cx, -half_y + j * cy
-    return encode
-
-
-_encode_position, _encode_velocity = _pair_encoder(FIELD_X, FIELD_Y), _pair_encoder(SPEED, SPEED)
+    outside clamped to the first or last cell (``perception_kernels.encode``)."""
+    return kernels.encode(float(x), float(half_x)), kernels.encode(float(y), float(half_y))
 
 
 class Message(NamedTuple):
@@ -202,14 +182,134 @@ class Message(NamedTuple):
         return (BALL_INFO_COST * (self.ball is not None) + OPP_POS_COST * (self.opponent is not None)
                 + OUR_POS_COST * (self.own is not None))
 
+    @classmethod
+    def from_row(cls, sender: int, row: np.ndarray) -> Message:
+        """The message in a row of ``perception_kernels``' ``messages`` array."""
+        ball = opponent = own = None
+        if row[kernels.HAS_BALL]:
+            x, y, vx, vy, age = row[kernels.HAS_BALL + 1:kernels.HAS_BALL + 6].tolist()
+            ball = (x, y, vx, vy, int(age))
+        if row[kernels.HAS_OPP]:
+            j, x, y = row[kernels.HAS_OPP + 1:kernels.HAS_OPP + 4].tolist()
+            opponent = (int(j), x, y)
+        if row[kernels.HAS_OWN]:
+            own = tuple(row[kernels.HAS_OWN + 1:kernels.HAS_OWN + 3].tolist())
+        return cls(sender, ball, opponent, own)
+
+    def row(self) -> np.ndarray:
+        """The message as a row of ``perception_kernels``' ``messages`` array."""
+        row = np.zeros(kernels.MESSAGE_SIZE)
+        for start, part in ((kernels.HAS_BALL, self.ball), (kernels.HAS_OPP, self.opponent),
+                            (kernels.HAS_OWN, self.own)):
+            if part is not None:
+                row[start], row[start + 1:start + 1 + len(part)] = 1.0, part
+        return row
+
+
+class WorldModels:
+    """The world models of some players of one game (``owners``), kept in arrays and brought on a cycle together by
+    the compiled kernels of ``perception_kernels``; :attr:`views` shows each one to the skills as a ``World``.
+
+    Call :meth:`update` after every simulated cycle with every owner's command of that cycle: each owner says its
+    message (when ``communication`` is on), each model takes in a see or predicts, and each hears its teammates'
+    messages. A see message arrives every ``sense_step`` cycles, the first one at a random phase (a fraction in
+    [0, 1) of a period); a see during cycle c reports the state after cycle c (the module docstring).
+
+    Args:
+        sim: the true world (each model starts from a see of it).
+        n_keepers: players 0..n_keepers-1 are keepers, the others takers (who is a teammate, who an opponent).
+        owners: the players whose models these are.
+        phases: each owner's see phase, read one at a time as each model starts (so that a generator that draws
+            them meets the simulator's random stream in the order of one model after another).
+        quantize_step: log-space step of seen distances (0.1; 0 reports distances exactly).
+        sense_step: cycles between see messages (1.5; 1 gives a see every cycle).
+        communication: whether the owners say and hear (teammates among the owners hear each other).
+        views: the :class:`WorldModel` objects to show the models in (new ones by default).
+    """
+
+    def __init__(self, sim: Simulator, n_keepers: int, owners: Sequence[int], phases: Iterable[float],
+                 quantize_step: float = QUANTIZE_STEP, sense_step: float = SENSE_STEP,
+                 communication: bool = False, views: list[WorldModel] | None = None) -> None:
+        owners = [int(i) for i in owners]
+        if not owners or any(not 0 <= i < sim.n for i in owners):
+            raise ValueError(f"owners must be player ids in [0, {sim.n - 1}], got {owners}")
+        if not 1 <= n_keepers <= sim.n:
+            raise ValueError(f"n_keepers must be in [1, {sim.n}], got {n_keepers}")
+        if sense_step < 1.0:
+            raise ValueError(f"sense_step must be >= 1 cycle, got {sense_step}")
+        self.sim, self.n_keepers, self.communication = sim, n_keepers, bool(communication)
+        self.quantize_step, self.sense_step = float(quantize_step), float(sense_step)
+        n, size = sim.n, len(owners)
+        self.owners = np.array(owners, dtype=np.int64)
+        mates = [[k for k in range(size) if k != m and (owners[k] < n_keepers) == (owners[m] < n_keepers)]
+                 for m in range(size)]
+        self.mates = np.full((size, max(1, *map(len, mates))), -1, dtype=np.int64)
+        for m, row in enumerate(mates):
+            self.mates[m, :len(row)] = row
+        self.params = np.array([getattr(sim.p, name) for name in kernels.PARAMS[:-1]] + [2.0])
+        steps = seen_distance_steps(self.quantize_step) if self.quantize_step > 0.0 else ((), ())
+        self.thresholds, self.distances = np.array(steps[0], dtype=float), np.array(steps[1], dtype=float)
+        self.players = np.zeros((size, 5, n))
+        self.balls = np.zeros((size, 6))
+        self.clocks = np.full((size, 3 + n), sim.cycle, dtype=np.int64)
+        self.messages = np.zeros((size, kernels.MESSAGE_SIZE))
+        self.heard = np.full((size, kernels.HEAR_MAX), -1, dtype=np.int64)
+        self._truth = np.zeros((7, n + 1))
+        self.views = views if views is not None else [WorldModel.__new__(WorldModel) for _ in owners]
+        phases = iter(phases)
+        for m, view in enumerate(self.views):
+            view.attach(self, m)
+            phase = float(next(phases))
+            if not 0.0 <= phase < 1.0:
+                raise ValueError(f"phase must be in [0, 1), got {phase}")
+            self.balls[m, kernels.NEXT_SEE] = sim.cycle + phase * self.sense_step
+            self._run(np.zeros((size, 3)), m, first=True)
+
+    def update(self, commands: Sequence[tuple[int, float, float]]) -> None:
+        """Bring every model to the simulator's current cycle; ``commands[m]``: model m's owner's command of the
+        cycle just simulated (its message is the one it said deciding it; its kick changes its predicted ball)."""
+        self._run(np.array(commands, dtype=float))
+
+    def said(self, m: int) -> Message:
+        """What model m's owner said in the last cycle (as :meth:`update` computed it)."""
+        return Message.from_row(int(self.owners[m]), self.messages[m])
+
+    def _run(self, commands: np.ndarray, only: int | None = None, first: bool = False) -> None:
+        """:func:`perception_kernels.perceive` on every model (``only``: on model ``only`` alone, without
+        communication), with the uniform numbers it needs drawn from the simulator's stream; then the views."""
+        sim, truth, now = self.sim, self._truth, self.sim.cycle
+        for row, values in zip(truth, (*sim.objects(), sim.body, sim.ball_collision, sim.effort)):
+            row[:len(values)] = values
+        chosen = slice(None) if only is None else slice(only, only + 1)
+        talk = self.communication and only is None
+        state = (truth, self.players[chosen], self.balls[chosen], self.clocks[chosen], self.owners[chosen],
+                 self.mates[chosen])
+        table = (self.thresholds, self.distances, self.quantize_step)
+        draw = sim.uniform.next
+        draws = np.array([draw() for _ in range(kernels.draws_needed(*state[::2], state[5], now, *table, talk,
+                                                                      first))])
+        kernels.perceive(*state, self.n_keepers, now, self.sense_step, *table, commands[chosen], self.params,
+                         self.messages[chosen], self.heard[chosen], talk, first, draws)
+        self.show(range(len(self.views)) if only is None else (only,))
+
+    def show(self, models: Iterable[int]) -> None:
+        """Copy the arrays of ``models`` into their views' lists."""
+        players, balls, now = self.players.tolist(), self.balls.tolist(), int(self.clocks[0, kernels.CYCLE])
+        for m in models:
+            view = self.views[m]
+            view.px, view.py, view.vx, view.vy, view.body = players[m]
+            view.bx, view.by, view.bvx, view.bvy, _, view.effort[view.owner] = balls[m]
+            view.cycle = now
+
 
 class WorldModel(World):
-    """Player ``owner``'s estimate of the world, updated once per cycle from see messages and dead reckoning, and
-    from what teammates say (:meth:`say`, :meth:`hear`).
+    """Player ``owner``'s estimate of the world (one of :class:`WorldModels`, whose arrays hold it), as plain lists
+    for the skills: ``px, py, vx, vy, body``, the ball ``bx, by, bvx, bvy``, ``cycle``; ``seen_at``, ``last_see``,
+    ``ball_vel_at`` read the model's clocks.
 
-    Call :meth:`update` after every simulated cycle with the command the owner executed in it. A see message
-    arrives every ``sense_step`` cycles, the first one at a random phase (``phase`` in [0, 1) of a period); a
-    see during cycle c reports the state after cycle c (see the module docstring for what it contains).
+    Built alone (``WorldModel(owner, sim, ...)``), it is a model of its own, without communication: call
+    :meth:`update` after every simulated cycle with the owner's command of it; :meth:`say` and :meth:`hear` give
+    and take one message by hand.
 
     Args:
         owner: the player whose model this is.
@@ -222,250 +322,45 @@ class WorldModel(World):
 
     def __init__(self, owner: int, sim: Simulator, n_keepers: int, quantize_step: float = QUANTIZE_STEP,
                  sense_step: float = SENSE_STEP, phase: float = 0.0) -> None:
-        if not 0 <= owner < sim.n:
-            raise ValueError(f"owner must be a player id in [0, {sim.n - 1}], got {owner}")
-        if not 1 <= n_keepers <= sim.n:
-            raise ValueError(f"n_keepers must be in [1, {sim.n}], got {n_keepers}")
-        if sense_step < 1.0:
-            raise ValueError(f"sense_step must be >= 1 cycle, got {sense_step}")
-        if not 0.0 <= phase < 1.0:
-            raise ValueError(f"phase must be in [0, 1), got {phase}")
-        super().__init__(sim.n, sim.p)
-        self.owner = owner
-        self.sim = sim
-        keeper = owner < n_keepers
-        self.opponents = range(n_keepers, sim.n) if keeper else range(n_keepers)
-        self._others = [j for j in range(sim.n + 1) if j != owner]   # what a see reports: index sim.n is the ball
-        self._other_players = self._others[:-1]
-        self._ka = sim.p.kickable_area
-        self._ka2 = self._ka * self._ka
-        self.quantize_step = float(quantize_step)
-        # seen distances by the squared distance (a NaN outside SEEN_TABLE_RANGE: computed there instead)
-        self._seen_steps = seen_distance_steps(self.quantize_step) if self.quantize_step > 0.0 else None
-        self.sense_step = float(sense_step)
-        self.next_see = sim.cycle + phase * sense_step
-        self.last_see = sim.cycle
-        self.seen_at = [sim.cycle] * sim.n     # cycle of each player's latest position information
-        self.ball_vel_at = sim.cycle           # cycle of the latest ball velocity information
-        self.cycle = sim.cycle
-        self._copy_self()
-        self.see()
-        self._advance_clock()
+        WorldModels(sim, n_keepers, [owner], [phase], quantize_step, sense_step, views=[self])
 
-    def _advance_clock(self) -> bool:
-        """Whether a see message falls within the current cycle; moves the see clock past it."""
-        seen = False
-        while self.next_see < self.sim.cycle + 1:
-            self.next_see += self.sense_step
-            seen = True
-        return seen
+    def attach(self, models: WorldModels, m: int) -> None:
+        """Make this the view of model m of ``models``."""
+        World.__init__(self, models.sim.n, models.sim.p)
+        self.models, self.index, self.owner, self.sim = models, m, int(models.owners[m]), models.sim
+
+    @property
+    def seen_at(self) -> list[int]:
+        """The cycle of each player's latest position information."""
+        return self.models.clocks[self.index, kernels.SEEN_AT:].tolist()
+
+    @property
+    def last_see(self) -> int:
+        """The cycle of the latest see message."""
+        return int(self.models.clocks[self.index, kernels.LAST_SEE])
+
+    @property
+    def ball_vel_at(self) -> int:
+        """The cycle of the latest ball velocity information."""
+        return int(self.models.clocks[self.index, kernels.BALL_VEL_AT])
 
     def update(self, command: tuple[int, float, float]) -> None:
-        """Bring the model to the simulator's current cycle: a see if one arrives now, else a prediction.
-
-        Args:
-            command: the owner's command of the cycle just simulated (its kick changes the predicted ball).
-        """
-        if self._advance_clock():
-            self.see()
-        else:
-            self.predict(command)
-        self._copy_self()
-        self.cycle = self.sim.cycle
-
-    def _copy_self(self) -> None:
-        sim, i = self.sim, self.owner
-        self.px[i], self.py[i], self.vx[i], self.vy[i] = sim.px[i], sim.py[i], sim.vx[i], sim.vy[i]
-        self.body[i], self.effort[i] = sim.body[i], sim.effort[i]
-
-    def _ball_after(self, command: tuple[int, float, float]) -> tuple[float, float, float, float, bool]:
-        """The ball one cycle on with the noise-free movement model, with the acceleration of the owner's kick,
-        and whether the owner's kick reached it (the ball was kickable)."""
-        p, i = self.p, self.owner
-        vx, vy = self.bvx, self.bvy
-        kicked = False
-        if command[0] == KICK:
-            rate = self.kick_rate(i)
-            if rate > 0.0:
-                kicked = True
-                power = min(max(command[1], 0.0), p.max_power)
-                d = self.body[i] + command[2] * DEG
-                vx += power * rate * math.cos(d)
-                vy += power * rate * math.sin(d)
-        return self.bx + vx, self.by + vy, vx * p.ball_decay, vy * p.ball_decay, kicked
-
-    def predict(self, command: tuple[int, float, float]) -> None:
-        """Move every other object one cycle with the noise-free movement model; add the owner's kick to the ball.
-
-        Runs before the owner's own state is refreshed, so that the kick's acceleration (power * kick_rate in the
-        kick direction) comes from the same state the owner decided on. Unless the owner kicked it, a ball whose
-        predicted position lies within kicking distance of the opponent nearest to it (at their positions before
-        the cycle) is given velocity 0, as the keepaway framework's ``WorldModel::updateDynamicObjectForNextCycle``
-        does ("opp has it"): that opponent controls it, and a velocity seen a cycle ago no longer says where it
-        goes. When the owner's body sensor reports that the ball hit it, the ball is put at the owner's body (at
-        ball_size + player_size, on the side it was estimated before the cycle) with its velocity times
-        collision_factor, as the keepaway framework's ``WorldModel::updateBallForCollision`` does (at 0.2 m
-        there); dead reckoning alone would move a received pass on through the receiver, and a hold kick planned
-        on that estimate shoots the ball away.
-        """
-        before_x, before_y = self.bx, self.by
-        i = self.owner
-        px, py, vx, vy = self.px, self.py, self.vx, self.vy
-        self.bx, self.by, self.bvx, self.bvy, own_kick = self._ball_after(command)
-        if not own_kick and self.opponents:
-            # a ball that comes within kicking reach of the opponent nearest to it is taken to stop there (the
-            # first nearest, as min() picks it)
-            j, best = -1, math.inf
-            for o in self.opponents:
-                d2 = (px[o] - before_x) ** 2 + (py[o] - before_y) ** 2
-                if j < 0 or d2 < best:
-                    j, best = o, d2
-            if math.hypot(self.bx - px[j], self.by - py[j]) < self.p.kickable_area:
-                self.bvx = self.bvy = 0.0
-        sim = self.sim
-        if sim.ball_collision[i]:  # the ball hit the owner: it lies at the body, bounced back by -0.1
-            ox, oy = sim.px[i], sim.py[i]
-            dx, dy = before_x - ox, before_y - oy
-            d = math.hypot(dx, dy)
-            if d > 0.0:
-                r = self.p.ball_size + self.p.player_size
-                cf = self.p.collision_factor
-                self.bx, self.by = ox + dx * r / d, oy + dy * r / d
-                self.bvx, self.bvy = cf * self.bvx, cf * self.bvy
-        decay = self.p.player_decay
-        for j in self._other_players:
-            px[j] += vx[j]
-            py[j] += vy[j]
-            vx[j] *= decay
-            vy[j] *= decay
-
-    def see(self) -> None:
-        """Replace every other object's estimate by what a see message of the true world reports now (module
-        docstring); a ball seen within an opponent's kicking distance (and not within the owner's) is given
-        velocity 0."""
-        sim, i, n, now = self.sim, self.owner, self.n, self.sim.cycle
-        ox, oy, ovx, ovy, face = sim.px[i], sim.py[i], sim.vx[i], sim.vy[i], sim.body[i]
-        px, py, vx, vy, body, seen_at, bodies = self.px, self.py, self.vx, self.vy, self.body, self.seen_at, sim.body
-        txs, tys, tvxs, tvys = sim.objects()   # every object, the ball last (index n), built once per cycle
-        q, steps = self.quantize_step, self._seen_steps
-        thresholds, distances = steps if steps is not None else ((), ())
-        sqrt, atan2, cos, sin, uniform, step_of = math.sqrt, math.atan2, math.cos, math.sin, sim.uniform.next, \
-            bisect.bisect_right
-        pi, two_pi, deg, vel_far, too_far, chg_step, dir_step = math.pi, TWO_PI, DEG, VEL_FAR, VEL_TOO_FAR, \
-            DIST_CHG_STEP, DIR_CHG_STEP
-        far_span = VEL_TOO_FAR - VEL_FAR
-        x = y = wvx = wvy = 0.0
-        has_vel = True
-        for j in self._others:   # the other players, then the ball
-            dx, dy = txs[j] - ox, tys[j] - oy
-            dd = dx * dx + dy * dy
-            has_vel = True
-            if dd < 1e-18:   # on top of the owner: nothing to quantise
-                x, y, wvx, wvy = txs[j], tys[j], tvxs[j], tvys[j]
-            else:
-                if steps is None:
-                    dist = sqrt(dd)
-                else:   # Quantize(exp(Quantize(ln(d + EPS), q)), 0.1), by the step of dd (seen_distance_steps)
-                    dist = distances[step_of(thresholds, dd)]
-                    if dist != dist:   # NaN: outside the table's range
-                        dist = seen_distance(sqrt(dd), q)
-                a = face + round(((atan2(dy, dx) - face + pi) % two_pi - pi) / deg) * deg   # whole degrees
-                c, s = cos(a), sin(a)
-                x, y = ox + dist * c, oy + dist * s
-                if dist > vel_far and (dist >= too_far or 0.5 * (uniform() + 1.0) < (dist - vel_far) / far_span):
-                    has_vel = False   # too far for the distance and direction change to be sent
-                else:
-                    rvx, rvy = tvxs[j] - ovx, tvys[j] - ovy
-                    dist_chg = dist * round((rvx * dx + rvy * dy) / (dd * chg_step)) * chg_step
-                    dir_chg = (rvy * dx - rvx * dy) / dd / deg
-                    dir_chg = round(dir_chg / dir_step) * dir_step * deg if dir_chg != 0.0 else 0.0
-                    # relative velocity = DistChng along the seen direction + DirChng (rad/cycle) x distance across
-                    wvx = ovx + dist_chg * c - dir_chg * dist * s
-                    wvy = ovy + dist_chg * s + dir_chg * dist * c
-            if j < n:
-                px[j] = x
-                py[j] = y
-                if has_vel:
-                    vx[j] = wvx
-                    vy[j] = wvy
-                body[j] = face + round(((bodies[j] - face + pi) % two_pi - pi) / deg) * deg  # whole degrees
-                seen_at[j] = now
-        if has_vel:
-            self.bvx, self.bvy = wvx, wvy
-            self.ball_vel_at = now
-        # a ball seen within an opponent's kicking reach (and out of the owner's) is given velocity 0: that
-        # opponent controls it (the framework's calculateStateBall)
-        ka2 = self._ka2
-        if (x - ox) ** 2 + (y - oy) ** 2 > ka2:
-            for j in self.opponents:
-                if (px[j] - x) ** 2 + (py[j] - y) ** 2 < ka2:
-                    self.bvx = self.bvy = 0.0
-                    break
-        self.bx, self.by = x, y
-        self.last_see = now
-
-    # ------------------------------------------------------------------ communication
+        """Bring this model alone to the simulator's current cycle: a see if one arrives now, else a prediction with
+        the owner's ``command`` (its kick changes the predicted ball)."""
+        commands = np.zeros((len(self.models.views), 3))
+        commands[self.index] = command
+        self.models._run(commands, self.index)
 
     def say(self, command: tuple[int, float, float]) -> Message:
         """The message the owner says this cycle, deciding ``command`` from this model (module docstring)."""
-        i, p, now = self.owner, self.p, self.cycle
-        hypot, ka = math.hypot, self._ka
-        ox, oy = self.px[i], self.py[i]
-        # where the owner will be after its command (a dash adds its acceleration; effort is known exactly)
-        nx, ny = ox + self.vx[i], oy + self.vy[i]
-        if command[0] == DASH:
-            acc = min(max(command[1], -p.max_power), p.max_power) * p.dash_power_rate * self.effort[i]
-            nx += acc * math.cos(self.body[i])
-            ny += acc * math.sin(self.body[i])
-        seen_now = self.last_see == now
-        ball_d = hypot(self.bx - ox, self.by - oy)
-        ball = None
-        after, leaves = None, 0.0
-        if ball_d <= ka:
-            after = self._ball_after(command)
-            leaves = hypot(after[0] - nx, after[1] - ny)   # ball-to-owner distance after the command
-        if (seen_now and ((self.ball_vel_at == now and ball_d < VEL_FAR) or ball_d < VISIBLE_DISTANCE)) \
-                or leaves > ka:
-            if after is None:
-                bx, by, bvx, bvy, age = self.bx, self.by, self.bvx, self.bvy, 1
-            elif command[0] == KICK and leaves > ka + 0.2:   # a pass: the ball as it leaves, heard next cycle
-                bx, by, bvx, bvy, age = *after[:4], 0
-            else:                                            # the ball stays at the owner's feet
-                bx, by, bvx, bvy, age = self.bx, self.by, 0.0, 0.0, 1
-            ball = (*_encode_position(bx, by), *_encode_velocity(bvx, bvy), age)
-        opponent = None
-        if seen_now:
-            best, best_d = -1, VISIBLE_DISTANCE
-            px, py = self.px, self.py
-            for j in self.opponents:
-                d = hypot(px[j] - ox, py[j] - oy)
-                if d < best_d:
-                    best, best_d = j, d
-            if best >= 0:
-                opponent = (best, *_encode_position(px[best], py[best]))
-        used = BALL_INFO_COST * (ball is not None) + OPP_POS_COST * (opponent is not None)
-        own = _encode_position(nx, ny) if used <= OWN_POS_ROOM else None
-        return Message(i, ball, opponent, own)
+        models, row = self.models, np.zeros(kernels.MESSAGE_SIZE)
+        kernels.say(models.players, models.balls, models.clocks, self.index, self.owner, self.n, models.n_keepers,
+                    np.array(command, dtype=float), models.params, row)
+        return Message.from_row(self.owner, row)
 
     def hear(self, message: Message) -> None:
         """Take in a teammate's message said during the previous cycle (call after :meth:`update`)."""
-        now, i = self.cycle, self.owner
-        if message.ball is not None and \
-                math.hypot(self.bx - self.px[i], self.by - self.py[i]) > HEARD_BALL_NEAR:   # far enough to heed
-            x, y, vx, vy, age = message.ball
-            decay = self.p.ball_decay
-            for _ in range(age):
-                x, y, vx, vy = x + vx, y + vy, vx * decay, vy * decay
-            # the own velocity is stale, or older than the heard one and too different from it
-            if self.ball_vel_at < now - HEARD_BALL_STALE or (
-                    self.ball_vel_at < now - age and math.hypot(vx - self.bvx, vy - self.bvy) > HEARD_BALL_VEL_DIFF):
-                self.bx, self.by, self.bvx, self.bvy = x, y, vx, vy
-        if message.opponent is not None:
-            j, x, y = message.opponent
-            if now - self.seen_at[j] > OPP_POS_AGE:
-                self.px[j], self.py[j], self.seen_at[j] = x, y, now - OPP_POS_AGE
-        if message.own is not None:
-            j = message.sender
-            if now - self.seen_at[j] > OUR_POS_AGE:
-                self.px[j], self.py[j] = message.own
-                self.seen_at[j] = now - OUR_POS_AGE
+        models = self.models
+        kernels.hear(models.players, models.balls, models.clocks, self.index, self.owner, message.sender,
+                     message.row(), models.params)
+        models.show((self.index,))

@@ -254,43 +254,63 @@ class WorldModels:
         self.clocks = np.full((size, 3 + n), sim.cycle, dtype=np.int64)
         self.messages = np.zeros((size, kernels.MESSAGE_SIZE))
         self.heard = np.full((size, kernels.HEAR_MAX), -1, dtype=np.int64)
-        self._truth = np.zeros((7, n + 1))
+        self._arrays = (self.players, self.balls, self.clocks, self.owners, self.mates, self.messages, self.heard)
+        self._every = range(size)
+        self._dropped = sum(max(0, len(row) - kernels.HEAR_MAX) for row in mates)   # messages dropped a cycle
         self.views = views if views is not None else [WorldModel.__new__(WorldModel) for _ in owners]
-        phases = iter(phases)
+        # every model's first see; each phase is drawn before the random numbers of its model's see are, as
+        # when the models started one after another
+        truth, phases, draw, draws = self._truth(), iter(phases), sim.uniform.next, []
         for m, view in enumerate(self.views):
             view.attach(self, m)
             phase = float(next(phases))
             if not 0.0 <= phase < 1.0:
                 raise ValueError(f"phase must be in [0, 1), got {phase}")
             self.balls[m, kernels.NEXT_SEE] = sim.cycle + phase * self.sense_step
-            self._run(np.zeros((size, 3)), m, first=True)
+            draws += [draw() for _ in range(kernels.far_draws(truth, m, owners[m], n, self.thresholds,
+                                                                self.distances, self.quantize_step))]
+        self._kernel(truth, np.zeros((size, 3)), self._arrays, False, True, draws)
+        self.show(self._every)
 
     def update(self, commands: Sequence[tuple[int, float, float]]) -> None:
         """Bring every model to the simulator's current cycle; ``commands[m]``: model m's owner's command of the
         cycle just simulated (its message is the one it said deciding it; its kick changes its predicted ball)."""
-        self._run(np.array(commands, dtype=float))
+        self._perceive(np.array(commands, dtype=float), self._arrays, self.communication)
+        self.show(self._every)
 
     def said(self, m: int) -> Message:
         """What model m's owner said in the last cycle (as :meth:`update` computed it)."""
         return Message.from_row(int(self.owners[m]), self.messages[m])
 
-    def _run(self, commands: np.ndarray, only: int | None = None, first: bool = False) -> None:
-        """:func:`perception_kernels.perceive` on every model (``only``: on model ``only`` alone, without
-        communication), with the uniform numbers it needs drawn from the simulator's stream; then the views."""
-        sim, truth, now = self.sim, self._truth, self.sim.cycle
-        for row, values in zip(truth, (*sim.objects(), sim.body, sim.ball_collision, sim.effort)):
-            row[:len(values)] = values
-        chosen = slice(None) if only is None else slice(only, only + 1)
-        talk = self.communication and only is None
-        state = (truth, self.players[chosen], self.balls[chosen], self.clocks[chosen], self.owners[chosen],
-                 self.mates[chosen])
-        table = (self.thresholds, self.distances, self.quantize_step)
-        draw = sim.uniform.next
-        draws = np.array([draw() for _ in range(kernels.draws_needed(*state[::2], state[5], now, *table, talk,
-                                                                      first))])
-        kernels.perceive(*state, self.n_keepers, now, self.sense_step, *table, commands[chosen], self.params,
-                         self.messages[chosen], self.heard[chosen], talk, first, draws)
-        self.show(range(len(self.views)) if only is None else (only,))
+    def update_one(self, m: int, command: tuple[int, float, float]) -> None:
+        """Bring model m alone to the simulator's current cycle, without communication."""
+        one = slice(m, m + 1)
+        self._perceive(np.array([command], dtype=float), tuple(a[one] for a in self._arrays), False)
+        self.show((m,))
+
+    def _truth(self) -> np.ndarray:
+        """The true world now, as ``perception_kernels``' ``truth`` array."""
+        sim = self.sim
+        objects = sim.objects()   # every object's x, y, vx, vy, the ball last; then each player's own sensing
+        return np.array([*objects[0], *objects[1], *objects[2], *objects[3], *sim.body, 0.0, *sim.ball_collision,
+                         0.0, *sim.effort, 1.0]).reshape(7, sim.n + 1)
+
+    def _perceive(self, commands: np.ndarray, arrays: tuple, talk: bool) -> None:
+        """:func:`perception_kernels.perceive` on the models of ``arrays`` (``_arrays`` or a slice of each), with
+        the uniform numbers it needs from the simulator's stream (those for the messages dropped, then any more
+        that the sees need: the stream's order, as the kernel uses them)."""
+        truth, draw = self._truth(), self.sim.uniform.next
+        draws = [draw() for _ in range(self._dropped if talk else 0)]
+        while (need := self._kernel(truth, commands, arrays, talk, False, draws)) > len(draws):
+            draws += [draw() for _ in range(need - len(draws))]
+
+    def _kernel(self, truth: np.ndarray, commands: np.ndarray, arrays: tuple, talk: bool, first: bool,
+                draws: list[float]) -> int:
+        """One call of :func:`perception_kernels.perceive` (its return: the uniform numbers it needs)."""
+        players, balls, clocks, owners, mates, messages, heard = arrays
+        return kernels.perceive(truth, players, balls, clocks, owners, mates, self.n_keepers, self.sim.cycle,
+                                self.sense_step, self.thresholds, self.distances, self.quantize_step, commands,
+                                self.params, messages, heard, talk, first, np.array(draws, dtype=float))
 
     def show(self, models: Iterable[int]) -> None:
         """Copy the arrays of ``models`` into their views' lists."""
@@ -347,9 +367,7 @@ class WorldModel(World):
     def update(self, command: tuple[int, float, float]) -> None:
         """Bring this model alone to the simulator's current cycle: a see if one arrives now, else a prediction with
         the owner's ``command`` (its kick changes the predicted ball)."""
-        commands = np.zeros((len(self.models.views), 3))
-        commands[self.index] = command
-        self.models._run(commands, self.index)
+        self.models.update_one(self.index, command)
 
     def say(self, command: tuple[int, float, float]) -> Message:
         """The message the owner says this cycle, deciding ``command`` from this model (module docstring)."""

@@ -404,11 +404,18 @@ def hear(players, balls, clocks, m: int, i: int, sender: int, message, params) -
 
 
 @njit(cache=True)
-def draws_needed(truth, balls, owners, mates, now: int, thresholds, distances, q: float, communication: bool,
-                 first: bool) -> int:
-    """Uniform numbers one cycle of :func:`perceive` uses: those of the sees that fall within it (every model's,
-    when it is the ``first``), in model order (:func:`far_draws`), then one per message dropped because a hearer
-    got more than HEAR_MAX."""
+def perceive(truth, players, balls, clocks, owners, mates, n_keepers: int, now: int, sense_step: float, thresholds,
+             distances, q: float, commands, params, messages, heard, communication: bool, first: bool,
+             draws) -> int:
+    """One cycle of every model: each owner says its message (deciding ``commands[m]``, before the cycle), each
+    model is brought to cycle ``now`` (:func:`update`; ``first``: each takes in its first see), then each hears
+    up to HEAR_MAX of its teammates' messages (``mates[m]``: their model indices, -1 padded), a random one dropped
+    while there are more; ``heard[m]`` records the senders heard (-1: none).
+
+    Returns how many uniform numbers the cycle uses: one per object that a see finds between VEL_FAR and
+    VEL_TOO_FAR (:func:`far_draws`), in model order, then one per message dropped. When ``draws`` holds fewer,
+    nothing is changed: call again with as many.
+    """
     n = truth.shape[1] - 1
     need = 0
     for m in range(owners.size):
@@ -416,18 +423,8 @@ def draws_needed(truth, balls, owners, mates, now: int, thresholds, distances, q
             need += far_draws(truth, m, owners[m], n, thresholds, distances, q)
         if communication:
             need += max(0, np.sum(mates[m] >= 0) - HEAR_MAX)
-    return need
-
-
-@njit(cache=True)
-def perceive(truth, players, balls, clocks, owners, mates, n_keepers: int, now: int, sense_step: float, thresholds,
-             distances, q: float, commands, params, messages, heard, communication: bool, first: bool,
-             draws) -> None:
-    """One cycle of every model: each owner says its message (deciding ``commands[m]``, before the cycle), each
-    model is brought to cycle ``now`` (:func:`update`; ``first``: each takes in its first see), then each hears up to HEAR_MAX of its teammates' messages
-    (``mates[m]``: their model indices, -1 padded), a random one dropped while there are more (``draws``, as
-    many as :func:`draws_needed` says); ``heard[m]`` records the senders heard (-1: none)."""
-    n = truth.shape[1] - 1
+    if need > draws.size:
+        return need
     if communication:
         for m in range(owners.size):
             say(players, balls, clocks, m, owners[m], n, n_keepers, commands[m], params, messages[m])
@@ -436,7 +433,7 @@ def perceive(truth, players, balls, clocks, owners, mates, n_keepers: int, now: 
         d = update(truth, players, balls, clocks, m, owners[m], n, n_keepers, now, sense_step, thresholds, distances,
                    q, commands[m], params, draws, d, first)
     if not communication:
-        return
+        return need
     heard[:] = -1
     for m in range(owners.size):
         senders = [k for k in mates[m] if k >= 0]
@@ -446,3 +443,4 @@ def perceive(truth, players, balls, clocks, owners, mates, n_keepers: int, now: 
         for slot, k in enumerate(senders):
             hear(players, balls, clocks, m, owners[m], owners[k], messages[k], params)
             heard[m, slot] = owners[k]
+    return need

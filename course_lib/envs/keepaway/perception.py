@@ -72,6 +72,8 @@ import numpy as np
 
 from course_lib.envs.keepaway import perception_kernels as kernels
 from course_lib.envs.keepaway.physics import Simulator, World
+from course_lib.envs.keepaway.prediction import kernel_constants, table_arrays
+from course_lib.envs.keepaway.prediction_kernels import predict_views
 
 SENSE_STEP = 1.5          # server::sense_step = 150 ms, in cycles of 100 ms
 QUANTIZE_STEP = 0.1       # server::quantize_step (ball and players)
@@ -254,7 +256,12 @@ class WorldModels:
         self.clocks = np.full((size, 3 + n), sim.cycle, dtype=np.int64)
         self.messages = np.zeros((size, kernels.MESSAGE_SIZE))
         self.heard = np.full((size, kernels.HEAR_MAX), -1, dtype=np.int64)
-        self._arrays = (self.players, self.balls, self.clocks, self.owners, self.mates, self.messages, self.heard)
+        # each view's ball prediction, computed with the models (prediction_kernels; shown as WorldModel.predicted)
+        self.predicted = (np.zeros((size, n)), np.zeros((size, n), dtype=np.int64), np.zeros((size, 2, n)),
+                          np.zeros((size, 3), dtype=np.int64))
+        self._prediction = (*table_arrays(sim.p), *kernel_constants(sim.p))
+        self._arrays = (self.players, self.balls, self.clocks, self.owners, self.mates, self.messages, self.heard,
+                        *self.predicted)
         self._every = range(size)
         self._dropped = sum(max(0, len(row) - kernels.HEAR_MAX) for row in mates)   # messages dropped a cycle
         self.views = views if views is not None else [WorldModel.__new__(WorldModel) for _ in owners]
@@ -306,20 +313,31 @@ class WorldModels:
 
     def _kernel(self, truth: np.ndarray, commands: np.ndarray, arrays: tuple, talk: bool, first: bool,
                 draws: list[float]) -> int:
-        """One call of :func:`perception_kernels.perceive` (its return: the uniform numbers it needs)."""
-        players, balls, clocks, owners, mates, messages, heard = arrays
-        return kernels.perceive(truth, players, balls, clocks, owners, mates, self.n_keepers, self.sim.cycle,
+        """One call of :func:`perception_kernels.perceive` (its return: the uniform numbers it needs), then of
+        ``prediction_kernels.predict_views`` when it has run."""
+        players, balls, clocks, owners, mates, messages, heard, *_ = arrays
+        need = kernels.perceive(truth, players, balls, clocks, owners, mates, self.n_keepers, self.sim.cycle,
                                 self.sense_step, self.thresholds, self.distances, self.quantize_step, commands,
                                 self.params, messages, heard, talk, first, np.array(draws, dtype=float))
+        if need <= len(draws):
+            self.predict(arrays)
+        return need
+
+    def predict(self, arrays: tuple) -> None:
+        """``prediction_kernels.predict_views`` on the models of ``arrays`` (``_arrays`` or a slice of each)."""
+        players, balls, *_, dist, hits, spots, flags = arrays
+        predict_views(players, balls, *self._prediction, dist, hits, spots, flags)
 
     def show(self, models: Iterable[int]) -> None:
         """Copy the arrays of ``models`` into their views' lists."""
         players, balls, now = self.players.tolist(), self.balls.tolist(), int(self.clocks[0, kernels.CYCLE])
+        dist, hits, spots, flags = (a.tolist() for a in self.predicted)
         for m in models:
             view = self.views[m]
             view.px, view.py, view.vx, view.vy, view.body = players[m]
             view.bx, view.by, view.bvx, view.bvy, _, view.effort[view.owner] = balls[m]
             view.cycle = now
+            view.predicted = dist[m], hits[m], spots[m], flags[m]
 
 
 class WorldModel(World):
@@ -381,4 +399,5 @@ class WorldModel(World):
         models = self.models
         kernels.hear(models.players, models.balls, models.clocks, self.index, self.owner, message.sender,
                      message.row(), models.params)
+        models.predict(tuple(a[self.index:self.index + 1] for a in models._arrays))
         models.show((self.index,))

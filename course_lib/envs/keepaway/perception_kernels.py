@@ -4,8 +4,8 @@
 players say and when a heard message wins); this module is its arithmetic, compiled with numba (``cache=True``:
 the first import on a machine compiles it once, in about half a minute, and later imports load the machine code
 from numba's cache). Each kernel performs the same floating-point operations in the same order as the plain-Python
-model it replaced (``math.hypot`` is CPython's own algorithm, :func:`hypot`; ``round`` rounds half to even; the
-libm functions are the same), so that trajectories stay identical bit for bit (``tests/test_keepaway_trajectories``).
+model it replaced (``float_kernels``: ``math.hypot`` is CPython's own algorithm, ``x ** 2`` libm's pow; ``round``
+rounds half to even; the libm functions are the same), so that trajectories stay identical bit for bit (``tests/test_keepaway_trajectories``).
 
 The state of M world models lives in arrays (``perception.WorldModels`` owns them):
 
@@ -17,8 +17,8 @@ The state of M world models lives in arrays (``perception.WorldModels`` owns the
 | ``truth`` | (7, N + 1) float | the true world now: rows ``PX, PY, VX, VY`` of the players and the ball (column N), ``BODY``, ``HIT`` (1 if the ball hit the player), ``EFFORT`` |
 | ``messages`` | (M, 13) float | what each model's owner said this cycle: ``HAS_BALL``, ball x, y, vx, vy, age, ``HAS_OPP``, player, x, y, ``HAS_OWN``, x, y |
 
-``params`` is :data:`PARAMS`' values in order: the server parameters, and ``two`` = 2.0, the exponent of :func:`square`
-(passed at run time, so that the compiler cannot turn libm's pow(x, 2) into x x). A kernel that needs uniform numbers takes them in ``draws`` with the
+``params`` is :data:`PARAMS`' values in order: the server parameters, and ``two`` = 2.0, the exponent of
+``float_kernels.square``. A kernel that needs uniform numbers takes them in ``draws`` with the
 index ``d`` of the next unused one, and returns the new index: random numbers stay with the simulator's stream.
 """
 
@@ -28,6 +28,8 @@ import math
 
 import numpy as np
 from numba import njit
+
+from course_lib.envs.keepaway.float_kernels import hypot, normalize_angle, square
 
 PX, PY, VX, VY, BODY, HIT, EFFORT = 0, 1, 2, 3, 4, 5, 6     # rows of players (0-4) and truth (0-6)
 BX, BY, BVX, BVY, NEXT_SEE = 0, 1, 2, 3, 4                   # columns of balls (and EFFORT = 5, below)
@@ -52,60 +54,6 @@ HEARD_BALL_STALE, HEARD_BALL_VEL_DIFF, HEARD_BALL_NEAR = 3, 0.3, 3.0
 OUR_POS_AGE, OPP_POS_AGE = 1, 2
 HEAR_MAX = 1
 FIELD_X, FIELD_Y, SPEED, CODE_CHARS = 53.0, 34.0, 2.7, 73
-SPLIT = 134217729.0   # 2^27 + 1, Veltkamp's splitting constant
-
-
-@njit(cache=True)
-def product_error(x: float, y: float, z: float) -> float:
-    """The exact rounding error x y - z of the product z = fl(x y) (Dekker's two-product with Veltkamp splitting,
-    the value C's ``fma(x, y, -z)`` gives)."""
-    t = SPLIT * x
-    xh = t - (t - x)
-    xl = x - xh
-    t = SPLIT * y
-    yh = t - (t - y)
-    yl = y - yh
-    return ((xh * yh - z) + xh * yl + xl * yh) + xl * yl
-
-
-@njit(cache=True)
-def hypot(x: float, y: float) -> float:
-    """sqrt(x^2 + y^2) as CPython's ``math.hypot`` computes it (``vector_norm``): scaled by a power of two, squares
-    summed without loss (compensated sums of exact products), one square root, then one differential correction
-    h += (x^2 + y^2 - h^2) / (2 h): the same double, bit for bit, for finite x and y."""
-    x, y = abs(x), abs(y)
-    top = x if x > y else y
-    if top == 0.0:
-        return top
-    scale = math.ldexp(1.0, -math.frexp(top)[1])
-    csum, frac1, frac2 = 1.0, 0.0, 0.0
-    for v in (x * scale, y * scale):
-        hi = v * v
-        total = csum + hi
-        frac1 += product_error(v, v, hi)
-        frac2 += (csum - total) + hi
-        csum = total
-    h = math.sqrt(csum - 1.0 + (frac1 + frac2))
-    hi = -h * h
-    total = csum + hi
-    frac1 += product_error(-h, h, hi)
-    frac2 += (csum - total) + hi
-    csum = total
-    h += (csum - 1.0 + (frac1 + frac2)) / (2.0 * h)
-    return h / scale
-
-
-@njit(cache=True)
-def square(x: float, params) -> float:
-    """x ** 2 as CPython computes it: libm's pow(x, 2.0), which differs from the rounded product x x in about 1 of
-    1000 doubles (``params[TWO]`` is 2.0)."""
-    return math.pow(x, params[TWO])
-
-
-@njit(cache=True)
-def normalize_angle(a: float) -> float:
-    """An angle in radians wrapped to [-pi, pi): (a + pi) mod 2 pi - pi."""
-    return (a + math.pi) % TWO_PI - math.pi
 
 
 @njit(cache=True)

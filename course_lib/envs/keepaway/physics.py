@@ -190,6 +190,9 @@ class World:
         self.effort = [1.0] * n
         self.bx = self.by = self.bvx = self.bvy = 0.0
         self.cycle = 0
+        # this cycle's ball prediction when a view computes it itself (``perception.WorldModel``, with the other
+        # models), in ``prediction_kernels``' form; None: ``prediction.BallPrediction`` computes it
+        self.predicted: tuple | None = None
 
     # ------------------------------------------------------------------ queries
 

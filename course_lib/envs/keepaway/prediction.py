@@ -6,11 +6,13 @@ skills that the keepaway framework is built on). :class:`BallPrediction` is the 
 
 from __future__ import annotations
 
-import bisect
 import functools
 import math
 
-from course_lib.envs.keepaway.physics import DEG, TWO_PI, ServerParams, World
+import numpy as np
+
+from course_lib.envs.keepaway import prediction_kernels as kernels
+from course_lib.envs.keepaway.physics import DEG, ServerParams, World
 
 WHEN_TO_TURN = 7.0 * DEG      # UvA Trilearn PlayerWhenToTurnAngle: dash when within 7 degrees of the target
 INTERCEPT_HORIZON = 30        # UvA Trilearn PlayerWhenToIntercept: cycles looked ahead for an interception
@@ -37,6 +39,21 @@ def _tables(p: ServerParams) -> tuple:
     return reach, reach_ka2, roll, bounds
 
 
+@functools.lru_cache(maxsize=16)
+def table_arrays(p: ServerParams) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_tables` as read-only arrays (bounds as rows of one array), for ``prediction_kernels``."""
+    arrays = tuple(np.array(table, dtype=float) for table in _tables(p))
+    for a in arrays:
+        a.flags.writeable = False
+    return arrays
+
+
+def kernel_constants(p: ServerParams) -> tuple[float, float, float]:
+    """The interception model's constants as ``prediction_kernels.predict_views`` takes them: kickable_area,
+    max_moment in radians, inertia_moment."""
+    return p.kickable_area, p.max_moment * DEG, p.inertia_moment
+
+
 class BallPrediction:
     """The ball's predicted trajectory and every player's interception time in one view of the game, cached per
     cycle (recomputed when the world has moved on a cycle).
@@ -52,35 +69,48 @@ class BallPrediction:
         self.ka = self.p.kickable_area
         self.ball_still = False
         self._cycle = -1
-        self._intercepts: dict[int, tuple[int, float, float]] = {}
         self._fastest: dict[range, tuple[int, int]] = {}
         self.ball_dist: list[float] = []
         self._by_ball: list[int] | None = None   # per-cycle takers by ball distance (Skills' takers sort them)
         self.closest = -1                         # per-cycle player nearest the ball
         # per-cycle predicted ball: b_t = (ball_x + ball_vx roll[t], ball_y + ball_vy roll[t]) (velocity 0 while still)
         self.ball_x = self.ball_y = self.ball_vx = self.ball_vy = 0.0
-        self._bound: list[float] | None = None   # per-cycle lower bound on the reach needed, see intercept
+        self._bound: list[float] = self.reach    # per-cycle lower bound on the reach needed, see intercept
+        self._hits: list[int] = []                # per-cycle interception cycle of each player, and the ball there
+        self._spots: list[list[float]] = [[], []]
+        n = world.n   # buffers of prediction_kernels.predict_views for this one view
+        self._out = (np.zeros((1, n)), np.zeros((1, n), dtype=np.int64), np.zeros((1, 2, n)),
+                     np.zeros((1, 3), dtype=np.int64))
 
     def _refresh(self) -> None:
-        """Recompute the ball's predicted trajectory (callers do so when the world has moved on a cycle since):
-        noise-free rolling with ball_decay, or standing still while some player has it within kicking distance."""
-        sim = self.world
-        self._cycle = sim.cycle
-        self._intercepts = {}
+        """Take this cycle's prediction (callers do so when the world has moved on a cycle since): the ball rolling
+        noise-free with ball_decay, or standing still while some player has it within kicking distance, and every
+        player's interception (:meth:`intercept`), computed by ``prediction_kernels`` (for a world model, with the
+        other models)."""
+        world = self.world
+        self._cycle = world.cycle
         self._fastest = {}
         self._by_ball = None
-        x, y, vx, vy = sim.bx, sim.by, sim.bvx, sim.bvy
-        hypot = math.hypot
-        dist = self.ball_dist = [hypot(x - px, y - py) for px, py in zip(sim.px, sim.py)]
-        closest = self.closest = dist.index(min(dist))   # the player nearest the ball (the first)
-        self.ball_still = dist[closest] <= self.ka or (vx == 0.0 and vy == 0.0)
-        self.ball_x, self.ball_y = x, y
+        self.ball_dist, self._hits, self._spots, (self.closest, still, row) = \
+            world.predicted if world.predicted is not None else self._predict()
+        self.ball_still = bool(still)
+        self.ball_x, self.ball_y = world.bx, world.by
         if self.ball_still:  # a ball under a player's control stays with that player
             self.ball_vx = self.ball_vy = 0.0
             self._bound = self.reach
         else:
-            self.ball_vx, self.ball_vy = vx, vy
-            self._bound = None
+            self.ball_vx, self.ball_vy = world.bvx, world.bvy
+            speed = math.hypot(world.bvx, world.bvy)
+            self._bound = self._bounds[row] if row >= 0 else [r + speed * c for r, c in zip(self.reach, self.roll)]
+
+    def _predict(self) -> tuple:
+        """``prediction_kernels.predict_views`` on this one view."""
+        w = self.world
+        players = np.array([w.px, w.py, w.vx, w.vy, w.body])[None]
+        balls = np.array([[w.bx, w.by, w.bvx, w.bvy]])
+        kernels.predict_views(players, balls, *table_arrays(self.p), *kernel_constants(self.p), *self._out)
+        dist, hits, spots, flags = (a.tolist()[0] for a in self._out)
+        return dist, hits, spots, flags
 
     def intercept(self, i: int) -> tuple[int, float, float]:
         """Earliest cycle t at which player i can have the ball within kickable distance, and the ball there.
@@ -88,53 +118,15 @@ class BallPrediction:
         Player i reaches ball position b_t when |b_t - p_i| - kickable_area <= reach[t - turns], where reach[n] is
         the distance of n full dashes from rest and turns is the number of turn cycles needed first (0 within
         7 degrees, 1 when one turn at the current speed suffices, else 2). Returns (INTERCEPT_HORIZON, final ball
-        position) when no such t exists within the horizon.
+        position) when no such t exists within the horizon. The search (``prediction_kernels.intercept``) starts
+        at the first t with bound[t] = reach[t] + speed roll[t] >= |b_0 - p| - kickable_area and from a t out of
+        reach jumps to the first t' with bound[t'] >= |b_t - p| - kickable_area + speed roll[t] (less 1e-9 m, far
+        above the rounding error), by the triangle inequality |b_t' - b_t| = speed (roll[t'] - roll[t]); speed
+        is rounded up to the next BOUND_SPEED_STEP but one, whose bound is precomputed (a looser bound is as valid).
         """
         if self._cycle != self.world.cycle:
             self._refresh()
-        hit = self._intercepts.get(i)
-        if hit is not None:
-            return hit
-        sim, p = self.world, self.p
-        px, py, body = sim.px[i], sim.py[i], sim.body[i]
-        ka, reach, reach2, roll = p.kickable_area, self.reach, self.reach_ka2, self.roll
-        bx, by, bvx, bvy = self.ball_x, self.ball_y, self.ball_vx, self.ball_vy
-        result = (INTERCEPT_HORIZON, bx + bvx * roll[-1], by + bvy * roll[-1])
-        # no t' can work while |b_t - p| - kickable_area > reach[t'] + |b_t' - b_t| for a t already tried (the
-        # triangle inequality; |b_t' - b_t| = speed (roll[t'] - roll[t])): with bound[t] = reach[t] + speed roll[t],
-        # the search starts at the first t with bound[t] >= |b_0 - p| - kickable_area, and from a t out of
-        # reach jumps to the first t' with bound[t'] >= |b_t - p| - kickable_area + speed roll[t] (less
-        # 1e-9 m, far above the rounding error, so that no t' that works is jumped over). A speed above the ball's
-        # gives a looser bound that is as valid (the search may only start earlier and jump shorter, to the same
-        # t): the precomputed one of a speed at least one BOUND_SPEED_STEP higher
-        if self._bound is None:
-            speed = math.hypot(sim.bvx, sim.bvy)
-            k = int(speed / BOUND_SPEED_STEP) + 2
-            self._bound = self._bounds[k] if k < len(self._bounds) else \
-                [r + speed * c for r, c in zip(reach, self.roll)]
-        bound = self._bound
-        t = bisect.bisect_left(bound, self.ball_dist[i] - ka)
-        while t <= INTERCEPT_HORIZON:
-            dx, dy = bx + bvx * roll[t] - px, by + bvy * roll[t] - py
-            d2 = dx * dx + dy * dy
-            if d2 > reach2[t]:
-                jump = bisect.bisect_left(bound, math.sqrt(d2) - ka + bound[t] - reach[t] - 1e-9)
-                t = jump if jump > t else t + 1
-                continue
-            gap = math.sqrt(d2) - ka
-            if gap > 0.0:
-                # the angle to b_t off the body direction (normalize_angle, inline)
-                diff = abs((math.atan2(dy, dx) - body + math.pi) % TWO_PI - math.pi)
-                if diff >= WHEN_TO_TURN:
-                    speed = math.hypot(sim.vx[i], sim.vy[i])
-                    turns = 1 if diff <= p.max_moment * DEG / (1.0 + p.inertia_moment * speed) else 2
-                    if t < turns or gap > reach[t - turns]:
-                        t += 1
-                        continue
-            result = (t, bx + bvx * roll[t], by + bvy * roll[t])
-            break
-        self._intercepts[i] = result
-        return result
+        return self._hits[i], self._spots[0][i], self._spots[1][i]
 
     def fastest(self, players: range) -> tuple[int, int]:
         """The player of ``players`` who reaches the ball first (ties: the closer one) and its cycles to the ball."""

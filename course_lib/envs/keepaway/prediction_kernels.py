@@ -1,0 +1,89 @@
+"""The ball prediction of ``prediction.BallPrediction`` as compiled kernels: for each of several views of one cycle,
+every player's distance to the ball and earliest interception (the UvA Trilearn model, ``prediction``'s docstrings
+give it), computed in one call for all views (the true world, or every player's world model).
+
+Each kernel performs the floating-point operations of the plain-Python search it replaced, in its order
+(``float_kernels``), so that trajectories stay identical bit for bit.
+
+Arrays: ``players`` (V, 5, N) holds each view's players (rows x, y, vx, vy, body: ``perception_kernels.PX`` ...),
+``balls`` (V, >= 4) each view's ball x, y, vx, vy. Results: ``dist`` (V, N) each player's centre distance to the
+ball; ``hits`` (V, N) the interception cycle t and ``spots`` (V, 2, N) the ball there; ``flags`` (V, 3): the player
+nearest the ball, whether the ball counts as still (1) and the row of ``bounds`` used (-1: the ball is still, the
+search's bound is ``reach``; -2: faster than the table, computed).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from course_lib.envs.keepaway.float_kernels import hypot, normalize_angle
+
+DEG = math.pi / 180.0
+WHEN_TO_TURN = 7.0 * DEG      # as prediction.WHEN_TO_TURN
+BOUND_SPEED_STEP = 0.05       # as prediction.BOUND_SPEED_STEP
+CLOSEST, STILL, BOUND_ROW = 0, 1, 2   # columns of flags
+
+
+@njit(cache=True)
+def intercept(px: float, py: float, body: float, speed: float, dist: float, bx: float, by: float, bvx: float,
+              bvy: float, reach, reach2, roll, bound, ka: float, max_turn: float, inertia: float):
+    """Earliest cycle t at which a player at (px, py), facing ``body``, moving at ``speed``, ``dist`` from the ball,
+    has the ball b_t = b_0 + v_0 roll[t] within ka: |b_t - p| - ka <= reach[t - turns], turns = 0 within
+    WHEN_TO_TURN of the body, 1 if one turn of at most max_turn / (1 + inertia speed) suffices, else 2; with the
+    ball there, or (horizon, the ball at the horizon). ``bound[t]`` = reach[t] + |v| roll[t] (or more) skips the
+    cycles that cannot work (``BallPrediction.intercept``)."""
+    horizon = roll.size - 1
+    t = np.searchsorted(bound, dist - ka, side="left")
+    while t <= horizon:
+        dx, dy = bx + bvx * roll[t] - px, by + bvy * roll[t] - py
+        d2 = dx * dx + dy * dy
+        if d2 > reach2[t]:
+            jump = np.searchsorted(bound, math.sqrt(d2) - ka + bound[t] - reach[t] - 1e-9, side="left")
+            t = jump if jump > t else t + 1
+            continue
+        gap = math.sqrt(d2) - ka
+        if gap > 0.0:
+            diff = abs(normalize_angle(math.atan2(dy, dx) - body))   # the angle to b_t off the body direction
+            if diff >= WHEN_TO_TURN:
+                turns = 1 if diff <= max_turn / (1.0 + inertia * speed) else 2
+                if t < turns or gap > reach[t - turns]:
+                    t += 1
+                    continue
+        return t, bx + bvx * roll[t], by + bvy * roll[t]
+    return horizon, bx + bvx * roll[horizon], by + bvy * roll[horizon]
+
+
+@njit(cache=True)
+def predict_views(players, balls, reach, reach2, roll, bounds, ka: float, max_turn: float, inertia: float, dist,
+                  hits, spots, flags) -> None:
+    """Each view's ball prediction (module docstring): the ball counts as still (velocity 0) while some player has
+    it within ka or it does not move; the search bound of a moving ball is the table row of the next speed step
+    but one, k = trunc(|v| / BOUND_SPEED_STEP) + 2, or reach + |v| roll beyond the table."""
+    n = players.shape[2]
+    for v in range(players.shape[0]):
+        x, y, vx, vy = balls[v, 0], balls[v, 1], balls[v, 2], balls[v, 3]
+        closest = 0
+        for j in range(n):
+            dist[v, j] = hypot(x - players[v, 0, j], y - players[v, 1, j])
+            if dist[v, j] < dist[v, closest]:
+                closest = j
+        still = dist[v, closest] <= ka or (vx == 0.0 and vy == 0.0)
+        if still:
+            vx = vy = 0.0
+            bound, row = reach, -1
+        else:
+            speed = hypot(vx, vy)
+            row = int(speed / BOUND_SPEED_STEP) + 2
+            if row < bounds.shape[0]:
+                bound = bounds[row]
+            else:
+                bound, row = reach + speed * roll, -2
+        flags[v, CLOSEST], flags[v, STILL], flags[v, BOUND_ROW] = closest, still, row
+        for i in range(n):
+            speed_i = hypot(players[v, 2, i], players[v, 3, i])
+            hits[v, i], spots[v, 0, i], spots[v, 1, i] = intercept(
+                players[v, 0, i], players[v, 1, i], players[v, 4, i], speed_i, dist[v, i], x, y, vx, vy, reach,
+                reach2, roll, bound, ka, max_turn, inertia)

@@ -78,7 +78,8 @@ class BallPrediction:
         self._bound: list[float] = self.reach    # per-cycle lower bound on the reach needed, see intercept
         self._hits: list[int] = []                # per-cycle interception cycle of each player, and the ball there
         self._spots: list[list[float]] = [[], []]
-        n = world.n   # buffers of prediction_kernels.predict_views for this one view
+        n = world.n   # the constants and buffers of prediction_kernels.predict_views for this one view
+        self._constants = (*table_arrays(self.p), *kernel_constants(self.p))
         self._out = (np.zeros((1, n)), np.zeros((1, n), dtype=np.int64), np.zeros((1, 2, n)),
                      np.zeros((1, 3), dtype=np.int64))
 
@@ -108,7 +109,7 @@ class BallPrediction:
         w = self.world
         players = np.array([w.px, w.py, w.vx, w.vy, w.body])[None]
         balls = np.array([[w.bx, w.by, w.bvx, w.bvy]])
-        kernels.predict_views(players, balls, *table_arrays(self.p), *kernel_constants(self.p), *self._out)
+        kernels.predict_views(players, balls, *self._constants, *self._out)
         dist, hits, spots, flags = (a.tolist()[0] for a in self._out)
         return dist, hits, spots, flags
 

@@ -257,8 +257,7 @@ class WorldModels:
         self.messages = np.zeros((size, kernels.MESSAGE_SIZE))
         self.heard = np.full((size, kernels.HEAR_MAX), -1, dtype=np.int64)
         # each view's ball prediction, computed with the models (prediction_kernels; shown as WorldModel.predicted)
-        self.predicted = (np.zeros((size, n)), np.zeros((size, n), dtype=np.int64), np.zeros((size, 2, n)),
-                          np.zeros((size, 3), dtype=np.int64))
+        self.predicted = (np.zeros((size, 3, n)), np.zeros((size, n + 3), dtype=np.int64))
         self._prediction = (*table_arrays(sim.p), *kernel_constants(sim.p))
         self._arrays = (self.players, self.balls, self.clocks, self.owners, self.mates, self.messages, self.heard,
                         *self.predicted)
@@ -325,19 +324,19 @@ class WorldModels:
 
     def predict(self, arrays: tuple) -> None:
         """``prediction_kernels.predict_views`` on the models of ``arrays`` (``_arrays`` or a slice of each)."""
-        players, balls, *_, dist, hits, spots, flags = arrays
-        predict_views(players, balls, *self._prediction, dist, hits, spots, flags)
+        players, balls, *_, spots, hits = arrays
+        predict_views(players, balls, *self._prediction, spots, hits)
 
     def show(self, models: Iterable[int]) -> None:
         """Copy the arrays of ``models`` into their views' lists."""
         players, balls, now = self.players.tolist(), self.balls.tolist(), int(self.clocks[0, kernels.CYCLE])
-        dist, hits, spots, flags = (a.tolist() for a in self.predicted)
+        spots, hits = self.predicted[0].tolist(), self.predicted[1].tolist()
         for m in models:
             view = self.views[m]
             view.px, view.py, view.vx, view.vy, view.body = players[m]
             view.bx, view.by, view.bvx, view.bvy, _, view.effort[view.owner] = balls[m]
             view.cycle = now
-            view.predicted = dist[m], hits[m], spots[m], flags[m]
+            view.predicted = spots[m], hits[m]
 
 
 class WorldModel(World):

@@ -77,11 +77,11 @@ class BallPrediction:
         self.ball_x = self.ball_y = self.ball_vx = self.ball_vy = 0.0
         self._bound: list[float] = self.reach    # per-cycle lower bound on the reach needed, see intercept
         self._hits: list[int] = []                # per-cycle interception cycle of each player, and the ball there
-        self._spots: list[list[float]] = [[], []]
+        self._spot_x: list[float] = []
+        self._spot_y: list[float] = []
         n = world.n   # the constants and buffers of prediction_kernels.predict_views for this one view
         self._constants = (*table_arrays(self.p), *kernel_constants(self.p))
-        self._out = (np.zeros((1, n)), np.zeros((1, n), dtype=np.int64), np.zeros((1, 2, n)),
-                     np.zeros((1, 3), dtype=np.int64))
+        self._out = (np.zeros((1, 3, n)), np.zeros((1, n + 3), dtype=np.int64))
 
     def _refresh(self) -> None:
         """Take this cycle's prediction (callers do so when the world has moved on a cycle since): the ball rolling
@@ -92,8 +92,9 @@ class BallPrediction:
         self._cycle = world.cycle
         self._fastest = {}
         self._by_ball = None
-        self.ball_dist, self._hits, self._spots, (self.closest, still, row) = \
+        (self.ball_dist, self._spot_x, self._spot_y), self._hits = \
             world.predicted if world.predicted is not None else self._predict()
+        self.closest, still, row = self._hits[world.n:]
         self.ball_still = bool(still)
         self.ball_x, self.ball_y = world.bx, world.by
         if self.ball_still:  # a ball under a player's control stays with that player
@@ -110,8 +111,7 @@ class BallPrediction:
         players = np.array([w.px, w.py, w.vx, w.vy, w.body])[None]
         balls = np.array([[w.bx, w.by, w.bvx, w.bvy]])
         kernels.predict_views(players, balls, *self._constants, *self._out)
-        dist, hits, spots, flags = (a.tolist()[0] for a in self._out)
-        return dist, hits, spots, flags
+        return self._out[0].tolist()[0], self._out[1].tolist()[0]
 
     def intercept(self, i: int) -> tuple[int, float, float]:
         """Earliest cycle t at which player i can have the ball within kickable distance, and the ball there.
@@ -127,7 +127,7 @@ class BallPrediction:
         """
         if self._cycle != self.world.cycle:
             self._refresh()
-        return self._hits[i], self._spots[0][i], self._spots[1][i]
+        return self._hits[i], self._spot_x[i], self._spot_y[i]
 
     def fastest(self, players: range) -> tuple[int, int]:
         """The player of ``players`` who reaches the ball first (ties: the closer one) and its cycles to the ball."""

@@ -6,10 +6,11 @@ Each kernel performs the floating-point operations of the plain-Python search it
 (``float_kernels``), so that trajectories stay identical bit for bit.
 
 Arrays: ``players`` (V, 5, N) holds each view's players (rows x, y, vx, vy, body: ``perception_kernels.PX`` ...),
-``balls`` (V, >= 4) each view's ball x, y, vx, vy. Results: ``dist`` (V, N) each player's centre distance to the
-ball; ``hits`` (V, N) the interception cycle t and ``spots`` (V, 2, N) the ball there; ``flags`` (V, 3): the player
-nearest the ball, whether the ball counts as still (1) and the row of ``bounds`` used (-1: the ball is still, the
-search's bound is ``reach``; -2: faster than the table, computed).
+``balls`` (V, >= 4) each view's ball x, y, vx, vy. Results: ``spots`` (V, 3, N): each player's centre distance to
+the ball (row ``DIST``) and the ball where the player can first have it (rows ``SPOT_X``, ``SPOT_Y``); ``hits``
+(V, N + 3): each player's interception cycle t, then the player nearest the ball (``CLOSEST``), whether the ball
+counts as still (1, ``STILL``) and the row of ``bounds`` used (``BOUND_ROW``; -1: the ball is still, the search's
+bound is ``reach``; -2: faster than the table, computed).
 """
 
 from __future__ import annotations
@@ -24,7 +25,9 @@ from course_lib.envs.keepaway.float_kernels import hypot, normalize_angle
 DEG = math.pi / 180.0
 WHEN_TO_TURN = 7.0 * DEG      # as prediction.WHEN_TO_TURN
 BOUND_SPEED_STEP = 0.05       # as prediction.BOUND_SPEED_STEP
-CLOSEST, STILL, BOUND_ROW = 0, 1, 2   # columns of flags
+DIST, SPOT_X, SPOT_Y = 0, 1, 2        # rows of spots
+CLOSEST, STILL, BOUND_ROW = 0, 1, 2   # columns of hits after the N players'
+
 
 
 @njit(cache=True)
@@ -57,12 +60,13 @@ def intercept(px: float, py: float, body: float, speed: float, dist: float, bx: 
 
 
 @njit(cache=True)
-def predict_views(players, balls, reach, reach2, roll, bounds, ka: float, max_turn: float, inertia: float, dist,
-                  hits, spots, flags) -> None:
+def predict_views(players, balls, reach, reach2, roll, bounds, ka: float, max_turn: float, inertia: float, spots,
+                  hits) -> None:
     """Each view's ball prediction (module docstring): the ball counts as still (velocity 0) while some player has
     it within ka or it does not move; the search bound of a moving ball is the table row of the next speed step
     but one, k = trunc(|v| / BOUND_SPEED_STEP) + 2, or reach + |v| roll beyond the table."""
     n = players.shape[2]
+    dist = spots[:, DIST]
     for v in range(players.shape[0]):
         x, y, vx, vy = balls[v, 0], balls[v, 1], balls[v, 2], balls[v, 3]
         closest = 0
@@ -81,9 +85,9 @@ def predict_views(players, balls, reach, reach2, roll, bounds, ka: float, max_tu
                 bound = bounds[row]
             else:
                 bound, row = reach + speed * roll, -2
-        flags[v, CLOSEST], flags[v, STILL], flags[v, BOUND_ROW] = closest, still, row
+        hits[v, n + CLOSEST], hits[v, n + STILL], hits[v, n + BOUND_ROW] = closest, still, row
         for i in range(n):
             speed_i = hypot(players[v, 2, i], players[v, 3, i])
-            hits[v, i], spots[v, 0, i], spots[v, 1, i] = intercept(
+            hits[v, i], spots[v, SPOT_X, i], spots[v, SPOT_Y, i] = intercept(
                 players[v, 0, i], players[v, 1, i], players[v, 4, i], speed_i, dist[v, i], x, y, vx, vy, reach,
                 reach2, roll, bound, ka, max_turn, inertia)

@@ -83,6 +83,10 @@ class Congestion:
         self._least = self.values.argmin(axis=2).tolist()
         self._cycle = self.worlds[0].cycle
 
+    def restart(self) -> None:
+        """Forget this cycle's values: the views start a new episode, whose cycles count from 0 again."""
+        self._cycle = None
+
     def least(self, view: int, i: int) -> int:
         """Index of the least congested grid point for player i in view ``view`` (the first, on a tie)."""
         if self._cycle != self.worlds[view].cycle:

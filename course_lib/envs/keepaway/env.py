@@ -317,17 +317,21 @@ class KeepawayEnv(gym.Env):
             n = self.n_keepers + self.n_takers
             if self.world_models:
                 # each model's see phase is drawn as it starts, after the previous model's first see
-                self._world_models = WorldModels(self._sim, self.n_keepers, range(n),
-                                                 (float(rng.uniform()) for _ in range(n)), self.quantize_step,
-                                                 self.sense_step, self.communication)
-                self._models = self._world_models.views
-                # the keepers' GetOpen congestion, each from its own model, in one numpy pass per cycle
-                board = Congestion(self._models[:self.n_keepers], half, half)
-                self._skills = [Skills(m, self.n_keepers, self.n_takers, half, half, self.pass_end_speed,
-                                       (board, i) if i < self.n_keepers else None)
-                                for i, m in enumerate(self._models)]
+                phases = (float(rng.uniform()) for _ in range(n))
+                if self._world_models is None:   # the models, their views and skills, kept from episode to episode
+                    self._world_models = WorldModels(self._sim, self.n_keepers, range(n), phases, self.quantize_step,
+                                                     self.sense_step, self.communication)
+                    self._models = self._world_models.views
+                    # the keepers' GetOpen congestion, each from its own model, in one numpy pass per cycle
+                    board = Congestion(self._models[:self.n_keepers], half, half)
+                    self._skills = [Skills(m, self.n_keepers, self.n_takers, half, half, self.pass_end_speed,
+                                           (board, i) if i < self.n_keepers else None)
+                                    for i, m in enumerate(self._models)]
+                else:
+                    self._world_models.start(self._sim, phases)
+                    for skills in self._skills:
+                        skills.restart()
             else:
-                self._models, self._world_models = [], None
                 self._skills = [Skills(self._sim, self.n_keepers, self.n_takers, half, half,
                                        self.pass_end_speed)] * n
             self._cycles = 0

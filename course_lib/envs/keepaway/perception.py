@@ -253,7 +253,7 @@ class WorldModels:
         self.thresholds, self.distances = np.array(steps[0], dtype=float), np.array(steps[1], dtype=float)
         self.players = np.zeros((size, 5, n))
         self.balls = np.zeros((size, 6))
-        self.clocks = np.full((size, 3 + n), sim.cycle, dtype=np.int64)
+        self.clocks = np.zeros((size, 3 + n), dtype=np.int64)
         self.messages = np.zeros((size, kernels.MESSAGE_SIZE))
         self.heard = np.full((size, kernels.HEAR_MAX), -1, dtype=np.int64)
         # each view's ball prediction, computed with the models (prediction_kernels; shown as WorldModel.predicted)
@@ -264,8 +264,21 @@ class WorldModels:
         self._every = range(size)
         self._dropped = sum(max(0, len(row) - kernels.HEAR_MAX) for row in mates)   # messages dropped a cycle
         self.views = views if views is not None else [WorldModel.__new__(WorldModel) for _ in owners]
+        self.start(sim, phases)
+
+    def start(self, sim: Simulator, phases: Iterable[float]) -> None:
+        """Start every model afresh from a see of ``sim`` (at its cycle), as at construction: a new episode, the
+        same players in a new simulator (``phases`` as for the constructor)."""
+        if sim.n != self.players.shape[2] or sim.p != self.sim.p:
+            raise ValueError(f"start needs a simulator of {self.players.shape[2]} players with the same parameters")
+        self.sim = sim
+        for a in (self.players, self.balls, self.messages, *self.predicted):
+            a[:] = 0.0
+        self.clocks[:] = sim.cycle
+        self.heard[:] = -1
         # every model's first see; each phase is drawn before the random numbers of its model's see are, as
         # when the models started one after another
+        n, owners = sim.n, self.owners.tolist()
         truth, phases, draw, draws = self._truth(), iter(phases), sim.uniform.next, []
         for m, view in enumerate(self.views):
             view.attach(self, m)
@@ -275,7 +288,7 @@ class WorldModels:
             self.balls[m, kernels.NEXT_SEE] = sim.cycle + phase * self.sense_step
             draws += [draw() for _ in range(kernels.far_draws(truth, m, owners[m], n, self.thresholds,
                                                                 self.distances, self.quantize_step))]
-        self._kernel(truth, np.zeros((size, 3)), self._arrays, False, True, draws)
+        self._kernel(truth, np.zeros((len(owners), 3)), self._arrays, False, True, draws)
         self.show(self._every)
 
     def update(self, commands: Sequence[tuple[int, float, float]]) -> None:

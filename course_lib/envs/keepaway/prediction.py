@@ -83,6 +83,10 @@ class BallPrediction:
         self._constants = (*table_arrays(self.p), *kernel_constants(self.p))
         self._out = (np.zeros((1, 3, n)), np.zeros((1, n + 3), dtype=np.int64))
 
+    def restart(self) -> None:
+        """Forget this cycle's prediction: the world starts a new episode, whose cycles count from 0 again."""
+        self._cycle = -1
+
     def _refresh(self) -> None:
         """Take this cycle's prediction (callers do so when the world has moved on a cycle since): the ball rolling
         noise-free with ball_decay, or standing still while some player has it within kicking distance, and every

@@ -79,6 +79,11 @@ class Skills(BallPrediction):
         # GetOpen's congestion: this view's own, or a view of one shared by several Skills (see congestion)
         self.congestion, self.view = (Congestion([world], half_x, half_y), 0) if congestion is None else congestion
 
+    def restart(self) -> None:
+        """Forget this cycle's prediction and congestion: the world starts a new episode."""
+        super().restart()
+        self.congestion.restart()
+
     # ------------------------------------------------------------------ movement
 
     def turn_to_point(self, i: int, x: float, y: float) -> tuple[int, float, float]:

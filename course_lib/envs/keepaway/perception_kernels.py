@@ -352,6 +352,15 @@ def hear(players, balls, clocks, m: int, i: int, sender: int, message, params) -
 
 
 @njit(cache=True)
+def mate_count(row) -> int:
+    """How many teammates a row of ``mates`` names (their model indices first, then -1)."""
+    count = 0
+    while count < row.size and row[count] >= 0:
+        count += 1
+    return count
+
+
+@njit(cache=True)
 def perceive(truth, players, balls, clocks, owners, mates, n_keepers: int, now: int, sense_step: float, thresholds,
              distances, q: float, commands, params, messages, heard, communication: bool, first: bool,
              draws) -> int:
@@ -370,7 +379,7 @@ def perceive(truth, players, balls, clocks, owners, mates, n_keepers: int, now: 
         if first or balls[m, NEXT_SEE] < now + 1:
             need += far_draws(truth, m, owners[m], n, thresholds, distances, q)
         if communication:
-            need += max(0, np.sum(mates[m] >= 0) - HEAR_MAX)
+            need += max(0, mate_count(mates[m]) - HEAR_MAX)
     if need > draws.size:
         return need
     if communication:
@@ -384,11 +393,23 @@ def perceive(truth, players, balls, clocks, owners, mates, n_keepers: int, now: 
         return need
     heard[:] = -1
     for m in range(owners.size):
-        senders = [k for k in mates[m] if k >= 0]
-        while len(senders) > HEAR_MAX:   # which messages reach the hearer is random
-            senders.pop(min(int(0.5 * (draws[d] + 1.0) * len(senders)), len(senders) - 1))
+        count = mate_count(mates[m])
+        alive = (1 << count) - 1   # bit k: teammate mates[m, k]'s message gets through
+        while count > HEAR_MAX:    # which messages reach the hearer is random: drop the idx-th still in
+            idx = min(int(0.5 * (draws[d] + 1.0) * count), count - 1)
             d += 1
-        for slot, k in enumerate(senders):
-            hear(players, balls, clocks, m, owners[m], owners[k], messages[k], params)
-            heard[m, slot] = owners[k]
+            for k in range(mates.shape[1]):
+                if alive >> k & 1:
+                    if idx == 0:
+                        alive ^= 1 << k
+                        break
+                    idx -= 1
+            count -= 1
+        slot = 0
+        for k in range(mates.shape[1]):
+            if alive >> k & 1:
+                sender = mates[m, k]
+                hear(players, balls, clocks, m, owners[m], owners[sender], messages[sender], params)
+                heard[m, slot] = owners[sender]
+                slot += 1
     return need

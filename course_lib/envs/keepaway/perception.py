@@ -257,10 +257,11 @@ class WorldModels:
         self.messages = np.zeros((size, kernels.MESSAGE_SIZE))
         self.heard = np.full((size, kernels.HEAR_MAX), -1, dtype=np.int64)
         # each view's ball prediction, computed with the models (prediction_kernels; shown as WorldModel.predicted)
-        self.predicted = (np.zeros((size, 3, n)), np.zeros((size, n + 3), dtype=np.int64))
-        self._prediction = (*table_arrays(sim.p), *kernel_constants(sim.p))
+        self.predicted = (np.zeros((size, 3, n)), np.zeros((size, n + 6), dtype=np.int64))
+        teams = [(0, n_keepers) if i < n_keepers else (n_keepers, n) for i in owners]   # each predicts its team's
+        self._prediction = (n_keepers, *table_arrays(sim.p), *kernel_constants(sim.p))
         self._arrays = (self.players, self.balls, self.clocks, self.owners, self.mates, self.messages, self.heard,
-                        *self.predicted)
+                        np.array(teams, dtype=np.int64), *self.predicted)
         self._every = range(size)
         self._dropped = sum(max(0, len(row) - kernels.HEAR_MAX) for row in mates)   # messages dropped a cycle
         self.views = views if views is not None else [WorldModel.__new__(WorldModel) for _ in owners]
@@ -337,8 +338,8 @@ class WorldModels:
 
     def predict(self, arrays: tuple) -> None:
         """``prediction_kernels.predict_views`` on the models of ``arrays`` (``_arrays`` or a slice of each)."""
-        players, balls, *_, spots, hits = arrays
-        predict_views(players, balls, *self._prediction, spots, hits)
+        players, balls, *_, teams, spots, hits = arrays
+        predict_views(players, balls, teams, *self._prediction, spots, hits)
 
     def show(self, models: Iterable[int]) -> None:
         """Copy the arrays of ``models`` into their views' lists."""

@@ -7,7 +7,6 @@ skills that the keepaway framework is built on). :class:`BallPrediction` is the 
 from __future__ import annotations
 
 import functools
-import math
 
 import numpy as np
 
@@ -60,28 +59,30 @@ class BallPrediction:
 
     Args:
         world: what the players see: the simulator itself, or a player's ``perception.WorldModel``.
+        n_keepers: players 0..n_keepers-1 are keepers, the others takers (the teams :meth:`fastest` compares).
     """
 
-    def __init__(self, world: World) -> None:
+    def __init__(self, world: World, n_keepers: int) -> None:
         self.world = world
+        self.n_keepers = n_keepers
         self.p: ServerParams = world.p
-        self.reach, self.reach_ka2, self.roll, self._bounds = _tables(self.p)
+        self.roll = _tables(self.p)[2]
         self.ka = self.p.kickable_area
         self.ball_still = False
         self._cycle = -1
-        self._fastest: dict[range, tuple[int, int]] = {}
         self.ball_dist: list[float] = []
         self._by_ball: list[int] | None = None   # per-cycle takers by ball distance (Skills' takers sort them)
         self.closest = -1                         # per-cycle player nearest the ball
         # per-cycle predicted ball: b_t = (ball_x + ball_vx roll[t], ball_y + ball_vy roll[t]) (velocity 0 while still)
         self.ball_x = self.ball_y = self.ball_vx = self.ball_vy = 0.0
-        self._bound: list[float] = self.reach    # per-cycle lower bound on the reach needed, see intercept
         self._hits: list[int] = []                # per-cycle interception cycle of each player, and the ball there
         self._spot_x: list[float] = []
         self._spot_y: list[float] = []
         n = world.n   # the constants and buffers of prediction_kernels.predict_views for this one view
         self._constants = (*table_arrays(self.p), *kernel_constants(self.p))
-        self._out = (np.zeros((1, 3, n)), np.zeros((1, n + 3), dtype=np.int64))
+        self._out = (np.zeros((1, 3, n)), np.zeros((1, n + 6), dtype=np.int64))
+        self._everyone = np.array([[0, n]])
+        self._teams = {range(n_keepers): 0, range(n_keepers, n): 1}
 
     def restart(self) -> None:
         """Forget this cycle's prediction: the world starts a new episode, whose cycles count from 0 again."""
@@ -94,27 +95,23 @@ class BallPrediction:
         other models)."""
         world = self.world
         self._cycle = world.cycle
-        self._fastest = {}
         self._by_ball = None
         (self.ball_dist, self._spot_x, self._spot_y), self._hits = \
             world.predicted if world.predicted is not None else self._predict()
-        self.closest, still, row = self._hits[world.n:]
+        self.closest, still = self._hits[world.n:world.n + 2]
         self.ball_still = bool(still)
         self.ball_x, self.ball_y = world.bx, world.by
         if self.ball_still:  # a ball under a player's control stays with that player
             self.ball_vx = self.ball_vy = 0.0
-            self._bound = self.reach
         else:
             self.ball_vx, self.ball_vy = world.bvx, world.bvy
-            speed = math.hypot(world.bvx, world.bvy)
-            self._bound = self._bounds[row] if row >= 0 else [r + speed * c for r, c in zip(self.reach, self.roll)]
 
     def _predict(self) -> tuple:
         """``prediction_kernels.predict_views`` on this one view."""
         w = self.world
         players = np.array([w.px, w.py, w.vx, w.vy, w.body])[None]
         balls = np.array([[w.bx, w.by, w.bvx, w.bvy]])
-        kernels.predict_views(players, balls, *self._constants, *self._out)
+        kernels.predict_views(players, balls, self._everyone, self.n_keepers, *self._constants, *self._out)
         return self._out[0].tolist()[0], self._out[1].tolist()[0]
 
     def intercept(self, i: int) -> tuple[int, float, float]:
@@ -131,33 +128,27 @@ class BallPrediction:
         """
         if self._cycle != self.world.cycle:
             self._refresh()
-        return self._hits[i], self._spot_x[i], self._spot_y[i]
+        t = self._hits[i]
+        if t < 0:
+            raise ValueError(f"player {i}'s interception is not predicted in this view (a player's own world model "
+                             f"predicts its team's)")
+        return t, self._spot_x[i], self._spot_y[i]
 
     def fastest(self, players: range) -> tuple[int, int]:
-        """The player of ``players`` who reaches the ball first (ties: the closer one) and its cycles to the ball."""
+        """The player of ``players`` (the keepers or the takers) who reaches the ball first and its cycles to the
+        ball: 0 for the one nearest the ball when it is within kicking distance, else the earliest interception
+        (ties: the closer one, then the lower id), as ``prediction_kernels.fastest`` computes it."""
         if self._cycle != self.world.cycle:
             self._refresh()
-        hit = self._fastest.get(players)
-        if hit is not None:
-            return hit
-        best, best_key = -1, (INTERCEPT_HORIZON + 2, 0.0)
-        dist = self.ball_dist
-        closest = self.closest if self.closest in players else min(players, key=dist.__getitem__)
-        if dist[closest] <= self.p.kickable_area:  # one of them has the ball: 0 cycles
-            self._fastest[players] = (closest, 0)
-            return closest, 0
-        # nearest the ball first (equal distances in id order, as the keys are compared strictly): a player farther
-        # than the best so far wins only by a strictly earlier interception, so one whose search (see intercept)
-        # starts at the best's cycle or later is not computed (its search starts at the first t with
-        # bound[t] >= its distance - kickable_area, and its cycles are at least that or the horizon)
-        for i in sorted(players, key=dist.__getitem__):
-            if best >= 0 and (best_key[0] == 0 or self._bound[best_key[0] - 1] < dist[i] - self.ka):
-                continue
-            key = (self.intercept(i)[0], dist[i])
-            if key < best_key:
-                best, best_key = i, key
-        self._fastest[players] = (best, best_key[0])
-        return best, best_key[0]
+        team = self._teams.get(players)
+        if team is None:
+            raise ValueError(f"fastest compares the keepers {range(self.n_keepers)} or the takers, got {players}")
+        col = self.world.n + kernels.FASTEST + 2 * team
+        best, cycles = self._hits[col], self._hits[col + 1]
+        if best < 0:
+            raise ValueError(f"the fastest of {players} is not predicted in this view (a player's own world model "
+                             f"predicts its team's)")
+        return best, cycles
 
 
 __all__ = ["BOUND_SPEED_STEP", "INTERCEPT_HORIZON", "WHEN_TO_TURN", "BallPrediction"]

@@ -6,11 +6,13 @@ Each kernel performs the floating-point operations of the plain-Python search it
 (``float_kernels``), so that trajectories stay identical bit for bit.
 
 Arrays: ``players`` (V, 5, N) holds each view's players (rows x, y, vx, vy, body: ``perception_kernels.PX`` ...),
-``balls`` (V, >= 4) each view's ball x, y, vx, vy. Results: ``spots`` (V, 3, N): each player's centre distance to
-the ball (row ``DIST``) and the ball where the player can first have it (rows ``SPOT_X``, ``SPOT_Y``); ``hits``
-(V, N + 3): each player's interception cycle t, then the player nearest the ball (``CLOSEST``), whether the ball
-counts as still (1, ``STILL``) and the row of ``bounds`` used (``BOUND_ROW``; -1: the ball is still, the search's
-bound is ``reach``; -2: faster than the table, computed).
+``balls`` (V, >= 4) each view's ball x, y, vx, vy; ``teams`` (V, 2) the players [first, stop) whose interceptions
+each view needs (a player's own model: its team's; the true world: everyone). Results: ``spots`` (V, 3, N): each
+player's centre distance to the ball (row ``DIST``) and the ball where the player can first have it (rows
+``SPOT_X``, ``SPOT_Y``); ``hits`` (V, N + 6): each player's interception cycle t (-1 outside ``teams``), then the
+player nearest the ball (``CLOSEST``), whether the ball counts as still (1, ``STILL``), and the keeper and the
+taker who have the ball first with their cycles (``FASTEST``: keeper, cycles, taker, cycles; -1 for a team outside
+``teams``).
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ DEG = math.pi / 180.0
 WHEN_TO_TURN = 7.0 * DEG      # as prediction.WHEN_TO_TURN
 BOUND_SPEED_STEP = 0.05       # as prediction.BOUND_SPEED_STEP
 DIST, SPOT_X, SPOT_Y = 0, 1, 2        # rows of spots
-CLOSEST, STILL, BOUND_ROW = 0, 1, 2   # columns of hits after the N players'
+CLOSEST, STILL, FASTEST = 0, 1, 2     # columns of hits after the N players'
 
 
 
@@ -60,8 +62,25 @@ def intercept(px: float, py: float, body: float, speed: float, dist: float, bx: 
 
 
 @njit(cache=True)
-def predict_views(players, balls, reach, reach2, roll, bounds, ka: float, max_turn: float, inertia: float, spots,
-                  hits) -> None:
+def fastest(dist, t, lo: int, hi: int, ka: float) -> tuple[int, int]:
+    """The player of [lo, hi) who has the ball first, and its cycles: the one nearest the ball, in 0 cycles, when
+    it is within ka; else the least (t_i, dist_i), the lower id on a tie (``BallPrediction.fastest``)."""
+    near = lo
+    for i in range(lo + 1, hi):
+        if dist[i] < dist[near]:
+            near = i
+    if dist[near] <= ka:
+        return near, 0
+    best = lo
+    for i in range(lo + 1, hi):
+        if t[i] < t[best] or (t[i] == t[best] and dist[i] < dist[best]):
+            best = i
+    return best, t[best]
+
+
+@njit(cache=True)
+def predict_views(players, balls, teams, n_keepers: int, reach, reach2, roll, bounds, ka: float, max_turn: float,
+                  inertia: float, spots, hits) -> None:
     """Each view's ball prediction (module docstring): the ball counts as still (velocity 0) while some player has
     it within ka or it does not move; the search bound of a moving ball is the table row of the next speed step
     but one, k = trunc(|v| / BOUND_SPEED_STEP) + 2, or reach + |v| roll beyond the table."""
@@ -77,17 +96,22 @@ def predict_views(players, balls, reach, reach2, roll, bounds, ka: float, max_tu
         still = dist[v, closest] <= ka or (vx == 0.0 and vy == 0.0)
         if still:
             vx = vy = 0.0
-            bound, row = reach, -1
+            bound = reach
         else:
             speed = hypot(vx, vy)
             row = int(speed / BOUND_SPEED_STEP) + 2
-            if row < bounds.shape[0]:
-                bound = bounds[row]
-            else:
-                bound, row = reach + speed * roll, -2
-        hits[v, n + CLOSEST], hits[v, n + STILL], hits[v, n + BOUND_ROW] = closest, still, row
-        for i in range(n):
+            bound = bounds[row] if row < bounds.shape[0] else reach + speed * roll
+        hits[v, n + CLOSEST], hits[v, n + STILL] = closest, still
+        first, stop = teams[v, 0], teams[v, 1]
+        hits[v, :n] = -1
+        for i in range(first, stop):
             speed_i = hypot(players[v, 2, i], players[v, 3, i])
             hits[v, i], spots[v, SPOT_X, i], spots[v, SPOT_Y, i] = intercept(
                 players[v, 0, i], players[v, 1, i], players[v, 4, i], speed_i, dist[v, i], x, y, vx, vy, reach,
                 reach2, roll, bound, ka, max_turn, inertia)
+        for team, (lo, hi) in enumerate(((0, n_keepers), (n_keepers, n))):
+            col = n + FASTEST + 2 * team
+            if first <= lo and hi <= stop:
+                hits[v, col], hits[v, col + 1] = fastest(dist[v], hits[v], lo, hi, ka)
+            else:
+                hits[v, col] = hits[v, col + 1] = -1

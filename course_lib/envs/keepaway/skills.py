@@ -70,7 +70,7 @@ class Skills(BallPrediction):
 
     def __init__(self, world: World, n_keepers: int, n_takers: int, half_x: float, half_y: float,
                  pass_end_speed: float = 1.2, congestion: tuple[Congestion, int] | None = None) -> None:
-        super().__init__(world)
+        super().__init__(world, n_keepers)
         self.k, self.t = n_keepers, n_takers
         self.keepers, self.takers = range(n_keepers), range(n_keepers, n_keepers + n_takers)
         self.half_x, self.half_y = half_x, half_y

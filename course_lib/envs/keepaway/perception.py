@@ -310,10 +310,9 @@ class WorldModels:
 
     def _truth(self) -> np.ndarray:
         """The true world now, as ``perception_kernels``' ``truth`` array."""
-        sim = self.sim
-        objects = sim.objects()   # every object's x, y, vx, vy, the ball last; then each player's own sensing
-        return np.array([*objects[0], *objects[1], *objects[2], *objects[3], *sim.body, 0.0, *sim.ball_collision,
-                         0.0, *sim.effort, 1.0]).reshape(7, sim.n + 1)
+        sim = self.sim   # every object's x, y, vx, vy, the ball last; then each player's own sensing
+        return np.array([*sim.px, sim.bx, *sim.py, sim.by, *sim.vx, sim.bvx, *sim.vy, sim.bvy, *sim.body, 0.0,
+                         *sim.ball_collision, 0.0, *sim.effort, 1.0]).reshape(7, sim.n + 1)
 
     def _perceive(self, commands: np.ndarray, arrays: tuple, talk: bool) -> None:
         """:func:`perception_kernels.perceive` on the models of ``arrays`` (``_arrays`` or a slice of each), with
@@ -343,7 +342,7 @@ class WorldModels:
 
     def show(self, models: Iterable[int]) -> None:
         """Copy the arrays of ``models`` into their views' lists."""
-        players, balls, now = self.players.tolist(), self.balls.tolist(), int(self.clocks[0, kernels.CYCLE])
+        players, balls, now = self.players.tolist(), self.balls.tolist(), self.sim.cycle
         spots, hits = self.predicted[0].tolist(), self.predicted[1].tolist()
         for m in models:
             view = self.views[m]

@@ -242,21 +242,12 @@ class Simulator(World):
         self.capacity = [params.stamina_capacity] * n_players
         self.ball_collision = [False] * n_players  # player i touched the ball in the last cycle (sense_body)
         self._player_pairs = list(itertools.combinations(range(n_players), 2))
-        self._objects: tuple[list[float], list[float], list[float], list[float]] | None = None
-
-    def objects(self) -> tuple[list[float], list[float], list[float], list[float]]:
-        """Every object's x, y, vx and vy now, the players 0..n-1 and then the ball (index n): four lists, built
-        at most once per cycle (the world models' sees of one cycle share them; do not modify them)."""
-        if self._objects is None:
-            self._objects = ([*self.px, self.bx], [*self.py, self.by], [*self.vx, self.bvx], [*self.vy, self.bvy])
-        return self._objects
 
     # ------------------------------------------------------------------ placement
 
     def place_player(self, i: int, x: float, y: float, body: float) -> None:
         """Put player i at (x, y), at rest, facing ``body`` radians, with full stamina, effort, recovery and
         capacity (the referee's reset: ``Player::place`` and ``Player::recoverAll``)."""
-        self._objects = None
         self.px[i], self.py[i], self.vx[i], self.vy[i] = float(x), float(y), 0.0, 0.0
         self.body[i] = normalize_angle(float(body))
         self.stamina[i], self.effort[i], self.recovery[i] = self.p.stamina_max, 1.0, 1.0
@@ -264,7 +255,6 @@ class Simulator(World):
 
     def place_ball(self, x: float, y: float, vx: float = 0.0, vy: float = 0.0) -> None:
         """Put the ball at (x, y) with velocity (vx, vy)."""
-        self._objects = None
         self.bx, self.by, self.bvx, self.bvy = float(x), float(y), float(vx), float(vy)
 
     # ------------------------------------------------------------------ one cycle
@@ -391,7 +381,6 @@ class Simulator(World):
 
         self._collide()
         self._update_stamina()
-        self._objects = None
         self.cycle += 1
 
     def _collide(self) -> None:

@@ -289,13 +289,15 @@ class WorldModels:
             self.balls[m, kernels.NEXT_SEE] = sim.cycle + phase * self.sense_step
             draws += [draw() for _ in range(kernels.far_draws(truth, m, owners[m], n, self.thresholds,
                                                                 self.distances, self.quantize_step))]
-        self._kernel(truth, np.zeros((len(owners), 3)), self._arrays, False, True, draws)
+        self._perceive(np.zeros((len(owners), 3)), self._arrays, False, truth, draws, first=True)
         self.show(self._every)
 
     def update(self, commands: Sequence[tuple[int, float, float]]) -> None:
         """Bring every model to the simulator's current cycle; ``commands[m]``: model m's owner's command of the
         cycle just simulated (its message is the one it said deciding it; its kick changes its predicted ball)."""
-        self._perceive(np.array(commands, dtype=float), self._arrays, self.communication)
+        draw = self.sim.uniform.next
+        self._perceive(np.array(commands, dtype=float), self._arrays, self.communication, self._truth(),
+                       [draw() for _ in range(self._dropped)] if self.communication else [])
         self.show(self._every)
 
     def said(self, m: int) -> Message:
@@ -305,7 +307,8 @@ class WorldModels:
     def update_one(self, m: int, command: tuple[int, float, float]) -> None:
         """Bring model m alone to the simulator's current cycle, without communication."""
         one = slice(m, m + 1)
-        self._perceive(np.array([command], dtype=float), tuple(a[one] for a in self._arrays), False)
+        self._perceive(np.array([command], dtype=float), tuple(a[one] for a in self._arrays), False, self._truth(),
+                       [])
         self.show((m,))
 
     def _truth(self) -> np.ndarray:
@@ -314,26 +317,21 @@ class WorldModels:
         return np.array([*sim.px, sim.bx, *sim.py, sim.by, *sim.vx, sim.bvx, *sim.vy, sim.bvy, *sim.body, 0.0,
                          *sim.ball_collision, 0.0, *sim.effort, 1.0]).reshape(7, sim.n + 1)
 
-    def _perceive(self, commands: np.ndarray, arrays: tuple, talk: bool) -> None:
-        """:func:`perception_kernels.perceive` on the models of ``arrays`` (``_arrays`` or a slice of each), with
-        the uniform numbers it needs from the simulator's stream (those for the messages dropped, then any more
-        that the sees need: the stream's order, as the kernel uses them)."""
-        truth, draw = self._truth(), self.sim.uniform.next
-        draws = [draw() for _ in range(self._dropped if talk else 0)]
-        while (need := self._kernel(truth, commands, arrays, talk, False, draws)) > len(draws):
-            draws += [draw() for _ in range(need - len(draws))]
-
-    def _kernel(self, truth: np.ndarray, commands: np.ndarray, arrays: tuple, talk: bool, first: bool,
-                draws: list[float]) -> int:
-        """One call of :func:`perception_kernels.perceive` (its return: the uniform numbers it needs), then of
-        ``prediction_kernels.predict_views`` when it has run."""
+    def _perceive(self, commands: np.ndarray, arrays: tuple, talk: bool, truth: np.ndarray, draws: list[float],
+                  first: bool = False) -> None:
+        """:func:`perception_kernels.perceive` on the models of ``arrays`` (``_arrays`` or a slice of each), then
+        their ball prediction. ``draws``: uniform numbers drawn for it (those for the messages dropped); when the
+        sees need more, the stream's next ones are added (its order, as the kernel uses them) and it runs again."""
         players, balls, clocks, owners, mates, messages, heard, *_ = arrays
-        need = kernels.perceive(truth, players, balls, clocks, owners, mates, self.n_keepers, self.sim.cycle,
-                                self.sense_step, self.thresholds, self.distances, self.quantize_step, commands,
-                                self.params, messages, heard, talk, first, np.array(draws, dtype=float))
-        if need <= len(draws):
-            self.predict(arrays)
-        return need
+        while True:
+            need = kernels.perceive(truth, players, balls, clocks, owners, mates, self.n_keepers, self.sim.cycle,
+                                    self.sense_step, self.thresholds, self.distances, self.quantize_step, commands,
+                                    self.params, messages, heard, talk, first, np.array(draws, dtype=float))
+            if need <= len(draws):
+                self.predict(arrays)
+                return
+            draw = self.sim.uniform.next
+            draws += [draw() for _ in range(need - len(draws))]
 
     def predict(self, arrays: tuple) -> None:
         """``prediction_kernels.predict_views`` on the models of ``arrays`` (``_arrays`` or a slice of each)."""
@@ -342,10 +340,10 @@ class WorldModels:
 
     def show(self, models: Iterable[int]) -> None:
         """Copy the arrays of ``models`` into their views' lists."""
-        players, balls, now = self.players.tolist(), self.balls.tolist(), self.sim.cycle
+        players, balls, now, views = self.players.tolist(), self.balls.tolist(), self.sim.cycle, self.views
         spots, hits = self.predicted[0].tolist(), self.predicted[1].tolist()
         for m in models:
-            view = self.views[m]
+            view = views[m]
             view.px, view.py, view.vx, view.vy, view.body = players[m]
             view.bx, view.by, view.bvx, view.bvy, _, view.effort[view.owner] = balls[m]
             view.cycle = now

@@ -9,8 +9,9 @@ world-model digests were recorded again when the players' world models began to 
 opponent's feet (the keepaway framework's dead reckoning, issue 16), and again when a ball *seen* at an
 opponent's feet began to lose its velocity (the framework's calculateStateBall, issue 32). DIGESTS_WORLD_MODELS
 pins the world-model mode of every benchmark policy, and 4 vs 3 in both modes, as main 006623d played them before
-the world-model mode's speed-up (issue 32), which left them unchanged. A change that alters behaviour on purpose
-records new digests and says why in its commit.
+the world-model mode's speed-ups (issue 32), which left them unchanged: first profiled rewrites in Python, then the
+world models and the ball prediction as compiled kernels (numba; ``float_kernels`` keeps CPython's hypot and
+x ** 2). A change that alters behaviour on purpose records new digests and says why in its commit.
 """
 
 import hashlib

@@ -47,15 +47,19 @@ class Congestion:
             alone, or the keepers' world models; they must all be at the same cycle when asked.
         half_x: half the region's length in metres (the grid: :func:`grid_points`).
         half_y: half the region's width in metres.
+        positions: optional ``(x, y)``, two (V, N) arrays that always hold the views' player positions (the world
+            models' own arrays, ``perception.WorldModels.players``), read instead of the views' lists.
 
     Attributes:
         grid_x, grid_y: the grid points' coordinates (lists of G floats); ``least`` and ``order`` index them.
     """
 
-    def __init__(self, worlds: list[World], half_x: float, half_y: float) -> None:
+    def __init__(self, worlds: list[World], half_x: float, half_y: float,
+                 positions: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         if not worlds:
             raise ValueError("Congestion needs at least one view")
         self.worlds = list(worlds)
+        self.positions = positions
         self.grid_row, self.grid_x, self.grid_y = grid_points(half_x, half_y)
         shape = (len(self.worlds), self.worlds[0].n, self.grid_row.shape[1])
         # buffers: the players' positions x + iy (filled through views of the real and imaginary parts), grid
@@ -71,9 +75,12 @@ class Congestion:
         self._cycle: int | None = None
 
     def _compute(self) -> None:
-        for v, world in enumerate(self.worlds):
-            self._players_x[v] = world.px
-            self._players_y[v] = world.py
+        if self.positions is not None:
+            self._players_x[:], self._players_y[:] = self.positions
+        else:
+            for v, world in enumerate(self.worlds):
+                self._players_x[v] = world.px
+                self._players_y[v] = world.py
         diff, inv = self._diff, self._inv
         np.subtract(self.grid_row, self._players, out=diff)
         np.abs(diff, out=inv)

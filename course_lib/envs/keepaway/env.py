@@ -18,6 +18,7 @@ from gymnasium import spaces
 from course_lib.envs.keepaway.congestion import Congestion
 from course_lib.envs.keepaway.drawing import draw_field
 from course_lib.envs.keepaway.perception import QUANTIZE_STEP, SENSE_STEP, WorldModel, WorldModels
+from course_lib.envs.keepaway.perception_kernels import PX, PY
 from course_lib.envs.keepaway.physics import ServerParams, Simulator
 from course_lib.envs.keepaway.region import Referee
 from course_lib.envs.keepaway.skills import HOLD_RATIO_KEEPER, Skills
@@ -323,7 +324,8 @@ class KeepawayEnv(gym.Env):
                                                      self.sense_step, self.communication)
                     self._models = self._world_models.views
                     # the keepers' GetOpen congestion, each from its own model, in one numpy pass per cycle
-                    board = Congestion(self._models[:self.n_keepers], half, half)
+                    keepers = self._world_models.players[:self.n_keepers]
+                    board = Congestion(self._models[:self.n_keepers], half, half, (keepers[:, PX], keepers[:, PY]))
                     self._skills = [Skills(m, self.n_keepers, self.n_takers, half, half, self.pass_end_speed,
                                            (board, i) if i < self.n_keepers else None)
                                     for i, m in enumerate(self._models)]

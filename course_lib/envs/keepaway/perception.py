@@ -263,6 +263,7 @@ class WorldModels:
         self._arrays = (self.players, self.balls, self.clocks, self.owners, self.mates, self.messages, self.heard,
                         np.array(teams, dtype=np.int64), *self.predicted)
         self._every = range(size)
+        self._settings = (n_keepers, self.sense_step, self.thresholds, self.distances, self.quantize_step, self.params)
         self._dropped = sum(max(0, len(row) - kernels.HEAR_MAX) for row in mates)   # messages dropped a cycle
         self.views = views if views is not None else [WorldModel.__new__(WorldModel) for _ in owners]
         self.start(sim, phases)
@@ -322,11 +323,9 @@ class WorldModels:
         """:func:`perception_kernels.perceive` on the models of ``arrays`` (``_arrays`` or a slice of each), then
         their ball prediction. ``draws``: uniform numbers drawn for it (those for the messages dropped); when the
         sees need more, the stream's next ones are added (its order, as the kernel uses them) and it runs again."""
-        players, balls, clocks, owners, mates, messages, heard, *_ = arrays
         while True:
-            need = kernels.perceive(truth, players, balls, clocks, owners, mates, self.n_keepers, self.sim.cycle,
-                                    self.sense_step, self.thresholds, self.distances, self.quantize_step, commands,
-                                    self.params, messages, heard, talk, first, np.array(draws, dtype=float))
+            need = kernels.perceive(truth, commands, np.array(draws, dtype=float), self.sim.cycle, talk, first,
+                                    *arrays[:7], *self._settings)
             if need <= len(draws):
                 self.predict(arrays)
                 return

@@ -361,9 +361,9 @@ def mate_count(row) -> int:
 
 
 @njit(cache=True)
-def perceive(truth, players, balls, clocks, owners, mates, n_keepers: int, now: int, sense_step: float, thresholds,
-             distances, q: float, commands, params, messages, heard, communication: bool, first: bool,
-             draws) -> int:
+def perceive(truth, commands, draws, now: int, communication: bool, first: bool, players, balls, clocks, owners,
+             mates, messages, heard, n_keepers: int, sense_step: float, thresholds, distances, q: float,
+             params) -> int:
     """One cycle of every model: each owner says its message (deciding ``commands[m]``, before the cycle), each
     model is brought to cycle ``now`` (:func:`update`; ``first``: each takes in its first see), then each hears
     up to HEAR_MAX of its teammates' messages (``mates[m]``: their model indices, -1 padded), a random one dropped

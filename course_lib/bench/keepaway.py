@@ -166,9 +166,12 @@ def throughput(episodes: int, seed: int, rounds: int = 4) -> dict[bool, tuple[fl
     """Simulated cycles per CPU second and per wall-clock second of ``episodes`` Hand-coded 10 m episodes in each
     perception mode (``{world_models: (cpu rate, wall rate)}``), run in ``rounds`` interleaved blocks (the same
     episodes in both modes' block order, one environment per mode) so that a change of the machine's load during
-    the run meets both modes alike."""
+    the run meets both modes alike; one episode per mode runs first, uncounted (it loads, or the first time on a
+    machine compiles, the compiled kernels of ``envs.keepaway``)."""
     envs = {mode: KeepawayEnv(world_models=mode) for mode in (True, False)}
     policies = {mode: make_policy("hand_coded", env, seed=seed) for mode, env in envs.items()}
+    for mode in envs:   # uncounted: the compiled kernels' first call (compiled once per machine, then loaded)
+        hold_times(envs[mode], policies[mode], 1, seed)
     totals = {mode: [0.0, 0.0, 0.0] for mode in envs}   # cycles, CPU seconds, wall seconds
     sizes = [episodes // rounds + (r < episodes % rounds) for r in range(rounds)]
     for r, size in enumerate(s for s in sizes if s):

@@ -36,7 +36,8 @@ def random_world(rng, n=5):
     world.vx, world.vy = rng.uniform(-0.5, 0.5, n).tolist(), rng.uniform(-0.5, 0.5, n).tolist()
     world.body = rng.uniform(-math.pi, math.pi, n).tolist()
     world.bx, world.by = rng.uniform(-10, 10, 2).tolist()
-    world.bvx, world.bvy = rng.uniform(-2, 2, 2).tolist() if rng.uniform() < 0.8 else (0.0, 0.0)
+    # up to 3.7 m/cycle: some balls are faster than the interception search's table of bounds
+    world.bvx, world.bvy = rng.uniform(-2.6, 2.6, 2).tolist() if rng.uniform() < 0.8 else (0.0, 0.0)
     return world
 
 

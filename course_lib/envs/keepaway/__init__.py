@@ -6,7 +6,10 @@ and each player's world model), ``region`` (start formation and referee),
 GoToBall, GetOpen, BlockPass, Receive and the taker policy), ``congestion``
 (GetOpen's crowding of the region, for several views at once), ``state`` (the learner's state variables, and
 their formulas as pure functions), ``policies`` (Always Hold, Random, Hand-coded) and ``env`` (``KeepawayEnv``, the
-gymnasium environment ``course/Keepaway-v2``) with ``drawing`` (its picture).
+gymnasium environment ``course/Keepaway-v2``) with ``drawing`` (its picture). The world models' and the ball
+prediction's arithmetic is compiled with numba (``perception_kernels``, ``prediction_kernels``, on
+``float_kernels``' CPython-exact hypot and x ** 2): the first use on a machine compiles it, about 6 CPU seconds,
+and numba's cache keeps it for later processes.
 """
 
 from course_lib.envs.keepaway.env import KeepawayEnv

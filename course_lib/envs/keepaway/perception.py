@@ -58,6 +58,10 @@ fall with age). With see messages every 1.5 cycles the own player estimates are 
 only the ball information matters: it tells a receiver at once that a pass is on its way.
 
 With ``noise`` off the environment gives every player the true world instead (no model, no delay).
+
+The models of all the players of a game live in arrays (:class:`WorldModels`) and are brought on a cycle together,
+in one call of the compiled kernels of ``perception_kernels`` (the same doubles as plain Python, bit for bit);
+each :class:`WorldModel` shows one of them to the skills as a ``physics.World`` of plain lists.
 """
 
 from __future__ import annotations
@@ -71,26 +75,25 @@ from typing import NamedTuple
 import numpy as np
 
 from course_lib.envs.keepaway import perception_kernels as kernels
+from course_lib.envs.keepaway.perception_kernels import (
+    BALL_INFO_COST,
+    CODE_CHARS,
+    EPS,
+    FIELD_X,
+    FIELD_Y,
+    HEAR_MAX,
+    OPP_POS_COST,
+    OUR_POS_COST,
+    SPEED,
+)
 from course_lib.envs.keepaway.physics import Simulator, World
 from course_lib.envs.keepaway.prediction import kernel_constants, table_arrays
 from course_lib.envs.keepaway.prediction_kernels import predict_views
 
 SENSE_STEP = 1.5          # server::sense_step = 150 ms, in cycles of 100 ms
 QUANTIZE_STEP = 0.1       # server::quantize_step (ball and players)
-DIST_CHG_STEP = 0.02      # relative step of the distance change
-DIR_CHG_STEP = 0.1        # degrees per cycle, step of the direction change
-VEL_FAR, VEL_TOO_FAR = 20.0, 40.0   # unum_far_length / ball_vel_far_length and the "too far" lengths (m)
-EPS = 1e-10               # the server's EPS inside the logarithm
-VISIBLE_DISTANCE = 3.0    # server::visible_distance (m)
 SAY_MSG_SIZE = 10         # server::say_msg_size (characters)
-HEAR_MAX = 1              # messages a player hears from its teammates per cycle (hear_max / hear_decay)
-CODE_CHARS = 73           # characters of the framework's say-message code
-BALL_INFO_COST, OPP_POS_COST, OUR_POS_COST = 6, 4, 3   # characters of each message part
-OWN_POS_ROOM = 7          # OurPos is added only while at most this many characters are used
-HEARD_BALL_STALE = 3      # cycles after which the own ball velocity gives way to a heard one
-HEARD_BALL_VEL_DIFF = 0.3  # m/cycle: a heard ball velocity this different from the own one replaces it
-HEARD_BALL_NEAR = 3.0     # m: a ball this close is left to the own sight
-OUR_POS_AGE, OPP_POS_AGE = 1, 2   # how old a heard OurPos / OppPos counts as (cycles)
+# the model's other constants are perception_kernels' (the compiled model reads them there)
 
 
 
@@ -150,10 +153,6 @@ def seen_distance_steps(quantize_step: float) -> tuple[tuple[float, ...], tuple[
         thresholds.append(as_float(b))
     distances = [round(math.exp(k * q) / 0.1) * 0.1 for k in range(first, last + 1)]
     return (lo, *thresholds, hi), (math.nan, *distances, math.nan)
-
-
-FIELD_X, FIELD_Y, SPEED = kernels.FIELD_X, kernels.FIELD_Y, kernels.SPEED   # the code's ranges: x in [-53, 53),
-# y in [-34, 34), velocities in [-2.7, 2.7)
 
 
 def encode_pair(x: float, y: float, half_x: float, half_y: float) -> tuple[float, float]:
@@ -410,3 +409,8 @@ class WorldModel(World):
                      message.row(), models.params)
         models.predict(tuple(a[self.index:self.index + 1] for a in models._arrays))
         models.show((self.index,))
+
+
+__all__ = ["BALL_INFO_COST", "CODE_CHARS", "EPS", "FIELD_X", "FIELD_Y", "HEAR_MAX", "OPP_POS_COST", "OUR_POS_COST",
+           "QUANTIZE_STEP", "SAY_MSG_SIZE", "SEEN_TABLE_RANGE", "SENSE_STEP", "SPEED", "Message", "WorldModel",
+           "WorldModels", "encode_pair", "quantize", "seen_distance", "seen_distance_steps"]

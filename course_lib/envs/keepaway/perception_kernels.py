@@ -40,20 +40,25 @@ MESSAGE_SIZE = 13
 PARAMS = ("kickable_area", "ball_decay", "player_decay", "max_power", "kick_power_rate", "dash_power_rate",
           "player_size", "ball_size", "kickable_margin", "collision_factor", "two")
 KA, BALL_DECAY, PLAYER_DECAY, MAX_POWER, KICK_POWER_RATE, DASH_POWER_RATE, PLAYER_SIZE, BALL_SIZE, \
-    KICKABLE_MARGIN, COLLISION_FACTOR, TWO = range(len(PARAMS))
+    KICKABLE_MARGIN, COLLISION_FACTOR = range(len(PARAMS) - 1)   # and "two" last, float_kernels.square's
 
-# the perception constants, as perception states them (repeated here as plain numbers for the compiler)
-DASH, KICK = 1.0, 3.0
-DEG, TWO_PI = math.pi / 180.0, 2.0 * math.pi
-EPS = 1e-10
-VEL_FAR, VEL_TOO_FAR = 20.0, 40.0
-DIST_CHG_STEP, DIR_CHG_STEP = 0.02, 0.1
-VISIBLE_DISTANCE = 3.0
-BALL_INFO_COST, OPP_POS_COST, OUR_POS_COST, OWN_POS_ROOM = 6, 4, 3, 7
-HEARD_BALL_STALE, HEARD_BALL_VEL_DIFF, HEARD_BALL_NEAR = 3, 0.3, 3.0
-OUR_POS_AGE, OPP_POS_AGE = 1, 2
-HEAR_MAX = 1
-FIELD_X, FIELD_Y, SPEED, CODE_CHARS = 53.0, 34.0, 2.7, 73
+# the perception constants (``perception``'s docstring gives the model; it re-exports them)
+DASH, KICK = 1.0, 3.0     # physics.DASH and physics.KICK, as a command's first value
+DEG = math.pi / 180.0
+EPS = 1e-10               # the server's EPS inside the logarithm
+DIST_CHG_STEP = 0.02      # relative step of the distance change
+DIR_CHG_STEP = 0.1        # degrees per cycle, step of the direction change
+VEL_FAR, VEL_TOO_FAR = 20.0, 40.0   # unum_far_length / ball_vel_far_length and the "too far" lengths (m)
+VISIBLE_DISTANCE = 3.0    # server::visible_distance (m)
+HEAR_MAX = 1              # messages a player hears from its teammates per cycle (hear_max / hear_decay)
+CODE_CHARS = 73           # characters of the framework's say-message code
+FIELD_X, FIELD_Y, SPEED = 53.0, 34.0, 2.7   # the code's ranges: x in [-53, 53), y in [-34, 34), velocities
+BALL_INFO_COST, OPP_POS_COST, OUR_POS_COST = 6, 4, 3   # characters of each message part
+OWN_POS_ROOM = 7          # OurPos is added only while at most this many characters are used
+HEARD_BALL_STALE = 3      # cycles after which the own ball velocity gives way to a heard one
+HEARD_BALL_VEL_DIFF = 0.3  # m/cycle: a heard ball velocity this different from the own one replaces it
+HEARD_BALL_NEAR = 3.0     # m: a ball this close is left to the own sight
+OUR_POS_AGE, OPP_POS_AGE = 1, 2   # how old a heard OurPos / OppPos counts as (cycles)
 
 
 @njit(cache=True)

@@ -12,10 +12,9 @@ import numpy as np
 
 from course_lib.envs.keepaway import prediction_kernels as kernels
 from course_lib.envs.keepaway.physics import DEG, ServerParams, World
+from course_lib.envs.keepaway.prediction_kernels import BOUND_SPEED_STEP, WHEN_TO_TURN
 
-WHEN_TO_TURN = 7.0 * DEG      # UvA Trilearn PlayerWhenToTurnAngle: dash when within 7 degrees of the target
 INTERCEPT_HORIZON = 30        # UvA Trilearn PlayerWhenToIntercept: cycles looked ahead for an interception
-BOUND_SPEED_STEP = 0.05       # m/cycle: the ball speeds of the interception search's precomputed bounds
 
 
 @functools.lru_cache(maxsize=16)

@@ -25,8 +25,8 @@ from numba import njit
 from course_lib.envs.keepaway.float_kernels import hypot, normalize_angle
 
 DEG = math.pi / 180.0
-WHEN_TO_TURN = 7.0 * DEG      # as prediction.WHEN_TO_TURN
-BOUND_SPEED_STEP = 0.05       # as prediction.BOUND_SPEED_STEP
+WHEN_TO_TURN = 7.0 * DEG      # UvA Trilearn PlayerWhenToTurnAngle: dash when within 7 degrees of the target
+BOUND_SPEED_STEP = 0.05       # m/cycle: the ball speeds of the interception search's precomputed bounds
 DIST, SPOT_X, SPOT_Y = 0, 1, 2        # rows of spots
 CLOSEST, STILL, FASTEST = 0, 1, 2     # columns of hits after the N players'
 
@@ -100,7 +100,12 @@ def predict_views(players, balls, teams, n_keepers: int, reach, reach2, roll, bo
         else:
             speed = hypot(vx, vy)
             row = int(speed / BOUND_SPEED_STEP) + 2
-            bound = bounds[row] if row < bounds.shape[0] else reach + speed * roll
+            if row < bounds.shape[0]:
+                bound = bounds[row]
+            else:   # faster than the table
+                bound = np.empty_like(reach)
+                for t in range(reach.size):
+                    bound[t] = reach[t] + speed * roll[t]
         hits[v, n + CLOSEST], hits[v, n + STILL] = closest, still
         first, stop = teams[v, 0], teams[v, 1]
         hits[v, :n] = -1

@@ -16,7 +16,7 @@ TWO_PI = 2.0 * math.pi
 SPLIT = 134217729.0   # 2^27 + 1, Veltkamp's splitting constant
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def product_error(x: float, y: float, z: float) -> float:
     """The exact rounding error x y - z of the product z = fl(x y) (Dekker's two-product with Veltkamp splitting,
     the value C's ``fma(x, y, -z)`` gives)."""
@@ -29,7 +29,7 @@ def product_error(x: float, y: float, z: float) -> float:
     return ((xh * yh - z) + xh * yl + xl * yh) + xl * yl
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def hypot(x: float, y: float) -> float:
     """sqrt(x^2 + y^2) as CPython's ``math.hypot`` computes it (``vector_norm``): scaled by a power of two, squares
     summed without loss (compensated sums of exact products), one square root, then one differential correction
@@ -56,7 +56,7 @@ def hypot(x: float, y: float) -> float:
     return h / scale
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def square(x: float, params) -> float:
     """x ** 2 as CPython computes it: libm's pow(x, 2.0), which differs from the rounded product x x in about 1 of
     1000 doubles. ``params[-1]`` must be 2.0: passed at run time, so that the compiler cannot turn pow(x, 2) into
@@ -64,7 +64,7 @@ def square(x: float, params) -> float:
     return math.pow(x, params[-1])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def normalize_angle(a: float) -> float:
     """An angle in radians wrapped to [-pi, pi): (a + pi) mod 2 pi - pi."""
     return (a + math.pi) % TWO_PI - math.pi

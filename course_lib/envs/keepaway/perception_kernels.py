@@ -1,11 +1,13 @@
 """The players' world models as compiled kernels: see, predict, say and hear, for every player of a game at once.
 
 ``perception`` explains the model (what a see message reports, how a cycle without one is predicted, what the
-players say and when a heard message wins); this module is its arithmetic, compiled with numba (``cache=True``:
-the first import on a machine compiles it once, in about half a minute, and later imports load the machine code
-from numba's cache). Each kernel performs the same floating-point operations in the same order as the plain-Python
+players say and when a heard message wins); this module is its arithmetic, compiled with numba. ``cache=True``: the
+first use on a machine compiles the keepaway kernels, about 6 CPU seconds, and later processes load the machine code
+from numba's cache (about 0.3 s). ``error_model="numpy"``: no test for a division by zero, which none of the
+divisors here can be. Each kernel performs the same floating-point operations in the same order as the plain-Python
 model it replaced (``float_kernels``: ``math.hypot`` is CPython's own algorithm, ``x ** 2`` libm's pow; ``round``
-rounds half to even; the libm functions are the same), so that trajectories stay identical bit for bit (``tests/test_keepaway_trajectories``).
+rounds half to even; the libm functions are the same), so that trajectories stay identical bit for bit
+(``tests/test_keepaway_trajectories``).
 
 The state of M world models lives in arrays (``perception.WorldModels`` owns them):
 
@@ -61,7 +63,7 @@ HEARD_BALL_NEAR = 3.0     # m: a ball this close is left to the own sight
 OUR_POS_AGE, OPP_POS_AGE = 1, 2   # how old a heard OurPos / OppPos counts as (cycles)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def quantized_distance(d: float, q: float) -> float:
     """The distance a see message reports for centre distance d: Quantize(exp(Quantize(ln(d + EPS), q)), 0.1) with
     Quantize(v, s) = rint(v / s) s; d itself when q <= 0 or d <= 0."""
@@ -70,7 +72,7 @@ def quantized_distance(d: float, q: float) -> float:
     return round(math.exp(round(math.log(d + EPS) / q) * q) / 0.1) * 0.1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def seen_distance(dd: float, thresholds: np.ndarray, distances: np.ndarray, q: float) -> float:
     """:func:`quantized_distance` of the squared distance dd: read from ``perception.seen_distance_steps``' table
     (``thresholds``, ``distances``) inside its range, computed outside it; sqrt(dd) when q <= 0."""
@@ -82,7 +84,7 @@ def seen_distance(dd: float, thresholds: np.ndarray, distances: np.ndarray, q: f
     return dist
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def encode(x: float, half: float) -> float:
     """The framework's say-message code of one value: the lower edge of its cell, i = trunc((x + half) / cell) with
     cell = 2 half / CODE_CHARS, clamped to [0, CODE_CHARS - 1]: -half + i cell."""
@@ -92,7 +94,7 @@ def encode(x: float, half: float) -> float:
     return -half + i * cell
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def kick_rate(players, balls, m: int, i: int, params) -> float:
     """Acceleration per unit of kick power of player i in model m (0 when the ball is not kickable there):
     kick_power_rate (1 - 0.25 dir_diff / 180 - 0.25 dist_diff / kickable_margin) (``physics.World.kick_rate``)."""
@@ -105,7 +107,7 @@ def kick_rate(players, balls, m: int, i: int, params) -> float:
     return params[KICK_POWER_RATE] * (1.0 - 0.25 * dir_diff / 180.0 - 0.25 * dist_diff / params[KICKABLE_MARGIN])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def ball_after(players, balls, m: int, i: int, command, params):
     """Model m's ball one cycle on, noise-free, with the acceleration of owner i's kick (power times kick rate along
     body + direction): b' = b + v + a, v' = ball_decay (v + a); and whether the kick reached the ball."""
@@ -122,13 +124,13 @@ def ball_after(players, balls, m: int, i: int, command, params):
     return balls[m, BX] + vx, balls[m, BY] + vy, vx * params[BALL_DECAY], vy * params[BALL_DECAY], kicked
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def opponents_of(i: int, n_keepers: int, n: int) -> tuple[int, int]:
     """The range [start, stop) of player i's opponents: the takers for a keeper, the keepers for a taker."""
     return (n_keepers, n) if i < n_keepers else (0, n_keepers)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def far_draws(truth, m: int, i: int, n: int, thresholds, distances, q: float) -> int:
     """How many uniform numbers a see of model m (owner i) needs: one per object seen between VEL_FAR and
     VEL_TOO_FAR (whether its distance and direction change are sent is random there)."""
@@ -144,7 +146,7 @@ def far_draws(truth, m: int, i: int, n: int, thresholds, distances, q: float) ->
     return count
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def see(truth, players, balls, clocks, m: int, i: int, n: int, n_keepers: int, now: int, thresholds, distances,
         q: float, params, draws, d: int) -> int:
     """Model m (owner i) takes in a see message of the true world: each object at the seen distance and whole-degree
@@ -206,7 +208,7 @@ def see(truth, players, balls, clocks, m: int, i: int, n: int, n_keepers: int, n
     return d
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def predict(truth, players, balls, m: int, i: int, n: int, n_keepers: int, command, params) -> None:
     """Model m (owner i) without a see: the ball moves on with the owner's kick (:func:`ball_after`) and stops
     when it comes within reach of the opponent nearest it; a ball that hit the owner lies at its body,
@@ -243,7 +245,7 @@ def predict(truth, players, balls, m: int, i: int, n: int, n_keepers: int, comma
             players[m, VY, j] *= decay
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def advance_clock(balls, m: int, now: int, sense_step: float) -> bool:
     """Whether a see message of model m falls within cycle ``now``; moves its see clock past it (by sense_step)."""
     seen = False
@@ -253,7 +255,7 @@ def advance_clock(balls, m: int, now: int, sense_step: float) -> bool:
     return seen
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def update(truth, players, balls, clocks, m: int, i: int, n: int, n_keepers: int, now: int, sense_step: float,
            thresholds, distances, q: float, command, params, draws, d: int, first: bool = False) -> int:
     """Bring model m (owner i) to cycle ``now``: a see when one falls within the cycle (or when it is the model's
@@ -271,7 +273,7 @@ def update(truth, players, balls, clocks, m: int, i: int, n: int, n_keepers: int
     return d
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def copy_owner(truth, players, balls, m: int, i: int) -> None:
     """The owner's own position, velocity, body direction and effort, exact (its body sensor)."""
     for row in (PX, PY, VX, VY, BODY):
@@ -279,7 +281,7 @@ def copy_owner(truth, players, balls, m: int, i: int) -> None:
     balls[m, BALL_EFFORT] = truth[EFFORT, i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def say(players, balls, clocks, m: int, i: int, n: int, n_keepers: int, command, params, message) -> None:
     """What owner i of model m says deciding ``command``, into ``message`` (``perception``'s rules): BallInfo
     (the ball as predicted after a pass, at rest at the owner's feet, or as modelled), OppPos (the nearest
@@ -329,7 +331,7 @@ def say(players, balls, clocks, m: int, i: int, n: int, n_keepers: int, command,
         message[HAS_OWN], message[HAS_OWN + 1], message[HAS_OWN + 2] = 1.0, encode(nx, FIELD_X), encode(ny, FIELD_Y)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def hear(players, balls, clocks, m: int, i: int, sender: int, message, params) -> None:
     """Model m (owner i) takes in teammate ``sender``'s message of the previous cycle: a heard ball, moved on by
     its age (p += v, v *= ball_decay), replaces a farther-than-HEARD_BALL_NEAR own ball whose velocity is stale or
@@ -356,7 +358,7 @@ def hear(players, balls, clocks, m: int, i: int, sender: int, message, params) -
         clocks[m, SEEN_AT + sender] = now - OUR_POS_AGE
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def mate_count(row) -> int:
     """How many teammates a row of ``mates`` names (their model indices first, then -1)."""
     count = 0
@@ -365,7 +367,7 @@ def mate_count(row) -> int:
     return count
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def perceive(truth, commands, draws, now: int, communication: bool, first: bool, players, balls, clocks, owners,
              mates, messages, heard, n_keepers: int, sense_step: float, thresholds, distances, q: float,
              params) -> int:

@@ -32,7 +32,7 @@ CLOSEST, STILL, FASTEST = 0, 1, 2     # columns of hits after the N players'
 
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def intercept(px: float, py: float, body: float, speed: float, dist: float, bx: float, by: float, bvx: float,
               bvy: float, reach, reach2, roll, bound, ka: float, max_turn: float, inertia: float):
     """Earliest cycle t at which a player at (px, py), facing ``body``, moving at ``speed``, ``dist`` from the ball,
@@ -61,7 +61,7 @@ def intercept(px: float, py: float, body: float, speed: float, dist: float, bx: 
     return horizon, bx + bvx * roll[horizon], by + bvy * roll[horizon]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def fastest(dist, t, lo: int, hi: int, ka: float) -> tuple[int, int]:
     """The player of [lo, hi) who has the ball first, and its cycles: the one nearest the ball, in 0 cycles, when
     it is within ka; else the least (t_i, dist_i), the lower id on a tie (``BallPrediction.fastest``)."""
@@ -78,7 +78,7 @@ def fastest(dist, t, lo: int, hi: int, ka: float) -> tuple[int, int]:
     return best, t[best]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def predict_views(players, balls, teams, n_keepers: int, reach, reach2, roll, bounds, ka: float, max_turn: float,
                   inertia: float, spots, hits) -> None:
     """Each view's ball prediction (module docstring): the ball counts as still (velocity 0) while some player has

@@ -157,7 +157,7 @@ def main(argv: list[str]) -> int:
                   f"one core: {cpu_rate:,.0f} simulated cycles per CPU second, {wall_rate:,.0f} per wall-clock "
                   f"second ({target})")
         ratio = rates[True][0] / rates[False][0]
-        print(f"throughput ratio, world models / true world, by CPU time in this run: {ratio:.2f} (target "
+        print(f"throughput ratio, world models / true world, by CPU time in this run: {ratio:.3f} (target "
               f"{SPEED_RATIO_TARGET}: {'met' if ratio >= SPEED_RATIO_TARGET else 'NOT met'})")
     return 0
 

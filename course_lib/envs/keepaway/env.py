@@ -209,13 +209,20 @@ class KeepawayEnv(gym.Env):
     | Hand-coded, 5 m (framework 0.6) | 16.20 +- 0.71 s (+21.8%) | 22.89 +- 0.96 s (+72.1%) | none (13.3 s is the 10 m rule's) |
 
     Both modes are within 20% of the three published figures (re-measured, the same to the digit, after issue
-    32's speed-ups, which keep every seeded trajectory bit for bit). The world models cost CPU time: every player
-    runs its skills on its own view (the true world's players share one) besides seeing, predicting, saying and
-    hearing. ``python -m course_lib.bench keepaway --episodes 1 --policies always_hold`` (its throughput lines,
-    Hand-coded 10 m, 200 episodes per mode; 24 Dec 2026, the 2-core VM at a load average of about 20) measured
-    6 301 simulated cycles per CPU second with world models and 14 336 with the true world (0.44x), where the
-    code before the speed-ups measured 5 255 and 13 635 (0.39x) in the same conditions; on a quiet machine the
-    rates are about a third higher (7 255 and 18 241 before). Issue 32's targets, 10 000 and 0.75x, are not met.
+    32's speed-ups, which keep every seeded trajectory bit for bit; the table's world-model column again on
+    24 Dec 2026 14:28 UTC with the compiled kernels below). The world models' seeing, predicting, saying and
+    hearing, and every view's ball prediction (interceptions, the fastest keeper and taker), run as compiled
+    kernels (numba: ``perception_kernels``, ``prediction_kernels``, on ``float_kernels``' CPython-exact hypot and
+    x ** 2); the first use on a machine compiles them, about 6 CPU seconds, and numba's cache keeps them (about
+    0.3 s to load in a new process). The world models still cost CPU time: every player runs its Python skills on
+    its own view (the true world's players share one). ``python -m course_lib.bench keepaway --episodes 1
+    --policies always_hold`` (its throughput lines, Hand-coded 10 m, 200 episodes per mode; 24 Dec 2026 14:32 UTC,
+    the 2-core VM at a load average of about 5, three runs, each beside one of main 97b7c74's plain-Python world
+    models) measured 12 795-14 093 simulated cycles per CPU second with world models and 17 460-19 025 with the
+    true world (0.73-0.75x), where main measured 7 244-7 966 and 15 196-16 349 (0.46-0.49x); before issue 32's
+    speed-ups the code measured 5 255 and 13 635 (0.39x) at a load of about 20. Issue 32's 10 000 cycles per CPU
+    second is met; its 0.75x is not (0.747 at best: the true world got faster too, its ball prediction compiled
+    alike).
 
     With ``communication`` the players say and hear the ball's state and nearby opponents within the server's
     message limits (``perception``).

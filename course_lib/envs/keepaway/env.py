@@ -17,7 +17,8 @@ from gymnasium import spaces
 
 from course_lib.envs.keepaway.congestion import Congestion
 from course_lib.envs.keepaway.drawing import draw_field
-from course_lib.envs.keepaway.perception import HEAR_MAX, QUANTIZE_STEP, SENSE_STEP, Message, WorldModel
+from course_lib.envs.keepaway.perception import QUANTIZE_STEP, SENSE_STEP, WorldModel, WorldModels
+from course_lib.envs.keepaway.perception_kernels import PX, PY
 from course_lib.envs.keepaway.physics import ServerParams, Simulator
 from course_lib.envs.keepaway.region import Referee
 from course_lib.envs.keepaway.skills import HOLD_RATIO_KEEPER, Skills
@@ -208,13 +209,20 @@ class KeepawayEnv(gym.Env):
     | Hand-coded, 5 m (framework 0.6) | 16.20 +- 0.71 s (+21.8%) | 22.89 +- 0.96 s (+72.1%) | none (13.3 s is the 10 m rule's) |
 
     Both modes are within 20% of the three published figures (re-measured, the same to the digit, after issue
-    32's speed-ups, which keep every seeded trajectory bit for bit). The world models cost CPU time: every player
-    runs its skills on its own view (the true world's players share one) besides seeing, predicting, saying and
-    hearing. ``python -m course_lib.bench keepaway --episodes 1 --policies always_hold`` (its throughput lines,
-    Hand-coded 10 m, 200 episodes per mode; 24 Dec 2026, the 2-core VM at a load average of about 20) measured
-    6 301 simulated cycles per CPU second with world models and 14 336 with the true world (0.44x), where the
-    code before the speed-ups measured 5 255 and 13 635 (0.39x) in the same conditions; on a quiet machine the
-    rates are about a third higher (7 255 and 18 241 before). Issue 32's targets, 10 000 and 0.75x, are not met.
+    32's speed-ups, which keep every seeded trajectory bit for bit; the table's world-model column again on
+    24 Dec 2026 14:28 UTC with the compiled kernels below). The world models' seeing, predicting, saying and
+    hearing, and every view's ball prediction (interceptions, the fastest keeper and taker), run as compiled
+    kernels (numba: ``perception_kernels``, ``prediction_kernels``, on ``float_kernels``' CPython-exact hypot and
+    x ** 2); the first use on a machine compiles them, about 6 CPU seconds, and numba's cache keeps them (about
+    0.3 s to load in a new process). The world models still cost CPU time: every player runs its Python skills on
+    its own view (the true world's players share one). ``python -m course_lib.bench keepaway --episodes 1
+    --policies always_hold`` (its throughput lines, Hand-coded 10 m, 200 episodes per mode; 24 Dec 2026 14:32 UTC,
+    the 2-core VM at a load average of about 5, three runs, each beside one of main 97b7c74's plain-Python world
+    models) measured 12 795-14 093 simulated cycles per CPU second with world models and 17 460-19 025 with the
+    true world (0.73-0.75x), where main measured 7 244-7 966 and 15 196-16 349 (0.46-0.49x); before issue 32's
+    speed-ups the code measured 5 255 and 13 635 (0.39x) at a load of about 20. Issue 32's 10 000 cycles per CPU
+    second is met; its 0.75x is not (0.747 at best: the true world got faster too, its ball prediction compiled
+    alike).
 
     With ``communication`` the players say and hear the ball's state and nearby opponents within the server's
     message limits (``perception``).
@@ -292,6 +300,7 @@ class KeepawayEnv(gym.Env):
         self._sim: Simulator | None = None
         self._skills: list[Skills] = []     # the skills each player decides with (one shared without models)
         self._models: list[WorldModel] = []
+        self._world_models: WorldModels | None = None   # the players' models (their arrays; _models shows them)
         self._referee = Referee(region_size, region_size, n_keepers, n_takers, self.params.kickable_area)
         self._decider = -1
         self._order: list[int] = []
@@ -299,9 +308,6 @@ class KeepawayEnv(gym.Env):
         self._done = True
         self._raw = np.zeros(self.layout.size, dtype=np.float32)
         self._last_action: dict[int, int] = {}  # keeper -> cycle of its last command as K1 (the framework's)
-        n = n_keepers + n_takers   # each player's teammates, whose messages it can hear
-        self._mates = [[j for j in (range(n_keepers) if i < n_keepers else range(n_keepers, n)) if j != i]
-                       for i in range(n)]
 
     # ------------------------------------------------------------------ gymnasium API
 
@@ -318,15 +324,23 @@ class KeepawayEnv(gym.Env):
             bodies = list(self._sim.body)
             n = self.n_keepers + self.n_takers
             if self.world_models:
-                self._models = [WorldModel(i, self._sim, self.n_keepers, self.quantize_step, self.sense_step,
-                                           float(rng.uniform())) for i in range(n)]
-                # the keepers' GetOpen congestion, each from its own model, in one numpy pass per cycle
-                board = Congestion(self._models[:self.n_keepers], half, half)
-                self._skills = [Skills(m, self.n_keepers, self.n_takers, half, half, self.pass_end_speed,
-                                       (board, i) if i < self.n_keepers else None)
-                                for i, m in enumerate(self._models)]
+                # each model's see phase is drawn as it starts, after the previous model's first see
+                phases = (float(rng.uniform()) for _ in range(n))
+                if self._world_models is None:   # the models, their views and skills, kept from episode to episode
+                    self._world_models = WorldModels(self._sim, self.n_keepers, range(n), phases, self.quantize_step,
+                                                     self.sense_step, self.communication)
+                    self._models = self._world_models.views
+                    # the keepers' GetOpen congestion, each from its own model, in one numpy pass per cycle
+                    keepers = self._world_models.players[:self.n_keepers]
+                    board = Congestion(self._models[:self.n_keepers], half, half, (keepers[:, PX], keepers[:, PY]))
+                    self._skills = [Skills(m, self.n_keepers, self.n_takers, half, half, self.pass_end_speed,
+                                           (board, i) if i < self.n_keepers else None)
+                                    for i, m in enumerate(self._models)]
+                else:
+                    self._world_models.start(self._sim, phases)
+                    for skills in self._skills:
+                        skills.restart()
             else:
-                self._models = []
                 self._skills = [Skills(self._sim, self.n_keepers, self.n_takers, half, half,
                                        self.pass_end_speed)] * n
             self._cycles = 0
@@ -409,25 +423,11 @@ class KeepawayEnv(gym.Env):
         skills, k = self._skills, self.n_keepers
         commands = [command if i == holder else skills[i].receive(i) for i in range(k)]
         commands += [skills[j].taker_command(j) for j in range(k, k + self.n_takers)]
-        said = [m.say(c) for m, c in zip(self._models, commands)] if self.communication else None
         self._sim.execute(commands)
-        for model, c in zip(self._models, commands):
-            model.update(c)
-        if said is not None:
-            self._deliver(said)
+        if self._world_models is not None:   # say, see or predict, hear (each player hears one teammate a cycle)
+            self._world_models.update(commands)
         self._cycles += 1
         return self._referee.judge(self._sim)
-
-    def _deliver(self, said: list[Message]) -> None:
-        """Each player hears up to HEAR_MAX of its teammates' messages of the last cycle; when more were said, which
-        get through is random (the order in which they reached the server)."""
-        draw = self._sim.uniform.next
-        for model, mates in zip(self._models, self._mates):
-            heard = [said[j] for j in mates]
-            while len(heard) > HEAR_MAX:
-                heard.pop(min(int(0.5 * (draw() + 1.0) * len(heard)), len(heard) - 1))
-            for message in heard:
-                model.hear(message)
 
     def _find_decider(self) -> int:
         """The keeper closest to the ball among those who see it within kicking distance, or -1."""

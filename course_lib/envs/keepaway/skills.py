@@ -70,7 +70,7 @@ class Skills(BallPrediction):
 
     def __init__(self, world: World, n_keepers: int, n_takers: int, half_x: float, half_y: float,
                  pass_end_speed: float = 1.2, congestion: tuple[Congestion, int] | None = None) -> None:
-        super().__init__(world)
+        super().__init__(world, n_keepers)
         self.k, self.t = n_keepers, n_takers
         self.keepers, self.takers = range(n_keepers), range(n_keepers, n_keepers + n_takers)
         self.half_x, self.half_y = half_x, half_y
@@ -78,6 +78,11 @@ class Skills(BallPrediction):
         self.rest_roll = 1.0 / (1.0 - self.p.player_decay)   # distance to rest from a speed of 1: 1 / (1 - decay)
         # GetOpen's congestion: this view's own, or a view of one shared by several Skills (see congestion)
         self.congestion, self.view = (Congestion([world], half_x, half_y), 0) if congestion is None else congestion
+
+    def restart(self) -> None:
+        """Forget this cycle's prediction and congestion: the world starts a new episode."""
+        super().restart()
+        self.congestion.restart()
 
     # ------------------------------------------------------------------ movement
 

@@ -67,6 +67,7 @@ each :class:`WorldModel` shows one of them to the skills as a ``physics.World`` 
 from __future__ import annotations
 
 import functools
+import itertools
 import math
 import struct
 from collections.abc import Iterable, Sequence
@@ -280,7 +281,7 @@ class WorldModels:
         # every model's first see; each phase is drawn before the random numbers of its model's see are, as
         # when the models started one after another
         n, owners = sim.n, self.owners.tolist()
-        truth, phases, draw, draws = self._truth(), iter(phases), sim.uniform.next, []
+        truth, phases, draw, draws = self._inputs((), ()).reshape(7, n + 1), iter(phases), sim.uniform.next, []
         for m, view in enumerate(self.views):
             view.attach(self, m)
             phase = float(next(phases))
@@ -289,14 +290,14 @@ class WorldModels:
             self.balls[m, kernels.NEXT_SEE] = sim.cycle + phase * self.sense_step
             draws += [draw() for _ in range(kernels.far_draws(truth, m, owners[m], n, self.thresholds,
                                                                 self.distances, self.quantize_step))]
-        self._perceive(np.zeros((len(owners), 3)), self._arrays, False, truth, draws, first=True)
+        self._perceive([(0, 0.0, 0.0)] * len(owners), self._arrays, False, draws, first=True)
         self.show(self._every)
 
     def update(self, commands: Sequence[tuple[int, float, float]]) -> None:
         """Bring every model to the simulator's current cycle; ``commands[m]``: model m's owner's command of the
         cycle just simulated (its message is the one it said deciding it; its kick changes its predicted ball)."""
         draw = self.sim.uniform.next
-        self._perceive(np.array(commands, dtype=float), self._arrays, self.communication, self._truth(),
+        self._perceive(commands, self._arrays, self.communication,
                        [draw() for _ in range(self._dropped)] if self.communication else [])
         self.show(self._every)
 
@@ -307,24 +308,26 @@ class WorldModels:
     def update_one(self, m: int, command: tuple[int, float, float]) -> None:
         """Bring model m alone to the simulator's current cycle, without communication."""
         one = slice(m, m + 1)
-        self._perceive(np.array([command], dtype=float), tuple(a[one] for a in self._arrays), False, self._truth(),
-                       [])
+        self._perceive([command], tuple(a[one] for a in self._arrays), False, [])
         self.show((m,))
 
-    def _truth(self) -> np.ndarray:
-        """The true world now, as ``perception_kernels``' ``truth`` array."""
+    def _inputs(self, commands: Sequence[tuple[int, float, float]], draws: list[float]) -> np.ndarray:
+        """``perception_kernels.perceive``'s ``inputs``: the true world now (its ``truth`` array, flattened), then
+        ``commands`` and ``draws``, in one array."""
         sim = self.sim   # every object's x, y, vx, vy, the ball last; then each player's own sensing
         return np.array([*sim.px, sim.bx, *sim.py, sim.by, *sim.vx, sim.bvx, *sim.vy, sim.bvy, *sim.body, 0.0,
-                         *sim.ball_collision, 0.0, *sim.effort, 1.0]).reshape(7, sim.n + 1)
+                         *sim.ball_collision, 0.0, *sim.effort, 1.0, *itertools.chain.from_iterable(commands),
+                         *draws], dtype=float)
 
-    def _perceive(self, commands: np.ndarray, arrays: tuple, talk: bool, truth: np.ndarray, draws: list[float],
+    def _perceive(self, commands: Sequence[tuple[int, float, float]], arrays: tuple, talk: bool, draws: list[float],
                   first: bool = False) -> None:
         """:func:`perception_kernels.perceive` on the models of ``arrays`` (``_arrays`` or a slice of each), then
-        their ball prediction. ``draws``: uniform numbers drawn for it (those for the messages dropped); when the
-        sees need more, the stream's next ones are added (its order, as the kernel uses them) and it runs again."""
+        their ball prediction; ``commands[m]``: model m's owner's command. ``draws``: uniform numbers drawn for it
+        (those for the messages dropped); when the sees need more, the stream's next ones are added (its order, as
+        the kernel uses them) and it runs again."""
         while True:
-            need = kernels.perceive(truth, commands, np.array(draws, dtype=float), self.sim.cycle, talk, first,
-                                    *arrays[:7], *self._settings)
+            need = kernels.perceive(self._inputs(commands, draws), self.sim.cycle, talk, first, *arrays[:7],
+                                    *self._settings)
             if need <= len(draws):
                 self.predict(arrays)
                 return

@@ -368,19 +368,24 @@ def mate_count(row) -> int:
 
 
 @njit(cache=True, error_model="numpy")
-def perceive(truth, commands, draws, now: int, communication: bool, first: bool, players, balls, clocks, owners,
-             mates, messages, heard, n_keepers: int, sense_step: float, thresholds, distances, q: float,
-             params) -> int:
+def perceive(inputs, now: int, communication: bool, first: bool, players, balls, clocks, owners, mates, messages,
+             heard, n_keepers: int, sense_step: float, thresholds, distances, q: float, params) -> int:
     """One cycle of every model: each owner says its message (deciding ``commands[m]``, before the cycle), each
     model is brought to cycle ``now`` (:func:`update`; ``first``: each takes in its first see), then each hears
     up to HEAR_MAX of its teammates' messages (``mates[m]``: their model indices, -1 padded), a random one dropped
     while there are more; ``heard[m]`` records the senders heard (-1: none).
 
+    ``inputs`` holds, one after another (one array, built in one call): ``truth`` (7, N + 1) row by row, the M
+    owners' ``commands`` (M, 3), and ``draws``, the uniform numbers drawn for the cycle.
+
     Returns how many uniform numbers the cycle uses: one per object that a see finds between VEL_FAR and
     VEL_TOO_FAR (:func:`far_draws`), in model order, then one per message dropped. When ``draws`` holds fewer,
     nothing is changed: call again with as many.
     """
-    n = truth.shape[1] - 1
+    n, size = players.shape[2], owners.size
+    truth = inputs[:7 * (n + 1)].reshape((7, n + 1))
+    commands = inputs[7 * (n + 1):7 * (n + 1) + 3 * size].reshape((size, 3))
+    draws = inputs[7 * (n + 1) + 3 * size:]
     need = 0
     for m in range(owners.size):
         if first or balls[m, NEXT_SEE] < now + 1:

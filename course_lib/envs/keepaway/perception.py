@@ -265,6 +265,7 @@ class WorldModels:
         self._every = range(size)
         self._settings = (n_keepers, self.sense_step, self.thresholds, self.distances, self.quantize_step, self.params)
         self._dropped = sum(max(0, len(row) - kernels.HEAR_MAX) for row in mates)   # messages dropped a cycle
+        self._all = self._arguments(self._arrays)   # the kernels' arguments for every model, built once
         self.views = views if views is not None else [WorldModel.__new__(WorldModel) for _ in owners]
         self.start(sim, phases)
 
@@ -290,14 +291,14 @@ class WorldModels:
             self.balls[m, kernels.NEXT_SEE] = sim.cycle + phase * self.sense_step
             draws += [draw() for _ in range(kernels.far_draws(truth, m, owners[m], n, self.thresholds,
                                                                 self.distances, self.quantize_step))]
-        self._perceive([(0, 0.0, 0.0)] * len(owners), self._arrays, False, draws, first=True)
+        self._perceive([(0, 0.0, 0.0)] * len(owners), self._all, False, draws, first=True)
         self.show(self._every)
 
     def update(self, commands: Sequence[tuple[int, float, float]]) -> None:
         """Bring every model to the simulator's current cycle; ``commands[m]``: model m's owner's command of the
         cycle just simulated (its message is the one it said deciding it; its kick changes its predicted ball)."""
         draw = self.sim.uniform.next
-        self._perceive(commands, self._arrays, self.communication,
+        self._perceive(commands, self._all, self.communication,
                        [draw() for _ in range(self._dropped)] if self.communication else [])
         self.show(self._every)
 
@@ -308,7 +309,7 @@ class WorldModels:
     def update_one(self, m: int, command: tuple[int, float, float]) -> None:
         """Bring model m alone to the simulator's current cycle, without communication."""
         one = slice(m, m + 1)
-        self._perceive([command], tuple(a[one] for a in self._arrays), False, [])
+        self._perceive([command], self._arguments(tuple(a[one] for a in self._arrays)), False, [])
         self.show((m,))
 
     def _inputs(self, commands: Sequence[tuple[int, float, float]], draws: list[float]) -> np.ndarray:
@@ -319,25 +320,27 @@ class WorldModels:
                          *sim.ball_collision, 0.0, *sim.effort, 1.0, *itertools.chain.from_iterable(commands),
                          *draws], dtype=float)
 
-    def _perceive(self, commands: Sequence[tuple[int, float, float]], arrays: tuple, talk: bool, draws: list[float],
-                  first: bool = False) -> None:
-        """:func:`perception_kernels.perceive` on the models of ``arrays`` (``_arrays`` or a slice of each), then
-        their ball prediction; ``commands[m]``: model m's owner's command. ``draws``: uniform numbers drawn for it
-        (those for the messages dropped); when the sees need more, the stream's next ones are added (its order, as
-        the kernel uses them) and it runs again."""
+    def _arguments(self, arrays: tuple) -> tuple[tuple, tuple]:
+        """The arguments of ``perception_kernels.perceive`` after the cycle's own (``inputs, now, communication,
+        first``) and those of ``prediction_kernels.predict_views``, for the models of ``arrays`` (``_arrays`` or a
+        slice of each)."""
+        players, balls, clocks, owners, mates, messages, heard, teams, spots, hits = arrays
+        return ((players, balls, clocks, owners, mates, messages, heard, *self._settings),
+                (players, balls, teams, *self._prediction, spots, hits))
+
+    def _perceive(self, commands: Sequence[tuple[int, float, float]], arguments: tuple[tuple, tuple], talk: bool,
+                  draws: list[float], first: bool = False) -> None:
+        """:func:`perception_kernels.perceive` on the models of ``arguments`` (:meth:`_arguments`), then their ball
+        prediction; ``commands[m]``: model m's owner's command. ``draws``: uniform numbers drawn for it (those for
+        the messages dropped); when the sees need more, the stream's next ones are added (its order, as the kernel
+        uses them) and it runs again."""
         while True:
-            need = kernels.perceive(self._inputs(commands, draws), self.sim.cycle, talk, first, *arrays[:7],
-                                    *self._settings)
+            need = kernels.perceive(self._inputs(commands, draws), self.sim.cycle, talk, first, *arguments[0])
             if need <= len(draws):
-                self.predict(arrays)
+                predict_views(*arguments[1])
                 return
             draw = self.sim.uniform.next
             draws += [draw() for _ in range(need - len(draws))]
-
-    def predict(self, arrays: tuple) -> None:
-        """``prediction_kernels.predict_views`` on the models of ``arrays`` (``_arrays`` or a slice of each)."""
-        players, balls, *_, teams, spots, hits = arrays
-        predict_views(players, balls, teams, *self._prediction, spots, hits)
 
     def show(self, models: Iterable[int]) -> None:
         """Copy the arrays of ``models`` into their views' lists."""
@@ -410,7 +413,7 @@ class WorldModel(World):
         models = self.models
         kernels.hear(models.players, models.balls, models.clocks, self.index, self.owner, message.sender,
                      message.row(), models.params)
-        models.predict(tuple(a[self.index:self.index + 1] for a in models._arrays))
+        predict_views(*models._arguments(tuple(a[self.index:self.index + 1] for a in models._arrays))[1])
         models.show((self.index,))
 
 

@@ -104,3 +104,18 @@ def test_restarted_world_models_equal_new_ones():
     assert [(v.px, v.bx, v.predicted) for v in used.views] == [(v.px, v.bx, v.predicted) for v in new.views]
     with pytest.raises(ValueError, match="players"):
         used.start(Simulator(4, ServerParams(), True, np.random.default_rng(0)), phases)
+
+
+@pytest.mark.parametrize("q", [0.0, 0.1, 0.3])
+def test_objects_within_surely_near_are_seen_within_vel_far(q):
+    """far_draws skips quantising objects up to surely_near(q): each of them is seen within VEL_FAR, and the bound
+    is tight enough to matter (within 10% of the distance where seen distances first pass VEL_FAR)."""
+    from course_lib.envs.keepaway.perception import seen_distance
+    from course_lib.envs.keepaway.perception_kernels import VEL_FAR, surely_near
+
+    near = surely_near(q)
+    dd = np.linspace(0.0, near, 20_001).tolist()
+    assert max(seen_distance(math.sqrt(d), q) for d in dd) <= VEL_FAR
+    beyond = np.linspace(near, 1.3 * near, 20_001).tolist()
+    first_far = next(d for d in beyond if seen_distance(math.sqrt(d), q) > VEL_FAR)
+    assert math.sqrt(first_far / near) < 1.1

@@ -131,15 +131,26 @@ def opponents_of(i: int, n_keepers: int, n: int) -> tuple[int, int]:
 
 
 @njit(cache=True, error_model="numpy")
+def surely_near(q: float) -> float:
+    """A squared distance dd up to which every seen distance is at most VEL_FAR: Quantize(ln(d + EPS), q) is at
+    most q / 2 above ln(d + EPS) and the rounding to 0.1 adds at most 0.05, so the seen distance is at most
+    (d + EPS) exp(q / 2) + 0.05 (d itself when q <= 0); 1% below that bound, far beyond the rounding errors."""
+    reach = (VEL_FAR - 0.05) * math.exp(-0.5 * q) - EPS if q > 0.0 else VEL_FAR
+    return 0.99 * max(reach, 0.0) ** 2
+
+
+@njit(cache=True, error_model="numpy")
 def far_draws(truth, m: int, i: int, n: int, thresholds, distances, q: float) -> int:
     """How many uniform numbers a see of model m (owner i) needs: one per object seen between VEL_FAR and
-    VEL_TOO_FAR (whether its distance and direction change are sent is random there)."""
+    VEL_TOO_FAR (whether its distance and direction change are sent is random there). An object whose squared
+    distance is at most :func:`surely_near` is seen within VEL_FAR without quantising its distance."""
     count = 0
+    near = surely_near(q)
     for j in range(n + 1):
         if j != i:
             dx, dy = truth[PX, j] - truth[PX, i], truth[PY, j] - truth[PY, i]
             dd = dx * dx + dy * dy
-            if dd >= 1e-18:
+            if dd > near:
                 dist = seen_distance(dd, thresholds, distances, q)
                 if VEL_FAR < dist < VEL_TOO_FAR:
                     count += 1

@@ -221,8 +221,13 @@ class KeepawayEnv(gym.Env):
     models) measured 12 795-14 093 simulated cycles per CPU second with world models and 17 460-19 025 with the
     true world (0.73-0.75x), where main measured 7 244-7 966 and 15 196-16 349 (0.46-0.49x); before issue 32's
     speed-ups the code measured 5 255 and 13 635 (0.39x) at a load of about 20. Issue 32's 10 000 cycles per CPU
-    second is met; its 0.75x is not (0.747 at best: the true world got faster too, its ball prediction compiled
-    alike).
+    second is met; its 0.75x was not there (0.747 at best: the true world got faster too, its ball prediction
+    compiled alike). With less Python around the compiled call (one input array, arguments built once, a see's
+    count of random numbers without quantising the near objects: 3.8% fewer instructions per world-model cycle,
+    valgrind), the same command measured 13 631-14 262 and 17 843-18 892 (0.753-0.764x; 24 Dec 2026 15:21 UTC,
+    load about 3.5, three runs), where main 77debfb's code measured 13 811-15 177 and 18 194-19 983
+    (0.759-0.761x) in the same minutes: 0.75x is met at this load, by both, and the ratio follows the machine's
+    load more than these last changes.
 
     With ``communication`` the players say and hear the ball's state and nearby opponents within the server's
     message limits (``perception``).

@@ -342,6 +342,10 @@ class WorldModels:
             draw = self.sim.uniform.next
             draws += [draw() for _ in range(need - len(draws))]
 
+    def predict(self, arrays: tuple) -> None:
+        """``prediction_kernels.predict_views`` on the models of ``arrays`` (``_arrays`` or a slice of each)."""
+        predict_views(*self._arguments(arrays)[1])
+
     def show(self, models: Iterable[int]) -> None:
         """Copy the arrays of ``models`` into their views' lists."""
         players, balls, now, views = self.players.tolist(), self.balls.tolist(), self.sim.cycle, self.views
@@ -413,7 +417,7 @@ class WorldModel(World):
         models = self.models
         kernels.hear(models.players, models.balls, models.clocks, self.index, self.owner, message.sender,
                      message.row(), models.params)
-        predict_views(*models._arguments(tuple(a[self.index:self.index + 1] for a in models._arrays))[1])
+        models.predict(tuple(a[self.index:self.index + 1] for a in models._arrays))
         models.show((self.index,))
 
 

@@ -57,3 +57,34 @@ def test_normalised_observations_are_standardised_by_the_exploration_play():
                                config={**config, "critic_learning_starts": 100, "actor_learning_starts": 200,
                                        "env": env_kwargs, "normalize": 300})
     np.testing.assert_allclose(run["observation_mean"], mean, atol=1e-6)
+
+
+def test_the_reward_scale_changes_what_the_agent_learns_from_and_not_what_is_measured():
+    config = {"critic_learning_starts": 10**4, "actor_learning_starts": 10**4, "buffer_size": 1000}  # no learning
+    plain = ddpg_balance.run_one(seed=3, steps=200, config=config, eval_every=200, eval_episodes=1)
+    scaled = ddpg_balance.run_one(seed=3, steps=200, config={**config, "reward_scale": 10.0}, eval_every=200,
+                                  eval_episodes=1)
+    assert scaled["episode_lengths"] == plain["episode_lengths"]  # the same play: nothing learned yet
+    np.testing.assert_allclose(scaled["episode_returns"], 10 * np.array(plain["episode_returns"]), atol=1e-3)
+    assert scaled["eval_returns"] == plain["eval_returns"] and scaled["check_return"] == plain["check_return"]
+    assert scaled["check_g0"] == plain["check_g0"]  # the diagnostics are in the task's units too
+    assert scaled["check_q0"] == pytest.approx(plain["check_q0"] / 10, abs=1e-4)  # the same critic's Q, / 10
+    with pytest.raises(ValueError, match="reward_scale"):
+        ddpg_balance.run_one(seed=0, steps=10, config={"reward_scale": 0.0})
+
+
+def test_greedy_diagnostics_compare_the_critic_with_the_return_it_gets():
+    from course_lib.agents.ddpg import DDPG
+    from course_lib.returns import discounted_cumsum
+    from course_lib.training import rollout
+
+    env = ddpg_balance.make_env()
+    agent = DDPG(27, env.action_space.low, env.action_space.high, seed=0)
+    found = ddpg_balance.greedy_diagnostics(agent, env, seed=4)
+    episode = rollout(agent, env, 4, record=("observations",))
+    assert episode.terminated  # a fresh actor falls, so every step counts
+    g = discounted_cumsum(episode.rewards, agent.config.gamma)
+    q = agent.q_values(np.asarray(episode.observations, np.float32), agent.act(np.asarray(episode.observations)))
+    assert found["check_g0"] == pytest.approx(g[0], abs=1e-4) and found["check_g"] == pytest.approx(g.mean(), abs=1e-4)
+    assert found["check_q0"] == pytest.approx(q[0], abs=1e-4) and found["check_saturated"] == 0.0
+    env.close()

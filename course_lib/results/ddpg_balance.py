@@ -25,6 +25,7 @@ from course_lib.envs.humanoid.balance import StandingPD
 from course_lib.noise import OrnsteinUhlenbeckNoise
 from course_lib.results.grid import Grid
 from course_lib.results.protocol import Experiment, one_torch_thread
+from course_lib.returns import discounted_cumsum
 from course_lib.training import rollout, train
 
 ENV_ID = "course/HumanoidBalance-v0"
@@ -126,18 +127,44 @@ def observation_scale(env: dict | None, config: dict, steps: int, seed: int) -> 
     return seen.mean(axis=0), np.maximum(seen.std(axis=0), MIN_STD)
 
 
+def greedy_diagnostics(agent: DDPG, env: gym.Env, seed: int, reward_scale: float = 1.0) -> dict:
+    """What the critic thinks of one greedy episode of ``agent`` on ``env`` (from ``reset(seed=seed)``), in the
+    task's own reward units (the critic's values divided by ``reward_scale``): ``check_q0``, its value
+    ``Q(s_0, mu(s_0))`` of the start state, against ``check_g0``, the discounted return the episode then got;
+    ``check_q`` and ``check_g``, the same means over the episode's steps (the first half of one cut by the time
+    limit); and ``check_saturated``, the fraction of the episode's action entries at the bounds (|a| > 0.99)."""
+    episode = rollout(agent, env, seed, record=("observations",))
+    used = episode.length if episode.terminated else max(1, episode.length // 2)
+    states = np.asarray(episode.observations[:used], np.float32)
+    actions = agent.act(states)
+    q = agent.q_values(states, actions) / reward_scale
+    g = discounted_cumsum(episode.rewards, agent.config.gamma)[:used]
+    return {"check_q0": round(float(q[0]), 4), "check_g0": round(float(g[0]), 4),
+            "check_q": round(float(q.mean()), 4), "check_g": round(float(g.mean()), 4),
+            "check_saturated": round(float((np.abs(actions) > 0.99).mean()), 4)}
+
+
 def run_one(seed: int, steps: int, config: dict, eval_every: int = EVAL_EVERY,
             eval_episodes: int = EVAL_EPISODES) -> dict:
     """One DDPG run (the grid's task): training episodes, greedy evaluations (lengths and returns), critic
     diagnostics, a replayable check episode and the final actor (base64). ``config`` is DDPGConfig's fields
-    plus ``env``, the task's arguments (:func:`make_env`), and ``normalize`` = n > 0 to standardise every
+    plus ``env``, the task's arguments (:func:`make_env`), ``normalize`` = n > 0 to standardise every
     observation the agent sees by :func:`observation_scale` over n steps (seed ``seed + 1``), kept as
-    ``observation_mean`` and ``observation_std``."""
+    ``observation_mean`` and ``observation_std``, and ``reward_scale`` = c (default 1): the agent learns from
+    c r (the same task in other units: every return scales by c, so the best policy is the same), while the
+    evaluations and the check episode keep the task's own rewards (the training episodes' returns and the
+    critic's ``q_mean`` are in the agent's units, c r). The result ends with
+    :func:`greedy_diagnostics` of the check episode."""
     config = dict(config)
     env_kwargs, normalize = config.pop("env", None), config.pop("normalize", 0)
+    reward_scale = float(config.pop("reward_scale", 1.0))
+    if not reward_scale > 0:
+        raise ValueError(f"reward_scale must be positive, got {reward_scale}")
     with one_torch_thread():
         scale = observation_scale(env_kwargs, config, normalize, seed + 1) if normalize else None
         env = make_env(env_kwargs, scale)
+        if reward_scale != 1.0:
+            env = gym.wrappers.TransformReward(env, lambda r: reward_scale * r)
         agent = DDPG(env.observation_space.shape[0], env.action_space.low, env.action_space.high, seed=seed,
                      **config)
         evaluation = gym.wrappers.RecordEpisodeStatistics(make_env(env_kwargs, scale), buffer_length=10**6)
@@ -165,6 +192,9 @@ def run_one(seed: int, steps: int, config: dict, eval_every: int = EVAL_EVERY,
     if scale is not None:
         result["observation_mean"], result["observation_std"] = (np.round(x, 6).tolist() for x in scale)
     result["check_length"], result["check_return"] = play(agent, CHECK_SEED, make_env(env_kwargs, scale))
+    diagnosed = make_env(env_kwargs, scale)
+    result.update(greedy_diagnostics(agent, diagnosed, CHECK_SEED, reward_scale))
+    diagnosed.close()
     result["actor_state"] = actor_state
     return result
 
@@ -263,6 +293,7 @@ __all__ = [
     "ZeroTorque",
     "balance_files",
     "baselines",
+    "greedy_diagnostics",
     "load",
     "load_actor",
     "make_env",

@@ -88,3 +88,12 @@ def test_greedy_diagnostics_compare_the_critic_with_the_return_it_gets():
     assert found["check_g0"] == pytest.approx(g[0], abs=1e-4) and found["check_g"] == pytest.approx(g.mean(), abs=1e-4)
     assert found["check_q0"] == pytest.approx(q[0], abs=1e-4) and found["check_saturated"] == 0.0
     env.close()
+
+
+def test_train_env_changes_the_training_starts_and_not_the_evaluations():
+    config = {"critic_learning_starts": 10**4, "actor_learning_starts": 10**4, "buffer_size": 1000}
+    plain = ddpg_balance.run_one(seed=1, steps=100, config=config, eval_every=100, eval_episodes=1)
+    wide = ddpg_balance.run_one(seed=1, steps=100, config={**config, "train_env": {"init_noise": 0.2}},
+                                eval_every=100, eval_episodes=1)
+    assert wide["episode_lengths"] != plain["episode_lengths"]
+    assert wide["eval_lengths"] == plain["eval_lengths"] and wide["check_length"] == plain["check_length"]

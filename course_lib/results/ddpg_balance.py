@@ -150,19 +150,22 @@ def run_one(seed: int, steps: int, config: dict, eval_every: int = EVAL_EVERY,
     diagnostics, a replayable check episode and the final actor (base64). ``config`` is DDPGConfig's fields
     plus ``env``, the task's arguments (:func:`make_env`), ``normalize`` = n > 0 to standardise every
     observation the agent sees by :func:`observation_scale` over n steps (seed ``seed + 1``), kept as
-    ``observation_mean`` and ``observation_std``, and ``reward_scale`` = c (default 1): the agent learns from
+    ``observation_mean`` and ``observation_std``, ``train_env``, arguments that replace ``env``'s for the
+    training episodes only (their start states, say: the evaluations stay on the task), and ``reward_scale`` =
+    c (default 1): the agent learns from
     c r (the same task in other units: every return scales by c, so the best policy is the same), while the
     evaluations and the check episode keep the task's own rewards (the training episodes' returns and the
     critic's ``q_mean`` are in the agent's units, c r). The result ends with
     :func:`greedy_diagnostics` of the check episode."""
     config = dict(config)
     env_kwargs, normalize = config.pop("env", None), config.pop("normalize", 0)
+    train_kwargs = {**(env_kwargs or {}), **config.pop("train_env", {})}
     reward_scale = float(config.pop("reward_scale", 1.0))
     if not reward_scale > 0:
         raise ValueError(f"reward_scale must be positive, got {reward_scale}")
     with one_torch_thread():
-        scale = observation_scale(env_kwargs, config, normalize, seed + 1) if normalize else None
-        env = make_env(env_kwargs, scale)
+        scale = observation_scale(train_kwargs, config, normalize, seed + 1) if normalize else None
+        env = make_env(train_kwargs, scale)
         if reward_scale != 1.0:
             env = gym.wrappers.TransformReward(env, lambda r: reward_scale * r)
         agent = DDPG(env.observation_space.shape[0], env.action_space.low, env.action_space.high, seed=seed,

@@ -15,6 +15,7 @@ from pathlib import Path
 import gymnasium as gym
 
 from course_lib.results.ddpg_balance import ENV_ID, run_one
+from course_lib.results.ddpg_swingup import TD3
 from course_lib.results.grid import Grid
 from course_lib.results.protocol import Experiment
 
@@ -32,6 +33,19 @@ PROBES: dict[str, dict] = {
     "base": {"against": None, "change": "the common ground (BASE)", "config": BASE, "steps": 60_000},
     "reward x100": {"against": "base", "change": "the agent learns from 100 r (1/dt: about 1 per step standing, "
                     "-10 at a fall)", "config": {**BASE, "reward_scale": 100.0}, "steps": 60_000},
+    "TD3": {"against": "base", "change": "TD3's clipped double Q, target smoothing 0.2 (clip 0.5), delay 2",
+            "config": {**BASE, **TD3}, "steps": 60_000},
+    "gamma 0.995": {"against": "base", "change": "gamma 0.995 (a horizon of 2 s instead of 1 s)",
+                    "config": {**BASE, "gamma": 0.995}, "steps": 60_000},
+    "no critic L2": {"against": "base", "change": "critic_l2 0 (no regularisation of the critic)",
+                     "config": {**BASE, "critic_l2": 0.0}, "steps": 60_000},
+    "wide starts": {"against": "base", "change": "training episodes start with init_noise 0.05 rad (the "
+                    "evaluations keep the task's 0.02)", "config": {**BASE, "train_env": {"init_noise": 0.05}},
+                    "steps": 60_000},
+    "noise 0.05": {"against": "base", "change": "exploration noise std 0.05 (1 % of the limits)",
+                   "config": {**BASE, "noise_sigma": 0.05}, "steps": 60_000},
+    "fast targets": {"against": "base", "change": "tau 5e-3 and the actor's step 1e-3 (TD3's tau, the critic's "
+                     "step)", "config": {**BASE, "tau": 5e-3, "actor_lr": 1e-3}, "steps": 60_000},
 }
 
 

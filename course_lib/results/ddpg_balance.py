@@ -144,6 +144,29 @@ def greedy_diagnostics(agent: DDPG, env: gym.Env, seed: int, reward_scale: float
             "check_saturated": round(float((np.abs(actions) > 0.99).mean()), 4)}
 
 
+def standing_pd_diagnostics(agent: DDPG, env_kwargs: dict | None, scale: tuple[np.ndarray, np.ndarray] | None,
+                            seed: int, reward_scale: float = 1.0) -> dict:
+    """Does the critic know what standing is worth? Over the states of one episode of the standing PD controller
+    (:class:`StandingPD`, its torques in the units of the task's ``torque_scale``) on the task with
+    ``env_kwargs`` from ``reset(seed=seed)`` (the first half, since it stands to the time limit), the means of
+    the critic's ``Q(s, a_PD)`` (``pd_q``) and of ``Q(s, mu(s))`` (``pd_q_actor``), against ``pd_g``, the
+    discounted return the PD controller gets from those states (every value in the task's units; ``scale``
+    standardises the states as the agent sees them)."""
+    torque_scale = (env_kwargs or {}).get("torque_scale", 1.0)
+    pd = StandingPD()
+    env = make_env(env_kwargs)
+    episode = rollout(pd, env, seed, record=("observations",))
+    env.close()
+    used = episode.length if episode.terminated else max(1, episode.length // 2)
+    raw = np.asarray(episode.observations[:used], np.float32)
+    actions = np.clip(pd.act(raw) / torque_scale, -1.0, 1.0)
+    states = raw if scale is None else ((raw - scale[0]) / scale[1]).astype(np.float32)
+    g = discounted_cumsum(episode.rewards, agent.config.gamma)[:used]
+    return {"pd_q": round(float(agent.q_values(states, actions).mean() / reward_scale), 4),
+            "pd_q_actor": round(float(agent.q_values(states, agent.act(states)).mean() / reward_scale), 4),
+            "pd_g": round(float(g.mean()), 4)}
+
+
 def run_one(seed: int, steps: int, config: dict, eval_every: int = EVAL_EVERY,
             eval_episodes: int = EVAL_EPISODES) -> dict:
     """One DDPG run (the grid's task): training episodes, greedy evaluations (lengths and returns), critic
@@ -155,8 +178,8 @@ def run_one(seed: int, steps: int, config: dict, eval_every: int = EVAL_EVERY,
     c (default 1): the agent learns from
     c r (the same task in other units: every return scales by c, so the best policy is the same), while the
     evaluations and the check episode keep the task's own rewards (the training episodes' returns and the
-    critic's ``q_mean`` are in the agent's units, c r). The result ends with
-    :func:`greedy_diagnostics` of the check episode."""
+    critic's ``q_mean`` are in the agent's units, c r). The result ends with :func:`greedy_diagnostics` of the
+    check episode and :func:`standing_pd_diagnostics` from the check episode's start."""
     config = dict(config)
     env_kwargs, normalize = config.pop("env", None), config.pop("normalize", 0)
     train_kwargs = {**(env_kwargs or {}), **config.pop("train_env", {})}
@@ -198,6 +221,7 @@ def run_one(seed: int, steps: int, config: dict, eval_every: int = EVAL_EVERY,
     diagnosed = make_env(env_kwargs, scale)
     result.update(greedy_diagnostics(agent, diagnosed, CHECK_SEED, reward_scale))
     diagnosed.close()
+    result.update(standing_pd_diagnostics(agent, env_kwargs, scale, CHECK_SEED, reward_scale))
     result["actor_state"] = actor_state
     return result
 
@@ -297,6 +321,7 @@ __all__ = [
     "balance_files",
     "baselines",
     "greedy_diagnostics",
+    "standing_pd_diagnostics",
     "load",
     "load_actor",
     "make_env",

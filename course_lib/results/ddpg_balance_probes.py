@@ -77,7 +77,8 @@ def horizon_steps(config: dict) -> int:
 def probe_table(cells: dict[str, list[dict]]) -> dict:
     """``probes.json``: per finished probe, what changed against which, its greedy episodes' standing time (s)
     at every evaluation, whether every episode of the last stood the whole episode, its training CPU time, its
-    episode count and the critic's diagnostics of the check episode (``ddpg_balance.greedy_diagnostics``)."""
+    episode count and the critic's diagnostics (``ddpg_balance.greedy_diagnostics`` and
+    ``standing_pd_diagnostics``)."""
     rows = {}
     for name, (run,) in cells.items():
         probe = PROBES[name]
@@ -88,7 +89,7 @@ def probe_table(cells: dict[str, list[dict]]) -> dict:
             "stood_s": [[round(n * dt, 3) for n in row] for row in run["eval_lengths"]],
             "stands": all(n == horizon for n in run["eval_lengths"][-1]),
             "train_cpu_s": run["train_cpu_s"], "episodes": len(run["episode_lengths"]),
-            **{key: run[key] for key in run if key.startswith("check_")},
+            **{key: run[key] for key in run if key.startswith(("check_", "pd_"))},
         }
     return {"env_id": ENV_ID, "seed": SEED, "eval_every": EVAL_EVERY, "eval_episodes": EVAL_EPISODES,
             "probes": rows}

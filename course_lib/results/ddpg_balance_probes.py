@@ -36,9 +36,6 @@ PROBES: dict[str, dict] = {
     "base": {"against": None, "change": "the common ground (BASE)", "config": BASE, "steps": 60_000},
     "reward x100": {"against": "base", "change": "the agent learns from 100 r (1/dt: about 1 per step standing, "
                     "-10 at a fall)", "config": {**BASE, "reward_scale": 100.0}, "steps": 60_000},
-    "step 0.005 s": {"against": "base", "change": "a control step of 0.005 s (2 physics steps, 2000 steps per "
-                     "episode) with gamma 0.995, the same horizon of 1 s: the earlier session's probe p1",
-                     "config": {**BASE, "env": {**BASE["env"], **STEP_0005}, "gamma": 0.995}, "steps": 60_000},
     "TD3": {"against": "base", "change": "TD3's clipped double Q, target smoothing 0.2 (clip 0.5), delay 2",
             "config": {**BASE, **TD3}, "steps": 60_000},
     "gamma 0.995": {"against": "base", "change": "gamma 0.995 (a horizon of 2 s instead of 1 s)",
@@ -55,6 +52,9 @@ PROBES: dict[str, dict] = {
                      "gamma": 0.9975}, "steps": 60_000},
     "fast targets": {"against": "base", "change": "tau 5e-3 and the actor's step 1e-3 (TD3's tau, the critic's "
                      "step)", "config": {**BASE, "tau": 5e-3, "actor_lr": 1e-3}, "steps": 60_000},
+    "step 0.005 s": {"against": "base", "change": "a control step of 0.005 s (2 physics steps, 2000 steps per "
+                     "episode) with gamma 0.995, the same horizon of 1 s: the earlier session's probe p1",
+                     "config": {**BASE, "env": {**BASE["env"], **STEP_0005}, "gamma": 0.995}, "steps": 60_000},
 }
 
 

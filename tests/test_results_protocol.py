@@ -111,7 +111,8 @@ def test_history_lists_and_summary_rows():
     assert row == {"name": "cell", "best": mean, "best_ci": half, "q": 3.0, "seeds": 2}
 
 
-MAKERS = {"ddpg_balance", "ddpg_balance_td3", "ddpg_swingup", "dqn_ablation", "dqn_rainbow", "flappy_actions",
+MAKERS = {"ddpg_balance", "ddpg_balance_controllers", "ddpg_balance_critic", "ddpg_balance_probes", "ddpg_balance_td3",
+          "ddpg_swingup", "dqn_ablation", "dqn_rainbow", "flappy_actions",
           "flappy_jump", "flappy_pipes", "humanoid_race", "keepaway_dqn", "ppo_ablation", "ppo_pendulum",
           "ppo_walkspeed", "trpo_walkspeed", "walk_imitation"}
 

@@ -100,7 +100,9 @@ Probes of one seed ({SEED}), each one change against an earlier probe (`probes.j
 one at a time at the lowest priority on a machine shared with other runs, so only their CPU times mean anything.
 Every {EVAL_EVERY} steps the greedy actor plays {EVAL_EPISODES} episodes (seeds 20 000 + ..., as
 `ddpg_balance`); `stood_s` is how long each stood. The target of issue 31 is the whole episode (10 s) on 2 of 3
-seeds; the StandingPD controller stands it, zero torque falls in 0.175 s."""
+seeds; the StandingPD controller stands it, zero torque falls in 0.175 s. A probe of 60 000 steps costs about
+90-110 s of CPU (the earlier session's probes of the same size at a 0.005 s step: 91.5 s for DDPG, 104 s for
+TD3)."""
 
 EXPERIMENT = Experiment(
     "ddpg_balance_probes",

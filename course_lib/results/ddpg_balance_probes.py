@@ -98,8 +98,9 @@ def probe_table(cells: dict[str, list[dict]]) -> dict:
 REPORT = f"""\
 Probes of one seed ({SEED}), each one change against an earlier probe (`probes.json`: `against`, `change`), run
 one at a time at the lowest priority on a machine shared with other runs, so only their CPU times mean anything.
-Every {EVAL_EVERY} steps the greedy actor plays {EVAL_EPISODES} episodes (seeds 20 000 + ..., as
-`ddpg_balance`); `stood_s` is how long each stood. The target of issue 31 is the whole episode (10 s) on 2 of 3
+Every {EVAL_EVERY} steps the greedy actor plays {EVAL_EPISODES} episodes (`course_lib.training.train`'s evaluations,
+as in `ddpg_balance`); `stood_s` is how long each stood; the critic's diagnostics (`check_*`, `pd_*`) are taken
+at the end, from the start of `ddpg_balance`'s check episode (seed 20 000). The target of issue 31 is the whole episode (10 s) on 2 of 3
 seeds; the StandingPD controller stands it, zero torque falls in 0.175 s. A probe of 60 000 steps costs about
 90-110 s of CPU (the earlier session's probes of the same size at a 0.005 s step: 91.5 s for DDPG, 104 s for
 TD3)."""

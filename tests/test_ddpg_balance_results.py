@@ -57,3 +57,59 @@ def test_normalised_observations_are_standardised_by_the_exploration_play():
                                config={**config, "critic_learning_starts": 100, "actor_learning_starts": 200,
                                        "env": env_kwargs, "normalize": 300})
     np.testing.assert_allclose(run["observation_mean"], mean, atol=1e-6)
+
+
+def test_the_reward_scale_changes_what_the_agent_learns_from_and_not_what_is_measured():
+    config = {"critic_learning_starts": 10**4, "actor_learning_starts": 10**4, "buffer_size": 1000}  # no learning
+    plain = ddpg_balance.run_one(seed=3, steps=200, config=config, eval_every=200, eval_episodes=1)
+    scaled = ddpg_balance.run_one(seed=3, steps=200, config={**config, "reward_scale": 10.0}, eval_every=200,
+                                  eval_episodes=1)
+    assert scaled["episode_lengths"] == plain["episode_lengths"]  # the same play: nothing learned yet
+    np.testing.assert_allclose(scaled["episode_returns"], 10 * np.array(plain["episode_returns"]), atol=1e-3)
+    assert scaled["eval_returns"] == plain["eval_returns"] and scaled["check_return"] == plain["check_return"]
+    assert scaled["check_g0"] == plain["check_g0"]  # the diagnostics are in the task's units too
+    assert scaled["check_q0"] == pytest.approx(plain["check_q0"] / 10, abs=1e-4)  # the same critic's Q, / 10
+    with pytest.raises(ValueError, match="reward_scale"):
+        ddpg_balance.run_one(seed=0, steps=10, config={"reward_scale": 0.0})
+
+
+def test_greedy_diagnostics_compare_the_critic_with_the_return_it_gets():
+    from course_lib.agents.ddpg import DDPG
+    from course_lib.returns import discounted_cumsum
+    from course_lib.training import rollout
+
+    env = ddpg_balance.make_env()
+    agent = DDPG(27, env.action_space.low, env.action_space.high, seed=0)
+    found = ddpg_balance.greedy_diagnostics(agent, env, seed=4)
+    episode = rollout(agent, env, 4, record=("observations",))
+    assert episode.terminated  # a fresh actor falls, so every step counts
+    g = discounted_cumsum(episode.rewards, agent.config.gamma)
+    q = agent.q_values(np.asarray(episode.observations, np.float32), agent.act(np.asarray(episode.observations)))
+    assert found["check_g0"] == pytest.approx(g[0], abs=1e-4) and found["check_g"] == pytest.approx(g.mean(), abs=1e-4)
+    assert found["check_q0"] == pytest.approx(q[0], abs=1e-4) and found["check_saturated"] == 0.0
+    env.close()
+
+
+def test_train_env_changes_the_training_starts_and_not_the_evaluations():
+    config = {"critic_learning_starts": 10**4, "actor_learning_starts": 10**4, "buffer_size": 1000}
+    plain = ddpg_balance.run_one(seed=1, steps=100, config=config, eval_every=100, eval_episodes=1)
+    wide = ddpg_balance.run_one(seed=1, steps=100, config={**config, "train_env": {"init_noise": 0.2}},
+                                eval_every=100, eval_episodes=1)
+    assert wide["episode_lengths"] != plain["episode_lengths"]
+    assert wide["eval_lengths"] == plain["eval_lengths"] and wide["check_length"] == plain["check_length"]
+
+
+def test_the_critic_is_asked_what_the_standing_controller_is_worth():
+    from course_lib.agents.ddpg import DDPG
+
+    env_kwargs = {"torque_scale": 0.5, "horizon": 60}
+    agent = DDPG(27, [-1.0] * 12, [1.0] * 12, seed=0)
+    found = ddpg_balance.standing_pd_diagnostics(agent, env_kwargs, None, seed=2, reward_scale=2.0)
+    env = ddpg_balance.make_env(env_kwargs)
+    episode = ddpg_balance.rollout(ddpg_balance.StandingPD(), env, 2, record=("observations",))
+    assert episode.length == 60 and not episode.terminated  # it stands: the first half of its states count
+    states = np.asarray(episode.observations[:30], np.float32)
+    pd_actions = np.clip(ddpg_balance.StandingPD().act(states) / 0.5, -1, 1)
+    assert found["pd_q"] == pytest.approx(agent.q_values(states, pd_actions).mean() / 2, abs=1e-4)
+    assert found["pd_q_actor"] == pytest.approx(agent.q_values(states, agent.act(states)).mean() / 2, abs=1e-4)
+    assert 0.29 < found["pd_g"] < 0.47  # 30 to 60 steps of about 0.01 each, discounted

@@ -26,7 +26,10 @@ Three ways to get our direction and p-value, all judged by the same rule:
   rank correlation over all runs;
 - :func:`compare_anova`: a claim of "no difference" among several groups (the Flappy thesis' k <= 1, say),
   one-way ANOVA; it has no direction, so it judges only "none" claims;
-- :func:`compare_value`: one of our numbers against the source's, agreeing within a relative :data:`TOLERANCE`.
+- :func:`compare_value`: one of our numbers against the source's, agreeing within a relative :data:`TOLERANCE`;
+- :func:`compare_new_run`: one new run against earlier runs of the same setting (a re-check after a change of
+  code), inside or outside their prediction interval; :func:`compare_shift`: a systematic shift over many such
+  re-checked settings, a one-sample t-test of the new-minus-old differences. Both judge a claim of "no change".
 
 A table that tests several claims at once corrects its p-values for the number of tests with Holm's step-down
 method (:func:`holm`); :func:`compare_table` does both, and :func:`compare_findings` labels each row with the
@@ -238,6 +241,57 @@ def compare_value(ours: float, source: float, tolerance: float = TOLERANCE) -> V
     return Verdict(verdict, f"{_short(ours, 3)} vs {_short(source, 3)}: {off:+.0%} (tolerance {tolerance:.0%})")
 
 
+def prediction_interval(runs, alpha: float = ALPHA) -> tuple[float, float]:
+    """Where one more run of the same setting falls with probability 1 - ``alpha``, from ``runs`` (n per-run
+    values, mean m, std s): m -+ t_{1 - alpha/2, n - 1} s sqrt(1 + 1/n)."""
+    sample = Sample.of(runs)
+    half = stats.t.ppf(1 - alpha / 2, sample.n - 1) * sample.std * np.sqrt(1 + 1 / sample.n)
+    return sample.mean - half, sample.mean + half
+
+
+def compare_new_run(runs, new: float) -> Verdict:
+    """The claim "no change" for one ``new`` run against the earlier ``runs`` of its setting: t = (new - m) /
+    (s sqrt(1 + 1/n)) with n - 1 degrees of freedom, two-sided; "agrees" exactly when the new run is inside
+    :func:`prediction_interval` (p >= :data:`ALPHA`)."""
+    sample = Sample.of(runs)
+    if not np.isfinite(new):
+        raise ValueError(f"the new run must be a finite number, got {new}")
+    scale = sample.std * np.sqrt(1 + 1 / sample.n)
+    if scale == 0:
+        p = 1.0 if new == sample.mean else 0.0
+    else:
+        p = float(2 * stats.t.sf(abs(new - sample.mean) / scale, sample.n - 1))
+    low, high = prediction_interval(runs)
+    where = "inside" if low <= new <= high else "outside"
+    reason = (f"{_short(new, 3)} {where} {_short(low, 3)} .. {_short(high, 3)} (the 95 % prediction interval of "
+              f"{sample.n} earlier runs, {_short(sample.mean, 3)} +- {_short(sample.std, 2)}), p = {p:.3f}")
+    return Verdict(judge(Claim("none"), _direction(new - sample.mean), p), reason, p)
+
+
+def detectable_shift(differences, alpha: float = ALPHA, power: float = POWER) -> float:
+    """The smallest mean shift a one-sample t-test of m ``differences`` finds with probability ``power`` at their
+    spread s: (t_{1 - alpha/2, m - 1} + t_{power, m - 1}) s / sqrt(m)."""
+    sample = Sample.of(differences)
+    return float((stats.t.ppf(1 - alpha / 2, sample.n - 1) + stats.t.ppf(power, sample.n - 1))
+                 * sample.std / np.sqrt(sample.n))
+
+
+def compare_shift(differences) -> Verdict:
+    """The claim "no systematic change" over several re-checked settings, each giving one difference (its new
+    run minus the mean of its earlier runs): a one-sample t-test of the mean difference against 0, two-sided; the
+    reason gives the shift the test could detect (:func:`detectable_shift`) when it finds none."""
+    sample = Sample.of(differences)
+    if sample.std == 0:
+        p = 1.0 if sample.mean == 0 else 0.0
+    else:
+        p = float(stats.ttest_1samp(np.asarray(differences, dtype=float), 0.0).pvalue)
+    reason = (f"mean shift {sample.mean:+.3g} +- {_short(sample.std, 2)} (mean +- std over {sample.n} settings), "
+              f"one-sample t p = {p:.3f}")
+    if p >= ALPHA:
+        reason += f"; the test could detect a shift of {_short(detectable_shift(differences), 2)}"
+    return Verdict(judge(Claim("none"), _direction(sample.mean), p), reason, p)
+
+
 def compare_table(rows: Sequence[tuple]) -> list[Verdict]:
     """Several claims tested together, each row ``(claim, a, b)`` for :func:`compare_groups`,
     ``(claim, xs, groups, "trend")`` for :func:`compare_trend` or ``(claim, groups, "anova")`` for
@@ -274,6 +328,6 @@ def compare_findings(rows: Sequence[tuple[str, str, tuple]]) -> list[dict]:
 
 
 __all__ = ["ALPHA", "POWER", "TOLERANCE", "VERDICTS", "Claim", "Sample", "Verdict", "anova_p", "compare_anova",
-           "compare_findings", "compare_groups", "compare_table",
-           "compare_trend", "compare_value", "detectable_difference", "holm", "judge", "trend",
-           "welch"]
+           "compare_findings", "compare_groups", "compare_new_run", "compare_shift", "compare_table",
+           "compare_trend", "compare_value", "detectable_difference", "detectable_shift", "holm", "judge",
+           "prediction_interval", "trend", "welch"]

@@ -2,6 +2,7 @@
 the generated README with the lab report, the shared History and summary conversions; and every
 maker's committed files regenerate byte for byte from its committed cache."""
 
+import dataclasses
 import json
 import pkgutil
 import re
@@ -84,6 +85,15 @@ def test_a_snapshot_writes_the_files_of_the_finished_cells_and_runs_nothing(tmp_
     assert recorded["runs"].startswith("2 runs") and not (experiment.folder / "runs" / "single-b.json").exists()
 
 
+def test_a_report_may_be_computed_from_the_written_files(tmp_path):
+    experiment = tiny_experiment(tmp_path)
+    assert experiment.lab_report() == "**Measured** on nothing."
+    computed = dataclasses.replace(experiment, report=lambda out: "scale {scale}".format(
+        **json.loads((out / "out.json").read_text())))
+    computed.make(progress=False)
+    assert computed.lab_report() == "scale 2"
+
+
 def test_the_readme_records_the_command_times_and_the_lab_report(tmp_path):
     text = write_readme(tmp_path, "python -m course_lib.results make tiny", 12.4, {"seeds": "0..1"},
                         "**Cost.** nothing", cpu=3.2)
@@ -112,7 +122,7 @@ def test_history_lists_and_summary_rows():
 
 
 MAKERS = {"ddpg_balance", "ddpg_balance_td3", "ddpg_swingup", "dqn_ablation", "dqn_rainbow", "flappy_actions",
-          "flappy_jump", "flappy_pipes", "humanoid_race", "keepaway_dqn", "ppo_ablation", "ppo_pendulum",
+          "flappy_jump", "flappy_pipes", "humanoid_race", "keepaway_dqn", "keepaway_dqn_recheck", "ppo_ablation", "ppo_pendulum",
           "ppo_walkspeed", "trpo_walkspeed", "walk_imitation"}
 
 

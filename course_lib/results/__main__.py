@@ -53,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
     experiment = _module(args.name).EXPERIMENT
     recorded = experiment.make(out, **options)
     text = write_readme(out, f"python -m course_lib.results {shlex.join(argv)}", time.perf_counter() - start,
-                        recorded, experiment.report, cpu=time.process_time() - start_cpu)
+                        recorded, experiment.lab_report(out), cpu=time.process_time() - start_cpu)
     print(text, end="")
     return 0
 

@@ -51,7 +51,8 @@ class Experiment:
             a dict or list is written as JSON (``indent=1``), bytes as they are.
         records: ``(**sizes) -> {README line name: value}``: what the README says of the grid (seeds, steps,
             environment, torch settings); the protocol adds the runs' timing.
-        report: the lab report, Markdown appended to the README.
+        report: the lab report, Markdown appended to the README; or ``(out_dir) -> Markdown``, written after the
+            files (a report of tables computed from them).
         sizes: the sizes :meth:`make` may be given instead of the defaults (a test's tiny grid), passed to
             ``grids``, ``summarize`` and ``records``.
         json_newline: end each JSON file with a newline (kept as each result was first written).
@@ -62,7 +63,7 @@ class Experiment:
     grids: Callable[..., list[Grid]]
     summarize: Callable[..., dict[str, Any]]
     records: Callable[..., dict[str, Any]]
-    report: str = ""
+    report: str | Callable[[Path], str] = ""
     sizes: dict[str, Any] = field(default_factory=dict)
     json_newline: bool = False
     root: Path = RESULTS_DIR
@@ -114,6 +115,11 @@ class Experiment:
             else:
                 text = json.dumps(content, indent=1) + ("\n" if self.json_newline else "")
                 (out_dir / filename).write_text(text, encoding="utf-8")
+
+    def lab_report(self, out_dir: str | Path | None = None) -> str:
+        """The README's lab report: :attr:`report`, or what it gives for the files written in ``out_dir``
+        (default :attr:`folder`)."""
+        return self.report(Path(out_dir or self.folder)) if callable(self.report) else self.report
 
     def file(self, filename: str) -> Path:
         """The committed file ``filename`` of this result (it may not be made yet)."""

@@ -6,8 +6,9 @@ import pytest
 from scipy import stats
 
 from course_lib.compare import (
-    ALPHA, TOLERANCE, Claim, Sample, anova_p, compare_anova, compare_findings, compare_groups, compare_table, compare_trend, compare_value,
-    detectable_difference, holm, judge, welch,
+    ALPHA, TOLERANCE, Claim, Sample, anova_p, compare_anova, compare_findings, compare_groups, compare_new_run,
+    compare_shift, compare_table, compare_trend, compare_value, detectable_difference, detectable_shift, holm, judge,
+    prediction_interval, welch,
 )
 
 HIGH = np.array([10.0, 11.0, 12.0, 11.5])
@@ -159,3 +160,49 @@ def test_findings_are_labelled_rows_of_one_table():
     found = compare_findings(rows)
     assert [row["finding"] for row in found] == ["a beats b", "c like d"] and found[1]["thesis"] == "no difference"
     assert [row["verdict"] for row in found] == compare_table([row[2] for row in rows])
+
+
+def test_the_prediction_interval_covers_one_new_run_at_its_level():
+    low, high = prediction_interval(HIGH)
+    half = stats.t.ppf(0.975, 3) * HIGH.std(ddof=1) * np.sqrt(1 + 1 / 4)
+    assert (low, high) == pytest.approx((HIGH.mean() - half, HIGH.mean() + half))
+    rng = np.random.default_rng(0)
+    inside = []
+    for _ in range(4000):
+        old, new = rng.normal(0, 1, 4), rng.normal(0, 1)
+        a, b = prediction_interval(old)
+        inside.append(a <= new <= b)
+    assert 0.94 < np.mean(inside) < 0.96  # exact for normal runs, whatever their mean and spread
+
+
+def test_a_new_run_agrees_exactly_when_inside_its_interval():
+    low, high = prediction_interval(HIGH)
+    for new, where in [(HIGH.mean(), "inside"), (high - 1e-6, "inside"), (high + 1e-6, "outside"),
+                       (low - 1.0, "outside")]:
+        verdict = compare_new_run(HIGH, new)
+        assert verdict.agrees == (where == "inside") and f" {where} " in verdict.reason
+        assert verdict.verdict in ("agrees", "not reproduced")
+    assert compare_new_run(HIGH, high).p == pytest.approx(ALPHA)  # the interval's edge is the test's level
+    assert compare_new_run([2.0, 2.0], 2.0).p == 1.0 and compare_new_run([2.0, 2.0], 2.5).p == 0.0
+    with pytest.raises(ValueError, match="finite"):
+        compare_new_run(HIGH, float("nan"))
+
+
+def test_a_shift_is_a_one_sample_t_test_and_names_what_it_could_detect():
+    rng = np.random.default_rng(2)
+    noise = rng.normal(0, 1, 16)
+    calm, moved = compare_shift(noise), compare_shift(noise + 2.0)
+    assert calm.p == pytest.approx(stats.ttest_1samp(noise, 0.0).pvalue) and calm.agrees
+    assert "could detect a shift of" in calm.reason
+    assert moved.verdict == "not reproduced" and moved.p < ALPHA
+    assert f"mean shift {(noise + 2.0).mean():+.3g} +- {noise.std(ddof=1):.2g}" in moved.reason
+    assert compare_shift([0.0, 0.0]).p == 1.0
+
+
+@pytest.mark.slow
+def test_the_detectable_shift_is_found_with_the_stated_power():
+    differences = np.linspace(-1.6, 1.6, 16)
+    delta, spread = detectable_shift(differences), differences.std(ddof=1)
+    rng = np.random.default_rng(0)
+    found = np.mean([stats.ttest_1samp(rng.normal(delta, spread, 16), 0.0).pvalue < ALPHA for _ in range(4000)])
+    assert 0.76 < found < 0.84  # (t_{0.975} + t_{0.8}) s / sqrt(m), close to exact for 16 settings

@@ -47,8 +47,8 @@ def old_results() -> dict:
 
 def cell_check(old: dict, new: dict, name: str) -> dict:
     """One cell's re-check: the old cell's final hold times (its runs, by seed), their prediction interval, the new
-    run's, the verdict of :func:`course_lib.compare.compare_new_run`, and the CPU seconds of the new run and of
-    the old run of the same seed."""
+    run's, the verdict of :func:`course_lib.compare.compare_new_run`, and the CPU seconds of training (with its
+    evaluations, not the final one) of the new run and of the old run of the same seed."""
     values = keepaway_dqn.cell_summary(old, name)["values"]
     run = new["runs"][name][0]
     seeds = old["champion_seeds"] if name in keepaway_dqn.CHAMPION_CELLS else old["seeds"]
@@ -76,7 +76,7 @@ def verdicts(new: dict, old: dict) -> dict:
     """The re-check of every cell that both the new runs (``new``, keepaway_dqn's results file of this
     experiment) and the old grid (``old``) hold, the shift over them, the re-measured benchmarks, the cells
     ``missing`` (not re-checked yet) and, for each cell outside its interval, the CPU seconds re-making it costs
-    (its runs times its new run's CPU)."""
+    (its runs times its new run's CPU of training)."""
     cells = [name for name in keepaway_dqn.CELLS if name in new["runs"] and name in old["runs"]]
     rows = [cell_check(old, new, name) for name in cells]
     shift = None
@@ -103,7 +103,7 @@ def summarize(benchmarks: dict, champions: dict, others: dict, **sizes) -> dict:
 def table(checks: dict) -> str:
     """The re-check as Markdown: one row per cell, the shift, the benchmarks, what is missing, and what stands."""
     lines = ["| cell | old runs | old mean +- std (s) | 95 % interval for one run (s) | new run (s) | "
-             "old run, same seed (s) | inside? | p | CPU new / old run (s) |",
+             "old run, same seed (s) | inside? | p | CPU of training, new / old run (s) |",
              "|---|---|---|---|---|---|---|---|---|"]
     for row in checks["cells"]:
         lines.append(f"| {row['cell']} | {len(row['old'])} | {row['old_mean']:.2f} +- {row['old_std']:.2f} | "
@@ -112,10 +112,10 @@ def table(checks: dict) -> str:
                      f"{row['cpu']:.0f} / {row['old_cpu']:.0f} |")
     shift = checks["shift"]
     lines += ["", f"Shift over the {len(checks['cells'])} checked cells (new run minus the old cell's mean): "
-              + (f"{shift['verdict']}: {shift['reason']}." if shift else "needs two checked cells."), ""]
-    lines += ["| benchmark | committed (s) | re-measured (s) | verdict (Welch over episodes) |", "|---|---|---|---|"]
+              + (f"'no shift' {shift['verdict']}: {shift['reason']}." if shift else "needs two checked cells."), ""]
+    lines += ["| benchmark | committed, mean +- 95 % CI (s) | re-measured (s) | verdict (Welch over episodes) |", "|---|---|---|---|"]
     for name, b in checks["benchmarks"].items():
-        same = "identical" if b["identical"] else f"{b['verdict']}, p = {b['p']:.3f}"
+        same = "identical" if b["identical"] else f"'no change' {b['verdict']}, p = {b['p']:.3f}"
         lines.append(f"| {name} | {b['old']['mean']:.2f} +- {b['old']['ci']:.2f} | {b['new']['mean']:.2f} +- "
                      f"{b['new']['ci']:.2f} | {same} |")
     lines += ["", reading(checks)]
@@ -131,8 +131,8 @@ def reading(checks: dict) -> str:
         text += f" Not yet re-checked: {', '.join(checks['missing'])}."
     outside = checks["remake_cpu"]
     if outside:
-        text += (f" Outside their interval, to be re-made: {', '.join(outside)} (about "
-                 f"{sum(outside.values())} s of CPU at the new runs' cost).")
+        text += (f" Outside their interval, to be re-made: {', '.join(outside)} (at least "
+                 f"{sum(outside.values())} s of CPU: their runs at the new runs' CPU of training).")
     shifted = checks["shift"] is not None and checks["shift"]["p"] < compare.ALPHA
     if shifted:
         text += " The shift over the cells is significant: every cell is to be re-made."

@@ -6,26 +6,11 @@ parameters exactly."""
 import json
 
 import pytest
+from test_keepaway_results import tiny  # noqa: F401 (the grid's tiny cells and sizes, a fixture)
 
 from course_lib.results import keepaway_dqn, keepaway_dqn_recheck
 from course_lib.results.__main__ import main
 from course_lib.results.grid import _json_round_trip, cache_name
-
-SMALL = dict(hidden=(16,), buffer_size=200, batch_size=8)
-
-
-@pytest.fixture
-def tiny(monkeypatch):
-    cells = {"meta-state 2": dict(dqn=dict(keepaway_dqn.DEEPMIND, **SMALL), meta_states=2, final_epsilon=0.01),
-             "minibatch 8": dict(dqn=dict(keepaway_dqn.BASE, **SMALL), final_epsilon=0.01),
-             "heterogeneous": dict(dqn=dict(keepaway_dqn.CHAMPION, **SMALL), team="heterogeneous",
-                                   final_epsilon=0.005)}
-    sizes = {"CELLS": cells, "EPISODES": 6, "SEEDS": 3, "CHAMPION_SEEDS": 3, "EVAL_EVERY": 3, "EVAL_EPISODES": 1,
-             "FINAL_EPISODES": 2, "LEARN_AFTER_EPISODES": 2, "BENCHMARK_EPISODES": 2}
-    for name, value in sizes.items():
-        monkeypatch.setattr(keepaway_dqn, name, value)
-    return cells
-
 
 def old_grid(new: dict, offsets: dict[str, tuple[float, ...]]) -> dict:
     """A stand-in for the old grid: each cell's runs are the new run moved by its offsets, seed 0 first."""
@@ -35,7 +20,7 @@ def old_grid(new: dict, offsets: dict[str, tuple[float, ...]]) -> dict:
 
 
 def test_a_tiny_recheck_judges_each_cell_and_the_shift_and_writes_its_table(tiny, tmp_path, monkeypatch):
-    shifted = {"meta-state 2": (-1.0, 0.0, 1.0), "minibatch 8": (-0.5, 0.5, 0.0), "heterogeneous": (20.0, 21.0, 19.0)}
+    shifted = {"meta-state 2": (-1.0, 0.0, 1.0), "heterogeneous": (20.0, 21.0, 19.0)}
     holder = {}
     monkeypatch.setattr(keepaway_dqn_recheck, "old_results", lambda: holder["old"])
     new = keepaway_dqn.run_grid(**keepaway_dqn_recheck.settings(), cache_dir=tmp_path / "runs", progress=False)
@@ -43,10 +28,10 @@ def test_a_tiny_recheck_judges_each_cell_and_the_shift_and_writes_its_table(tiny
     assert main(["make", "keepaway_dqn_recheck", "--out", str(tmp_path), "--local"]) == 0  # all from the cache
     assert sorted(p.name for p in (tmp_path / "runs").glob("*.json")) == sorted(
         f"{cache_name(k)}.json" for k in keepaway_dqn_recheck.EXPERIMENT.runs())
-    assert len(list((tmp_path / "runs").glob("*seed-0.json"))) == 3  # one seed per cell, champion cells too
+    assert len(list((tmp_path / "runs").glob("*seed-0.json"))) == 2  # one seed per cell, champion cells too
     checks = json.loads((tmp_path / "verdicts.json").read_text())
     rows = {row["cell"]: row for row in checks["cells"]}
-    assert list(rows) == ["meta-state 2", "minibatch 8", "heterogeneous"] and checks["missing"] == []
+    assert list(rows) == ["meta-state 2", "heterogeneous"] and checks["missing"] == []
     assert rows["meta-state 2"]["inside"] and rows["meta-state 2"]["verdict"] == "agrees"
     assert not rows["heterogeneous"]["inside"] and rows["heterogeneous"]["verdict"] == "not reproduced"
     assert rows["heterogeneous"]["old_same_seed"] == pytest.approx(rows["heterogeneous"]["new"] + 20.0)
@@ -65,7 +50,7 @@ def test_a_recheck_in_progress_names_the_cells_still_missing(tiny, tmp_path, mon
     monkeypatch.setattr(keepaway_dqn_recheck, "old_results", lambda: {"runs": {}, "benchmarks": {}})
     checks = keepaway_dqn_recheck.checks(tmp_path / "runs")
     assert checks["cells"] == [] and checks["missing"] == list(tiny) and checks["shift"] is None
-    assert keepaway_dqn_recheck.reading(checks).startswith("0 of 3 cells re-checked. Not yet re-checked: meta-state 2")
+    assert keepaway_dqn_recheck.reading(checks).startswith("0 of 2 cells re-checked. Not yet re-checked: meta-state 2")
 
 
 def test_the_recheck_repeats_the_committed_grids_seed_0_runs_exactly():

@@ -249,22 +249,31 @@ def prediction_interval(runs, alpha: float = ALPHA) -> tuple[float, float]:
     return sample.mean - half, sample.mean + half
 
 
-def compare_new_run(runs, new: float) -> Verdict:
-    """The claim "no change" for one ``new`` run against the earlier ``runs`` of its setting: t = (new - m) /
-    (s sqrt(1 + 1/n)) with n - 1 degrees of freedom, two-sided; "agrees" exactly when the new run is inside
-    :func:`prediction_interval` (p >= :data:`ALPHA`)."""
+def new_run_p(runs, new: float) -> float:
+    """The two-sided p-value of one ``new`` run under "no change" from the earlier ``runs`` (n, mean m, std s):
+    t = (new - m) / (s sqrt(1 + 1/n)) with n - 1 degrees of freedom; below :data:`ALPHA` exactly when the new
+    run is outside :func:`prediction_interval`."""
     sample = Sample.of(runs)
     if not np.isfinite(new):
         raise ValueError(f"the new run must be a finite number, got {new}")
     scale = sample.std * np.sqrt(1 + 1 / sample.n)
     if scale == 0:
-        p = 1.0 if new == sample.mean else 0.0
-    else:
-        p = float(2 * stats.t.sf(abs(new - sample.mean) / scale, sample.n - 1))
+        return 1.0 if new == sample.mean else 0.0
+    return float(2 * stats.t.sf(abs(new - sample.mean) / scale, sample.n - 1))
+
+
+def compare_new_run(runs, new: float, p: float | None = None) -> Verdict:
+    """The claim "no change" for one ``new`` run against the earlier ``runs`` of its setting (:func:`new_run_p`):
+    "agrees" exactly when the new run is inside :func:`prediction_interval`; ``p`` replaces the test's p-value
+    as in :func:`compare_groups` (several settings re-checked together pass their Holm-adjusted ones)."""
+    sample = Sample.of(runs)
+    raw = new_run_p(runs, new)
+    p = raw if p is None else p
     low, high = prediction_interval(runs)
     where = "inside" if low <= new <= high else "outside"
     reason = (f"{_short(new, 3)} {where} {_short(low, 3)} .. {_short(high, 3)} (the 95 % prediction interval of "
-              f"{sample.n} earlier runs, {_short(sample.mean, 3)} +- {_short(sample.std, 2)}), p = {p:.3f}")
+              f"{sample.n} earlier runs, {_short(sample.mean, 3)} +- {_short(sample.std, 2)}), p = {p:.3f}"
+              + (" (Holm)" if p != raw else ""))
     return Verdict(judge(Claim("none"), _direction(new - sample.mean), p), reason, p)
 
 
@@ -330,4 +339,4 @@ def compare_findings(rows: Sequence[tuple[str, str, tuple]]) -> list[dict]:
 __all__ = ["ALPHA", "POWER", "TOLERANCE", "VERDICTS", "Claim", "Sample", "Verdict", "anova_p", "compare_anova",
            "compare_findings", "compare_groups", "compare_new_run", "compare_shift", "compare_table",
            "compare_trend", "compare_value", "detectable_difference", "detectable_shift", "holm", "judge",
-           "prediction_interval", "trend", "welch"]
+           "new_run_p", "prediction_interval", "trend", "welch"]

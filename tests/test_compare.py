@@ -8,7 +8,7 @@ from scipy import stats
 from course_lib.compare import (
     ALPHA, TOLERANCE, Claim, Sample, anova_p, compare_anova, compare_findings, compare_groups, compare_new_run,
     compare_shift, compare_table, compare_trend, compare_value, detectable_difference, detectable_shift, holm, judge,
-    prediction_interval, welch,
+    new_run_p, prediction_interval, welch,
 )
 
 HIGH = np.array([10.0, 11.0, 12.0, 11.5])
@@ -183,6 +183,9 @@ def test_a_new_run_agrees_exactly_when_inside_its_interval():
         assert verdict.agrees == (where == "inside") and f" {where} " in verdict.reason
         assert verdict.verdict in ("agrees", "not reproduced")
     assert compare_new_run(HIGH, high).p == pytest.approx(ALPHA)  # the interval's edge is the test's level
+    assert new_run_p(HIGH, high + 1e-6) < ALPHA
+    corrected = compare_new_run(HIGH, high + 1e-6, p=0.4)  # a table's Holm-adjusted p-value decides
+    assert corrected.agrees and " outside " in corrected.reason and "p = 0.400 (Holm)" in corrected.reason
     assert compare_new_run([2.0, 2.0], 2.0).p == 1.0 and compare_new_run([2.0, 2.0], 2.5).p == 0.0
     with pytest.raises(ValueError, match="finite"):
         compare_new_run(HIGH, float("nan"))

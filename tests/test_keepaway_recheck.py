@@ -5,9 +5,11 @@ parameters exactly."""
 
 import json
 
+import numpy as np
 import pytest
 from test_keepaway_results import tiny  # noqa: F401 (the grid's tiny cells and sizes, a fixture)
 
+from course_lib import compare
 from course_lib.results import keepaway_dqn, keepaway_dqn_recheck
 from course_lib.results.__main__ import main
 from course_lib.results.grid import _json_round_trip, cache_name
@@ -34,6 +36,10 @@ def test_a_tiny_recheck_judges_each_cell_and_the_shift_and_writes_its_table(tiny
     assert list(rows) == ["meta-state 2", "heterogeneous"] and checks["missing"] == []
     assert rows["meta-state 2"]["inside"] and rows["meta-state 2"]["verdict"] == "agrees"
     assert not rows["heterogeneous"]["inside"] and rows["heterogeneous"]["verdict"] == "not reproduced"
+    assert checks["outside"] == ["heterogeneous"]
+    raw = [row["p"] for row in checks["cells"]]
+    assert [row["p_holm"] for row in checks["cells"]] == pytest.approx(list(compare.holm(raw)))
+    assert "(Holm)" in rows["heterogeneous"]["reason"]
     assert rows["heterogeneous"]["old_same_seed"] == pytest.approx(rows["heterogeneous"]["new"] + 20.0)
     assert checks["remake_cpu"] == {"heterogeneous": round(rows["heterogeneous"]["cpu"] * 3)}
     assert all(b["identical"] for b in checks["benchmarks"].values())  # the same seeds, the same code
@@ -44,6 +50,12 @@ def test_a_tiny_recheck_judges_each_cell_and_the_shift_and_writes_its_table(tiny
     calm = keepaway_dqn_recheck.checks(tmp_path / "runs")
     assert calm["remake_cpu"] == {} and calm["shift"]["verdict"] == "agrees"
     assert keepaway_dqn_recheck.reading(calm).endswith("the grid stands and is not re-made.")
+    # a cell just outside its interval, not significant once corrected over the cells: named, not re-made
+    edge = compare.prediction_interval(np.array([-1.0, 0.0, 1.0]))[1] + 0.01
+    holder["old"] = old_grid(new, {"meta-state 2": (-1.0, 0.0, 1.0), "heterogeneous": (-edge - 1, -edge, -edge + 1)})
+    near = keepaway_dqn_recheck.checks(tmp_path / "runs")
+    assert near["outside"] == ["heterogeneous"] and near["remake_cpu"] == {}
+    assert "None is significant after Holm over the 2 checked cells." in keepaway_dqn_recheck.reading(near)
 
 
 def test_a_recheck_in_progress_names_the_cells_still_missing(tiny, tmp_path, monkeypatch):

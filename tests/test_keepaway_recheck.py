@@ -55,7 +55,7 @@ def test_a_tiny_recheck_judges_each_cell_and_the_shift_and_writes_its_table(tiny
     holder["old"] = old_grid(new, {"meta-state 2": (-1.0, 0.0, 1.0), "heterogeneous": (-edge - 1, -edge, -edge + 1)})
     near = keepaway_dqn_recheck.checks(tmp_path / "runs")
     assert near["outside"] == ["heterogeneous"] and near["remake_cpu"] == {}
-    assert "None is significant after Holm over the 2 checked cells." in keepaway_dqn_recheck.reading(near)
+    assert "No cell's change is significant after Holm over the 2 checked cells, nor" in keepaway_dqn_recheck.reading(near)
 
 
 def test_a_recheck_in_progress_names_the_cells_still_missing(tiny, tmp_path, monkeypatch):

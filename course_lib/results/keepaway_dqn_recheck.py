@@ -146,14 +146,14 @@ def reading(checks: dict) -> str:
     if outside:
         text += (f" Significant after Holm over the {done} checked cells, to be re-made: {', '.join(outside)} (at "
                  f"least {sum(outside.values())} s of CPU: their runs at the new runs' CPU of training).")
-    elif checks["outside"]:
-        text += f" None is significant after Holm over the {done} checked cells."
     shifted = checks["shift"] is not None and checks["shift"]["p"] < compare.ALPHA
     if shifted:
         text += " The shift over the cells is significant: every cell is to be re-made."
-    if not outside and not shifted and checks["shift"] is not None:
-        text += (" No cell's change is significant (Holm) and neither is the shift: "
-                 + ("the grid stands and is not re-made." if not checks["missing"] else "so far the grid stands."))
+    if done and not outside and not shifted:
+        text += f" No cell's change is significant after Holm over the {done} checked cells"
+        text += "." if checks["shift"] is None else (
+            ", nor is the shift: " + ("the grid stands and is not re-made." if not checks["missing"]
+                                      else "so far the grid stands."))
     return text
 
 

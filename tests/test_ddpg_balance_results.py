@@ -106,10 +106,14 @@ def test_the_critic_is_asked_what_the_standing_controller_is_worth():
     agent = DDPG(27, [-1.0] * 12, [1.0] * 12, seed=0)
     found = ddpg_balance.standing_pd_diagnostics(agent, env_kwargs, None, seed=2, reward_scale=2.0)
     env = ddpg_balance.make_env(env_kwargs)
-    episode = ddpg_balance.rollout(ddpg_balance.StandingPD(), env, 2, record=("observations",))
+    pd = ddpg_balance.StandingPD(torque_scale=0.5)
+    episode = ddpg_balance.rollout(pd, env, 2, record=("observations",))
     assert episode.length == 60 and not episode.terminated  # it stands: the first half of its states count
     states = np.asarray(episode.observations[:30], np.float32)
-    pd_actions = np.clip(ddpg_balance.StandingPD().act(states) / 0.5, -1, 1)
+    pd_actions = pd.act(states)
+    assert np.allclose(pd_actions * 0.5, ddpg_balance.StandingPD().act(states), atol=1e-6)  # the same torques
     assert found["pd_q"] == pytest.approx(agent.q_values(states, pd_actions).mean() / 2, abs=1e-4)
     assert found["pd_q_actor"] == pytest.approx(agent.q_values(states, agent.act(states)).mean() / 2, abs=1e-4)
+    g = ddpg_balance.discounted_cumsum(episode.rewards, agent.config.gamma)[:30]
+    assert found["pd_g"] == pytest.approx(g.mean(), abs=1e-4)
     assert 0.29 < found["pd_g"] < 0.47  # 30 to 60 steps of about 0.01 each, discounted

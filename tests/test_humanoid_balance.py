@@ -55,6 +55,17 @@ def test_pd_controller_stands_the_whole_episode_and_beats_zero_torque():
     assert rewards.sum() > 5 * zero.sum() and rewards.sum() > 9.0  # near the most, 1000 dt = 10
 
 
+def test_pd_controller_in_a_scaled_tasks_units_gives_the_same_torques_and_stands():
+    env = HumanoidBalanceEnv(torque_scale=0.2, horizon=300)
+    pd, full = StandingPD(torque_scale=0.2), StandingPD()
+    obs = np.concatenate([env.posture + 0.005, np.ones(12), np.zeros(3)])
+    np.testing.assert_allclose(pd.act(obs) * env.max_torque, full.act(obs) * full.max_torque, rtol=1e-5)
+    rewards, terminated, truncated, _ = episode(env, pd.act, 1)
+    assert truncated and not terminated and len(rewards) == 300
+    with pytest.raises(ValueError, match="torque_scale"):
+        StandingPD(torque_scale=0.0)
+
+
 def test_reward_by_hand_render_and_bad_input():
     env = HumanoidBalanceEnv(render_mode="rgb_array")
     env.reset(seed=0)

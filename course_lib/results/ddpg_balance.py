@@ -147,19 +147,18 @@ def greedy_diagnostics(agent: DDPG, env: gym.Env, seed: int, reward_scale: float
 def standing_pd_diagnostics(agent: DDPG, env_kwargs: dict | None, scale: tuple[np.ndarray, np.ndarray] | None,
                             seed: int, reward_scale: float = 1.0) -> dict:
     """Does the critic know what standing is worth? Over the states of one episode of the standing PD controller
-    (:class:`StandingPD`, its torques in the units of the task's ``torque_scale``) on the task with
+    (:class:`StandingPD` of the task's ``torque_scale``: the same torques in the task's action units) on the task with
     ``env_kwargs`` from ``reset(seed=seed)`` (the first half, since it stands to the time limit), the means of
     the critic's ``Q(s, a_PD)`` (``pd_q``) and of ``Q(s, mu(s))`` (``pd_q_actor``), against ``pd_g``, the
     discounted return the PD controller gets from those states (every value in the task's units; ``scale``
     standardises the states as the agent sees them)."""
-    torque_scale = (env_kwargs or {}).get("torque_scale", 1.0)
-    pd = StandingPD()
+    pd = StandingPD(torque_scale=(env_kwargs or {}).get("torque_scale", 1.0))
     env = make_env(env_kwargs)
     episode = rollout(pd, env, seed, record=("observations",))
     env.close()
     used = episode.length if episode.terminated else max(1, episode.length // 2)
     raw = np.asarray(episode.observations[:used], np.float32)
-    actions = np.clip(pd.act(raw) / torque_scale, -1.0, 1.0)
+    actions = pd.act(raw)
     states = raw if scale is None else ((raw - scale[0]) / scale[1]).astype(np.float32)
     g = discounted_cumsum(episode.rewards, agent.config.gamma)[:used]
     return {"pd_q": round(float(agent.q_values(states, actions).mean() / reward_scale), 4),

@@ -261,18 +261,22 @@ class StandingPD:
     The gains (N m/rad and N m s/rad for hip yaw, hip roll, hip pitch, knee, ankle pitch, ankle roll, both
     legs alike) are stiff in pitch, where the body's weight loads the joints, and soft in yaw and roll, whose
     light links an explicit torque held for a control step would set chattering. It stands the whole
-    episode from every start the course tried; the agent gets no such model.
+    episode from every start the course tried; the agent gets no such model. ``torque_scale`` is the task's
+    (:class:`HumanoidBalanceEnv`'s): the same torques in that task's action units, :math:`\tau_j` divided by
+    ``torque_scale`` times the force limit.
     """
 
     batched = True
     KP = (20.0, 20.0, 100.0, 100.0, 100.0, 20.0)
     KD = (0.1, 0.3, 1.0, 0.5, 0.5, 0.2)
 
-    def __init__(self, pelvis_height: float = 0.42):
+    def __init__(self, pelvis_height: float = 0.42, torque_scale: float = 1.0):
+        if not 0 < torque_scale <= 1:
+            raise ValueError(f"torque_scale must lie in (0, 1] as the task's does, got {torque_scale}")
         g = Geometry()
         self.posture = standing_posture(pelvis_height, g)
         self.kp, self.kd = np.array(self.KP * 2), np.array(self.KD * 2)
-        self.max_torque = np.array(g.max_torque * 2)
+        self.max_torque = np.array(g.max_torque * 2) * float(torque_scale)
 
     def act(self, obs: np.ndarray, explore: bool = False) -> np.ndarray:
         obs = np.asarray(obs, dtype=np.float64)

@@ -117,3 +117,30 @@ def test_the_critic_is_asked_what_the_standing_controller_is_worth():
     g = ddpg_balance.discounted_cumsum(episode.rewards, agent.config.gamma)[:30]
     assert found["pd_g"] == pytest.approx(g.mean(), abs=1e-4)
     assert 0.29 < found["pd_g"] < 0.47  # 30 to 60 steps of about 0.01 each, discounted
+
+
+def test_n_step_transitions_by_hand():
+    from course_lib.episode import Episode
+
+    rewards = np.array([1.0, 2.0, 3.0, 4.0])
+    episode = Episode(rewards=rewards, terminated=True, truncated=False, reset_info={}, final_info={},
+                      observations=np.arange(5, dtype=np.float32)[:, None], actions=np.zeros((4, 1)))
+    found = ddpg_balance.n_step_transitions(episode, n=2, gamma=0.5)
+    np.testing.assert_allclose(found["reward"], [1 + 0.5 * 2, 2 + 0.5 * 3, 3 + 0.5 * 4, 4])
+    np.testing.assert_array_equal(found["next_obs"][:, 0], [2, 3, 4, 4])
+    np.testing.assert_array_equal(found["elapsed"], [2, 2, 2, 1])
+    np.testing.assert_array_equal(found["terminated"], [False, False, True, True])
+    assert not found["truncated"].any()
+    one = ddpg_balance.n_step_transitions(episode, n=1, gamma=0.5)
+    np.testing.assert_allclose(one["reward"], rewards)
+    with pytest.raises(ValueError, match="n must be"):
+        ddpg_balance.n_step_transitions(episode, n=0, gamma=0.5)
+
+
+def test_demonstrations_fill_the_memory_and_not_the_agents_steps():
+    config = {"critic_learning_starts": 10**4, "actor_learning_starts": 10**4, "buffer_size": 5000,
+              "demonstrations": {"steps": 300, "n": 10, "sigma": 0.02}, "env": {"torque_scale": 0.5},
+              "normalize": 100}
+    run = ddpg_balance.run_one(seed=1, steps=50, config=config, eval_every=50, eval_episodes=1)
+    assert run["demo_steps"] == sum(run["demo_lengths"]) >= 300
+    assert sum(run["episode_lengths"]) <= 50  # the agent's own steps are the run's

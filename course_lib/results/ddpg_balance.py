@@ -13,6 +13,7 @@ training episodes and critic diagnostics, and the episodes of the :data:`BASELIN
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import gymnasium as gym
@@ -127,6 +128,60 @@ def observation_scale(env: dict | None, config: dict, steps: int, seed: int) -> 
     return seen.mean(axis=0), np.maximum(seen.std(axis=0), MIN_STD)
 
 
+class Demonstrator:
+    """The demonstrations' policy: :class:`StandingPD` in the units of a task of ``torque_scale``, plus
+    Gaussian noise of std ``sigma`` (action units) drawn every step, clipped to [-1, 1]. It reads ``env``'s raw
+    observation (``env.unwrapped.obs``), so that it plays the same on a task whose observations are
+    standardised for the agent."""
+
+    def __init__(self, env: gym.Env, torque_scale: float, sigma: float, seed: int):
+        self.env, self.pd, self.sigma = env, StandingPD(torque_scale=torque_scale), float(sigma)
+        self.rng = np.random.default_rng(seed)
+
+    def act(self, obs: np.ndarray, explore: bool = False) -> np.ndarray:
+        action = self.pd.act(self.env.unwrapped.obs) + self.rng.normal(0.0, self.sigma, 12)
+        return np.clip(action, -1.0, 1.0).astype(np.float32)
+
+
+def n_step_transitions(episode, n: int, gamma: float) -> dict[str, np.ndarray]:
+    """The n-step transitions of a recorded episode (:func:`course_lib.training.rollout` with observations and
+    actions): from every step t, :math:`(s_t, a_t, \sum_{k<m} \gamma^k r_{t+k+1}, s_{t+m}, m)` with
+    :math:`m = \min(n, T - t)`, terminated or truncated where ``t + m = T`` and the episode was. Stored with
+    ``elapsed`` = m, the critic's target bootstraps by :math:`\gamma^m` (the replay's SMDP discount), so a
+    demonstration's value reaches n steps ahead whatever the agent's own actor would do there."""
+    if n < 1:
+        raise ValueError(f"n must be at least 1, got {n}")
+    T = episode.length
+    t = np.arange(T)
+    m = np.minimum(n, T - t)
+    discount = gamma ** np.arange(T, dtype=np.float64)
+    tails = np.concatenate([[0.0], np.cumsum(episode.rewards * discount)])
+    ends = t + m == T
+    return {"obs": np.asarray(episode.observations[t], np.float32),
+            "action": np.asarray(episode.actions, np.float32),
+            "reward": (tails[t + m] - tails[t]) / discount,
+            "next_obs": np.asarray(episode.observations[t + m], np.float32),
+            "terminated": ends & episode.terminated, "truncated": ends & episode.truncated,
+            "elapsed": m.astype(np.float32)}
+
+
+def add_demonstrations(agent: DDPG, env: gym.Env, torque_scale: float, steps: int, n: int, sigma: float,
+                       seed: int) -> dict:
+    """Fill ``agent``'s replay memory with about ``steps`` steps of :class:`Demonstrator` episodes on ``env`` (the
+    agent's training task: its observations and reward units), each stored as :func:`n_step_transitions`; they
+    stay there (the memory is larger than any run) and do not count as the agent's steps. Returns their step
+    count, episode lengths and CPU seconds."""
+    start, lengths = time.process_time(), []
+    demonstrator = Demonstrator(env, torque_scale, sigma, seed)
+    while sum(lengths) < steps:
+        episode = rollout(demonstrator, env, seed + len(lengths), record=("observations", "actions"))
+        found = n_step_transitions(episode, n, agent.config.gamma)
+        agent.buffer.add(found["obs"], found["action"], found["reward"], found["next_obs"], found["terminated"],
+                         found["truncated"], found["elapsed"])
+        lengths.append(episode.length)
+    return {"demo_steps": sum(lengths), "demo_lengths": lengths, "demo_cpu_s": round(time.process_time() - start, 1)}
+
+
 def greedy_diagnostics(agent: DDPG, env: gym.Env, seed: int, reward_scale: float = 1.0) -> dict:
     """What the critic thinks of one greedy episode of ``agent`` on ``env`` (from ``reset(seed=seed)``), in the
     task's own reward units (the critic's values divided by ``reward_scale``): ``check_q0``, its value
@@ -173,7 +228,10 @@ def run_one(seed: int, steps: int, config: dict, eval_every: int = EVAL_EVERY,
     plus ``env``, the task's arguments (:func:`make_env`), ``normalize`` = n > 0 to standardise every
     observation the agent sees by :func:`observation_scale` over n steps (seed ``seed + 1``), kept as
     ``observation_mean`` and ``observation_std``, ``train_env``, arguments that replace ``env``'s for the
-    training episodes only (their start states, say: the evaluations stay on the task), and ``reward_scale`` =
+    training episodes only (their start states, say: the evaluations stay on the task), ``demonstrations`` =
+    ``{"steps", "n", "sigma"}`` to start the replay memory with the standing controller's n-step transitions
+    (:func:`add_demonstrations`, seed ``seed + 2``; the result gains ``demo_steps``, ``demo_lengths`` and
+    ``demo_cpu_s``), and ``reward_scale`` =
     c (default 1): the agent learns from
     c r (the same task in other units: every return scales by c, so the best policy is the same), while the
     evaluations and the check episode keep the task's own rewards (the training episodes' returns and the
@@ -185,6 +243,7 @@ def run_one(seed: int, steps: int, config: dict, eval_every: int = EVAL_EVERY,
     reward_scale = float(config.pop("reward_scale", 1.0))
     if not reward_scale > 0:
         raise ValueError(f"reward_scale must be positive, got {reward_scale}")
+    demonstrations = config.pop("demonstrations", None)
     with one_torch_thread():
         scale = observation_scale(train_kwargs, config, normalize, seed + 1) if normalize else None
         env = make_env(train_kwargs, scale)
@@ -192,6 +251,8 @@ def run_one(seed: int, steps: int, config: dict, eval_every: int = EVAL_EVERY,
             env = gym.wrappers.TransformReward(env, lambda r: reward_scale * r)
         agent = DDPG(env.observation_space.shape[0], env.action_space.low, env.action_space.high, seed=seed,
                      **config)
+        demonstrated = {} if not demonstrations else add_demonstrations(
+            agent, env, train_kwargs.get("torque_scale", 1.0), seed=seed + 2, **demonstrations)
         evaluation = gym.wrappers.RecordEpisodeStatistics(make_env(env_kwargs, scale), buffer_length=10**6)
         history = train(agent, env, steps, seed=seed, eval_env=evaluation, eval_every=eval_every,
                         eval_episodes=eval_episodes)
@@ -209,6 +270,7 @@ def run_one(seed: int, steps: int, config: dict, eval_every: int = EVAL_EVERY,
         "train_wall_s": round(history.wall_time, 1),
         "train_cpu_s": round(history.cpu_time, 1),
         "eval_wall_s": round(history.eval_time, 1),
+        **demonstrated,
     }
     for name in ("critic_loss", "q_mean"):
         if name in history.metrics:
@@ -315,15 +377,18 @@ __all__ = [
     "SEED",
     "STEPS",
     "ActorPolicy",
+    "Demonstrator",
     "WithExplorationNoise",
     "ZeroTorque",
     "balance_files",
     "baselines",
+    "add_demonstrations",
     "greedy_diagnostics",
     "standing_pd_diagnostics",
     "load",
     "load_actor",
     "make_env",
+    "n_step_transitions",
     "observation_scale",
     "play",
     "results_file",

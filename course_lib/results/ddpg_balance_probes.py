@@ -31,6 +31,9 @@ BASE: dict = {"env": {"torque_scale": 0.2}, "normalize": 10_000, "noise": "gauss
 STEP_0005 = {"dt": 0.005, "substeps": 2, "horizon": 2000}  # the same 10 s episodes at shorter control steps
 STEP_00025 = {"dt": 0.0025, "substeps": 1, "horizon": 4000}
 
+# the standing controller's play put in the replay memory before learning (Vecerik et al. 2017's demonstrations)
+DEMOS = {"steps": 20_000, "n": 50, "sigma": 0.05}
+
 # name -> what changed, against which probe, the run's config and steps
 PROBES: dict[str, dict] = {
     "base": {"against": None, "change": "the common ground (BASE)", "config": BASE, "steps": 60_000},
@@ -55,6 +58,13 @@ PROBES: dict[str, dict] = {
     "step 0.005 s": {"against": "base", "change": "a control step of 0.005 s (2 physics steps, 2000 steps per "
                      "episode) with gamma 0.995, the same horizon of 1 s: the earlier session's probe p1",
                      "config": {**BASE, "env": {**BASE["env"], **STEP_0005}, "gamma": 0.995}, "steps": 60_000},
+    "PD demonstrations": {"against": "base", "change": "the replay memory starts with 20 000 steps of the "
+                          "standing PD controller plus Gaussian noise 0.05, stored as 50-step transitions "
+                          "(ddpg_balance.add_demonstrations)", "config": {**BASE, "demonstrations": DEMOS},
+                          "steps": 60_000},
+    "1-step demonstrations": {"against": "PD demonstrations", "change": "the same demonstrations stored as "
+                              "1-step transitions", "config": {**BASE, "demonstrations": {**DEMOS, "n": 1}},
+                              "steps": 60_000},
 }
 
 

@@ -144,3 +144,17 @@ def test_demonstrations_fill_the_memory_and_not_the_agents_steps():
     run = ddpg_balance.run_one(seed=1, steps=50, config=config, eval_every=50, eval_episodes=1)
     assert run["demo_steps"] == sum(run["demo_lengths"]) >= 300
     assert sum(run["episode_lengths"]) <= 50  # the agent's own steps are the run's
+
+
+def test_lead_in_starts_episodes_where_the_standing_controller_has_led_the_robot():
+    env = ddpg_balance.LeadIn(ddpg_balance.make_env({"torque_scale": 0.5}), 0.5, steps=40, sigma=0.0, seed=3)
+    starts = []
+    for seed in range(6):
+        env.reset(seed=seed)
+        starts.append(env.unwrapped.steps)
+    assert all(0 <= k <= 40 for k in starts) and len(set(starts)) > 1  # k ~ U{0..40} steps already played
+    plain = ddpg_balance.make_env({"torque_scale": 0.5})
+    plain.reset(seed=0)
+    assert plain.unwrapped.steps == 0
+    with pytest.raises(ValueError, match="steps"):
+        ddpg_balance.LeadIn(plain, 0.5, steps=-1, sigma=0.0, seed=0)

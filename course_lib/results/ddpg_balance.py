@@ -143,6 +143,32 @@ class Demonstrator:
         return np.clip(action, -1.0, 1.0).astype(np.float32)
 
 
+class LeadIn(gym.Wrapper):
+    """Training episodes that start where the standing controller has led the robot: after each reset a
+    :class:`Demonstrator` (noise std ``sigma``) plays k ~ U{0, ..., ``steps``} steps, and the episode the agent
+    sees starts there (its steps count towards the task's horizon; a lead-in that falls is played again from a
+    new reset). Reference state initialisation (Peng et al. 2018's DeepMimic) with a controller for the
+    reference: the agent meets the states of standing from its first episode."""
+
+    def __init__(self, env: gym.Env, torque_scale: float, steps: int, sigma: float, seed: int):
+        super().__init__(env)
+        if steps < 0:
+            raise ValueError(f"steps must be >= 0, got {steps}")
+        self.steps, self.demonstrator = int(steps), Demonstrator(env, torque_scale, sigma, seed)
+        self.lead_rng = np.random.default_rng(seed)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        obs, info = self.env.reset(seed=seed, options=options)
+        k, done = int(self.lead_rng.integers(0, self.steps + 1)), 0
+        while done < k:
+            obs, _, terminated, truncated, info = self.env.step(self.demonstrator.act(obs))
+            done += 1
+            if terminated or truncated:
+                obs, info = self.env.reset()
+                done = 0
+        return obs, info
+
+
 def n_step_transitions(episode, n: int, gamma: float) -> dict[str, np.ndarray]:
     """The n-step transitions of a recorded episode (:func:`course_lib.training.rollout` with observations and
     actions): from every step t, :math:`(s_t, a_t, \sum_{k<m} \gamma^k r_{t+k+1}, s_{t+m}, m)` with
@@ -231,7 +257,8 @@ def run_one(seed: int, steps: int, config: dict, eval_every: int = EVAL_EVERY,
     training episodes only (their start states, say: the evaluations stay on the task), ``demonstrations`` =
     ``{"steps", "n", "sigma"}`` to start the replay memory with the standing controller's n-step transitions
     (:func:`add_demonstrations`, seed ``seed + 2``; the result gains ``demo_steps``, ``demo_lengths`` and
-    ``demo_cpu_s``), and ``reward_scale`` =
+    ``demo_cpu_s``), ``lead_in`` = ``{"steps", "sigma"}`` to start every training episode where the standing
+    controller has led the robot (:class:`LeadIn`, seed ``seed + 3``), and ``reward_scale`` =
     c (default 1): the agent learns from
     c r (the same task in other units: every return scales by c, so the best policy is the same), while the
     evaluations and the check episode keep the task's own rewards (the training episodes' returns and the
@@ -243,10 +270,12 @@ def run_one(seed: int, steps: int, config: dict, eval_every: int = EVAL_EVERY,
     reward_scale = float(config.pop("reward_scale", 1.0))
     if not reward_scale > 0:
         raise ValueError(f"reward_scale must be positive, got {reward_scale}")
-    demonstrations = config.pop("demonstrations", None)
+    demonstrations, lead_in = config.pop("demonstrations", None), config.pop("lead_in", None)
     with one_torch_thread():
         scale = observation_scale(train_kwargs, config, normalize, seed + 1) if normalize else None
         env = make_env(train_kwargs, scale)
+        if lead_in:
+            env = LeadIn(env, train_kwargs.get("torque_scale", 1.0), seed=seed + 3, **lead_in)
         if reward_scale != 1.0:
             env = gym.wrappers.TransformReward(env, lambda r: reward_scale * r)
         agent = DDPG(env.observation_space.shape[0], env.action_space.low, env.action_space.high, seed=seed,
@@ -378,6 +407,7 @@ __all__ = [
     "STEPS",
     "ActorPolicy",
     "Demonstrator",
+    "LeadIn",
     "WithExplorationNoise",
     "ZeroTorque",
     "balance_files",

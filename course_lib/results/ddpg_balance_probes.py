@@ -33,6 +33,7 @@ STEP_00025 = {"dt": 0.0025, "substeps": 1, "horizon": 4000}
 
 # the standing controller's play put in the replay memory before learning (Vecerik et al. 2017's demonstrations)
 DEMOS = {"steps": 20_000, "n": 50, "sigma": 0.05}
+LEAD_IN = {"steps": 500, "sigma": 0.05}  # training starts up to 5 s into the controller's standing
 
 # name -> what changed, against which probe, the run's config and steps
 PROBES: dict[str, dict] = {
@@ -62,6 +63,15 @@ PROBES: dict[str, dict] = {
                           "standing PD controller plus Gaussian noise 0.05, stored as 50-step transitions "
                           "(ddpg_balance.add_demonstrations)", "config": {**BASE, "demonstrations": DEMOS},
                           "steps": 60_000},
+    "TD3, demonstrations": {"against": "PD demonstrations", "change": "TD3's three changes with the "
+                            "demonstrations (its clipped double Q against the critic's extrapolation beyond them)",
+                            "config": {**BASE, **TD3, "demonstrations": DEMOS}, "steps": 60_000},
+    "lead-in": {"against": "base", "change": "training episodes start after 0-500 steps of the standing PD "
+                "controller plus Gaussian noise 0.05 (ddpg_balance.LeadIn: the start states of standing)",
+                "config": {**BASE, "lead_in": LEAD_IN}, "steps": 60_000},
+    "lead-in, demonstrations": {"against": "PD demonstrations", "change": "the demonstrations, and training "
+                                "episodes that start after the controller's lead-in", "config":
+                                {**BASE, "demonstrations": DEMOS, "lead_in": LEAD_IN}, "steps": 60_000},
     "1-step demonstrations": {"against": "PD demonstrations", "change": "the same demonstrations stored as "
                               "1-step transitions", "config": {**BASE, "demonstrations": {**DEMOS, "n": 1}},
                               "steps": 60_000},

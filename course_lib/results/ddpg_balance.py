@@ -40,6 +40,19 @@ CHECK_SEED = 20_000  # the greedy episode a test replays on the shipped actor
 CONFIG: dict = {}  # the thesis' settings are DDPGConfig's defaults
 MIN_STD = 1e-3  # the smallest std observation_scale divides by (an entry that hardly varies is not blown up)
 
+# The cell of the changes that the probes kept (course_lib.results.ddpg_balance_probes, each one change against an
+# earlier probe): torques of 0.2 of the force limits, observations standardised over 10 000 exploration steps,
+# Gaussian exploration noise of std 0.1, TD3's three changes, and the replay memory started with 20 000 steps of the
+# standing PD controller (plus noise 0.05) stored as 50-step transitions; Table A.2 for the rest.
+KEPT = "TD3 demonstrations"
+KEPT_CONFIG: dict = {"env": {"torque_scale": 0.2}, "normalize": 10_000, "noise": "gaussian", "noise_sigma": 0.1,
+                     "twin_critics": True, "target_noise": 0.2, "target_noise_clip": 0.5, "policy_delay": 2,
+                     "demonstrations": {"steps": 20_000, "n": 50, "sigma": 0.05}}
+KEPT_SEEDS = (0, 1, 2)
+KEPT_STEPS = 300_000
+STAND_EPISODES = 20  # greedy episodes of each final actor, from seeds STAND_SEED, STAND_SEED + 1, ...
+STAND_SEED = 30_000
+
 
 class ZeroTorque:
     """The do-nothing baseline: every motor off."""
@@ -316,17 +329,55 @@ def run_one(seed: int, steps: int, config: dict, eval_every: int = EVAL_EVERY,
     return result
 
 
-def balance_files(cells: dict[str, list[dict]]) -> dict:
-    """``balance.json`` (the settings, the run with its training episodes as block means of
-    :data:`METRIC_BLOCK` steps, and the :func:`baselines`) and the final actor ``actor_seed<S>.pt``, from the
-    grid's one finished run (``cells`` as :meth:`Grid.by_cell <course_lib.results.grid.Grid.by_cell>` gives
-    it)."""
-    run = dict(cells["run"][0])
-    actor = unpack_weights(run.pop("actor_state"))
-    ends = np.array(run.pop("episode_end_steps"))  # every training episode stays in the cache file only
+def compact(run: dict) -> dict:
+    """A run as ``balance.json`` holds it: its training episodes as block means of :data:`METRIC_BLOCK` steps
+    (every episode stays in the run's cache file only), without the actor's weights."""
+    run = dict(run)
+    run.pop("actor_state")
+    run.pop("demo_lengths", None)
+    ends = np.array(run.pop("episode_end_steps"))
     for name in ("lengths", "returns"):
         run["train_steps"], run[f"train_mean_{name}"] = block_means(ends, np.array(run.pop(f"episode_{name}")),
                                                                     METRIC_BLOCK)
+    return run
+
+
+def run_policy(run: dict):
+    """A run's final actor as a policy on the task itself: its observations standardised as the run's were."""
+    cfg = DDPGConfig(**{k: v for k, v in run["config"].items() if k in vars(DDPGConfig())})
+    actor = Actor(27, [-1.0] * 12, [1.0] * 12, cfg.actor_hidden)
+    actor.load_state_dict(unpack_weights(run["actor_state"]))
+    return ActorPolicy(actor.eval(), run.get("observation_mean"), run.get("observation_std"))
+
+
+def stood(policy, episodes: int = STAND_EPISODES, seed: int = STAND_SEED) -> list[int]:
+    """The lengths (steps) of ``episodes`` greedy episodes of ``policy`` on the task, from seeds ``seed``,
+    ``seed + 1``, ...: 1000 is the whole episode, 10 s."""
+    return [play(policy, seed + k)[0] for k in range(episodes)]
+
+
+def kept_summary(runs: list[dict], seeds) -> dict:
+    """The kept cell over its seeds: per seed the compact run, its final actor's :func:`stood` episodes and
+    whether it stands every one of them (``balances``); the count that balance, and the training CPU seconds."""
+    horizon = gym.make(ENV_ID).unwrapped.horizon
+    rows = []
+    for seed, run in zip(seeds, runs):
+        lengths = stood(run_policy({**run, "config": KEPT_CONFIG}))
+        rows.append({"seed": seed, "stood": lengths, "balances": all(n == horizon for n in lengths),
+                     "run": compact(run)})
+    return {"config": KEPT_CONFIG, "steps": KEPT_STEPS, "seeds": list(seeds), "stand_episodes": STAND_EPISODES,
+            "stand_seed": STAND_SEED, "runs": rows, "balanced": sum(row["balances"] for row in rows),
+            "train_cpu_s": [row["run"]["train_cpu_s"] for row in rows]}
+
+
+def balance_files(cells: dict[str, list[dict]], kept: dict[str, list[dict]] | None = None) -> dict:
+    """``balance.json`` (the settings, the Table A.2 run with its training episodes as block means of
+    :data:`METRIC_BLOCK` steps, the :func:`baselines`, and, once every seed of it has finished, the kept cell's
+    :func:`kept_summary`) and the final actors ``actor_seed<S>.pt`` (Table A.2) and ``kept_actor_seed<S>.pt``,
+    from the grids' finished runs (``cells`` and ``kept`` as :meth:`Grid.by_cell
+    <course_lib.results.grid.Grid.by_cell>` gives them)."""
+    actor = unpack_weights(cells["run"][0]["actor_state"])
+    run = compact(cells["run"][0])
     results = {
         "env_id": ENV_ID,
         "steps": STEPS,
@@ -337,7 +388,12 @@ def balance_files(cells: dict[str, list[dict]]) -> dict:
         "run": run,
         "baselines": baselines(),
     }
-    return {f"actor_seed{SEED}.pt": actor, "balance.json": results}
+    files = {f"actor_seed{SEED}.pt": actor}
+    if kept and KEPT in kept:
+        results["kept"] = kept_summary(kept[KEPT], KEPT_SEEDS)
+        files.update({f"kept_actor_seed{seed}.pt": unpack_weights(run["actor_state"])
+                      for seed, run in zip(KEPT_SEEDS, kept[KEPT])})
+    return {**files, "balance.json": results}
 
 
 REPORT = f"""\
@@ -359,7 +415,9 @@ EXPERIMENT = Experiment(
     "ddpg_balance",
     grids=lambda: [Grid(run_one, {"run": CONFIG}, [SEED],
                         lambda name, config, seed: {"seed": seed, "steps": STEPS, "config": config},
-                        key="seed={seed}")],
+                        key="seed={seed}"),
+                   Grid(run_one, {KEPT: KEPT_CONFIG}, KEPT_SEEDS,
+                        lambda name, config, seed: {"seed": seed, "steps": KEPT_STEPS, "config": config})],
     summarize=balance_files,
     records=lambda: {"seed": SEED, "steps": STEPS, "environment": ENV_ID, "torch": "1 thread"},
     report=REPORT,
@@ -385,16 +443,22 @@ def load_actor(seed: int = SEED) -> Actor:
 
 
 class ActorPolicy:
-    """An actor network as a :class:`~course_lib.training.Policy`: ``act(obs)`` is ``mu(obs)``."""
+    """An actor network as a :class:`~course_lib.training.Policy`: ``act(obs)`` is ``mu(obs)``, or
+    ``mu((obs - mean) / std)`` for an actor that learned from standardised observations."""
 
     batched = True
 
-    def __init__(self, actor: Actor):
+    def __init__(self, actor: Actor, mean=None, std=None):
         self.actor = actor
+        self.mean = None if mean is None else np.asarray(mean, np.float32)
+        self.std = None if std is None else np.asarray(std, np.float32)
 
     def act(self, obs: np.ndarray, explore: bool = False) -> np.ndarray:
+        obs = np.asarray(obs, np.float32)
+        if self.mean is not None:
+            obs = (obs - self.mean) / self.std
         with torch.no_grad():
-            return self.actor(torch.as_tensor(np.asarray(obs, np.float32))).numpy()
+            return self.actor(torch.as_tensor(obs)).numpy()
 
 
 __all__ = [
@@ -409,11 +473,17 @@ __all__ = [
     "Demonstrator",
     "LeadIn",
     "WithExplorationNoise",
+    "KEPT",
+    "KEPT_CONFIG",
+    "KEPT_SEEDS",
+    "KEPT_STEPS",
     "ZeroTorque",
     "balance_files",
+    "compact",
     "baselines",
     "add_demonstrations",
     "greedy_diagnostics",
+    "kept_summary",
     "standing_pd_diagnostics",
     "load",
     "load_actor",
@@ -423,4 +493,6 @@ __all__ = [
     "play",
     "results_file",
     "run_one",
+    "run_policy",
+    "stood",
 ]

@@ -158,3 +158,30 @@ def test_lead_in_starts_episodes_where_the_standing_controller_has_led_the_robot
     assert plain.unwrapped.steps == 0
     with pytest.raises(ValueError, match="steps"):
         ddpg_balance.LeadIn(plain, 0.5, steps=-1, sigma=0.0, seed=0)
+
+
+def test_a_runs_actor_replays_as_a_policy_on_standardised_observations(monkeypatch):
+    config = {"critic_learning_starts": 10**4, "actor_learning_starts": 10**4, "buffer_size": 1000,
+              "normalize": 200}
+    run = ddpg_balance.run_one(seed=2, steps=100, config=config, eval_every=100, eval_episodes=1)
+    policy = ddpg_balance.run_policy({**run, "config": config})
+    assert policy.mean is not None
+    assert ddpg_balance.play(policy, ddpg_balance.CHECK_SEED) == (run["check_length"], run["check_return"])
+    monkeypatch.setattr(ddpg_balance, "KEPT_CONFIG", config)
+    summary = ddpg_balance.kept_summary([run], [2])
+    row = summary["runs"][0]
+    assert row["stood"] == ddpg_balance.stood(policy) and len(row["stood"]) == ddpg_balance.STAND_EPISODES
+    assert summary["balanced"] == 0 and not row["balances"] and "actor_state" not in row["run"]
+
+
+def test_committed_kept_cell_matches_its_actors(results):
+    if "kept" not in results:
+        pytest.skip("the kept cell has not finished every seed yet")
+    kept = results["kept"]
+    assert kept["config"] == ddpg_balance.KEPT_CONFIG and kept["seeds"] == list(ddpg_balance.KEPT_SEEDS)
+    assert kept["balanced"] == sum(row["balances"] for row in kept["runs"])
+    for row in kept["runs"]:
+        assert row["run"]["eval_steps"][-1] == ddpg_balance.KEPT_STEPS
+        policy = ddpg_balance.load_kept_policy(row["seed"])
+        assert ddpg_balance.play(policy, ddpg_balance.CHECK_SEED)[0] == row["run"]["check_length"]
+        assert ddpg_balance.stood(policy, episodes=2) == row["stood"][:2]

@@ -346,7 +346,7 @@ def run_policy(run: dict):
     """A run's final actor as a policy on the task itself: its observations standardised as the run's were."""
     cfg = DDPGConfig(**{k: v for k, v in run["config"].items() if k in vars(DDPGConfig())})
     actor = Actor(27, [-1.0] * 12, [1.0] * 12, cfg.actor_hidden)
-    actor.load_state_dict(unpack_weights(run["actor_state"]))
+    actor.load_state_dict(read_weights(run["actor_state"]))
     return ActorPolicy(actor.eval(), run.get("observation_mean"), run.get("observation_std"))
 
 
@@ -442,6 +442,15 @@ def load_actor(seed: int = SEED) -> Actor:
     return actor.eval()
 
 
+def load_kept_policy(seed: int) -> "ActorPolicy":
+    """The kept cell's committed final actor of ``seed`` as a policy on the task (its observations standardised
+    by the run's own scale, which ``balance.json`` holds)."""
+    row = next(row for row in load()["kept"]["runs"] if row["seed"] == seed)
+    actor = Actor(27, [-1.0] * 12, [1.0] * 12, DDPGConfig().actor_hidden)
+    actor.load_state_dict(read_weights(results_file().with_name(f"kept_actor_seed{seed}.pt")))
+    return ActorPolicy(actor.eval(), row["run"]["observation_mean"], row["run"]["observation_std"])
+
+
 class ActorPolicy:
     """An actor network as a :class:`~course_lib.training.Policy`: ``act(obs)`` is ``mu(obs)``, or
     ``mu((obs - mean) / std)`` for an actor that learned from standardised observations."""
@@ -487,6 +496,7 @@ __all__ = [
     "standing_pd_diagnostics",
     "load",
     "load_actor",
+    "load_kept_policy",
     "make_env",
     "n_step_transitions",
     "observation_scale",

@@ -32,3 +32,15 @@ def test_committed_table_matches_its_maker_and_cache():
     assert probes.probe_table(cells)["probes"] == table
     for name, row in table.items():
         assert row["config"] == probes.PROBES[name]["config"] and row["eval_steps"][-1] == row["steps"]
+
+
+def test_the_screen_compares_each_probes_last_evaluation_with_its_references():
+    table = {"probes": {"base": {"against": None, "stood_s": [[0.2, 0.2, 0.2], [0.3, 0.3, 0.6]]},
+                        "more": {"against": "base", "stood_s": [[0.5, 0.5, 0.5], [0.3, 0.3, 0.3]]},
+                        "less": {"against": "more", "stood_s": [[0.1, 0.1, 0.1], [0.2, 0.2, 0.2]]}}}
+    found = probes.screen(table)
+    assert found["base"]["screen"] is None and found["base"]["last"] == 0.4
+    assert found["more"] == {"last": 0.3, "best": 0.5, "reference": pytest.approx(0.4), "screen": "not longer"}
+    assert found["less"]["screen"] == "not longer" and found["less"]["reference"] == pytest.approx(0.3)
+    table["probes"]["more"]["stood_s"][-1] = [0.5, 0.5, 0.5]
+    assert probes.screen(table)["more"]["screen"] == "longer"

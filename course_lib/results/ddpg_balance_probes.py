@@ -115,6 +115,22 @@ def probe_table(cells: dict[str, list[dict]]) -> dict:
             "probes": rows}
 
 
+def screen(table: dict) -> dict[str, dict]:
+    """The probes' screening rule, applied to ``probes.json``'s rows: a change is *longer* when the mean standing
+    time of its last evaluation exceeds that of the probe it changes (``against``), else *not longer*; one seed
+    and three episodes make it a screen for the 3-seed grid, not a test. Per probe: its last and best
+    evaluation's mean (s), its reference's last mean, and the word."""
+    rows = table["probes"]
+    out = {}
+    for name, row in rows.items():
+        means = [sum(stood) / len(stood) for stood in row["stood_s"]]
+        against = rows.get(row["against"]) if row["against"] else None
+        reference = None if against is None else sum(against["stood_s"][-1]) / len(against["stood_s"][-1])
+        out[name] = {"last": round(means[-1], 3), "best": round(max(means), 3), "reference": reference,
+                     "screen": None if reference is None else ("longer" if means[-1] > reference else "not longer")}
+    return out
+
+
 REPORT = f"""\
 Probes of one seed ({SEED}), each one change against an earlier probe (`probes.json`: `against`, `change`), run
 one at a time at the lowest priority on a machine shared with other runs, so only their CPU times mean anything.
@@ -138,4 +154,5 @@ def load(path: Path | None = None) -> dict:
     return EXPERIMENT.load("probes.json", path)
 
 
-__all__ = ["BASE", "EXPERIMENT", "PROBES", "REPORT", "SEED", "load", "probe_grid", "probe_table"]
+__all__ = ["BASE", "DEMOS", "EXPERIMENT", "LEAD_IN", "PROBES", "REPORT", "SEED", "load", "probe_grid", "probe_table",
+           "screen"]

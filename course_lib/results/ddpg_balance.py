@@ -50,6 +50,12 @@ KEPT_CONFIG: dict = {"env": {"torque_scale": 0.2}, "normalize": 10_000, "noise":
                      "demonstrations": {"steps": 20_000, "n": 50, "sigma": 0.05}}
 KEPT_SEEDS = (0, 1, 2)
 KEPT_STEPS = 300_000
+# the ablation: each of the kept cell's two last changes taken away, one seed each at the kept budget
+ABLATION: dict[str, dict] = {
+    "without demonstrations": {k: v for k, v in KEPT_CONFIG.items() if k != "demonstrations"},
+    "without TD3": {k: v for k, v in KEPT_CONFIG.items()
+                    if k not in ("twin_critics", "target_noise", "target_noise_clip", "policy_delay")},
+}
 STAND_EPISODES = 20  # greedy episodes of each final actor, from seeds STAND_SEED, STAND_SEED + 1, ...
 STAND_SEED = 30_000
 
@@ -417,6 +423,8 @@ EXPERIMENT = Experiment(
                         lambda name, config, seed: {"seed": seed, "steps": STEPS, "config": config},
                         key="seed={seed}"),
                    Grid(run_one, {KEPT: KEPT_CONFIG}, KEPT_SEEDS,
+                        lambda name, config, seed: {"seed": seed, "steps": KEPT_STEPS, "config": config}),
+                   Grid(run_one, ABLATION, [SEED],
                         lambda name, config, seed: {"seed": seed, "steps": KEPT_STEPS, "config": config})],
     summarize=balance_files,
     records=lambda: {"seed": SEED, "steps": STEPS, "environment": ENV_ID, "torch": "1 thread"},

@@ -362,24 +362,28 @@ def stood(policy, episodes: int = STAND_EPISODES, seed: int = STAND_SEED) -> lis
     return [play(policy, seed + k)[0] for k in range(episodes)]
 
 
-def kept_summary(runs: list[dict], seeds) -> dict:
-    """The kept cell over its seeds: per seed the compact run, its final actor's :func:`stood` episodes and
-    whether it stands every one of them (``balances``); the count that balance, and the training CPU seconds."""
+def measured_run(run: dict, config: dict, seed: int) -> dict:
+    """One run of ``config`` as ``balance.json`` reports it: its seed, its final actor's :func:`stood` episodes,
+    whether it stands every one of them for the whole episode (``balances``) and the :func:`compact` run."""
     horizon = gym.make(ENV_ID).unwrapped.horizon
-    rows = []
-    for seed, run in zip(seeds, runs):
-        lengths = stood(run_policy({**run, "config": KEPT_CONFIG}))
-        rows.append({"seed": seed, "stood": lengths, "balances": all(n == horizon for n in lengths),
-                     "run": compact(run)})
+    lengths = stood(run_policy({**run, "config": config}))
+    return {"seed": seed, "stood": lengths, "balances": all(n == horizon for n in lengths), "run": compact(run)}
+
+
+def kept_summary(runs: list[dict], seeds) -> dict:
+    """The kept cell over its seeds: per seed its :func:`measured_run`; the count that balance, and the training
+    CPU seconds."""
+    rows = [measured_run(run, KEPT_CONFIG, seed) for seed, run in zip(seeds, runs)]
     return {"config": KEPT_CONFIG, "steps": KEPT_STEPS, "seeds": list(seeds), "stand_episodes": STAND_EPISODES,
             "stand_seed": STAND_SEED, "runs": rows, "balanced": sum(row["balances"] for row in rows),
             "train_cpu_s": [row["run"]["train_cpu_s"] for row in rows]}
 
 
-def balance_files(cells: dict[str, list[dict]], kept: dict[str, list[dict]] | None = None) -> dict:
+def balance_files(cells: dict[str, list[dict]], kept: dict[str, list[dict]] | None = None,
+                  ablation: dict[str, list[dict]] | None = None) -> dict:
     """``balance.json`` (the settings, the Table A.2 run with its training episodes as block means of
     :data:`METRIC_BLOCK` steps, the :func:`baselines`, and, once every seed of it has finished, the kept cell's
-    :func:`kept_summary`) and the final actors ``actor_seed<S>.pt`` (Table A.2) and ``kept_actor_seed<S>.pt``,
+    :func:`kept_summary`, and each finished ablation run's :func:`measured_run`) and the final actors ``actor_seed<S>.pt`` (Table A.2) and ``kept_actor_seed<S>.pt``,
     from the grids' finished runs (``cells`` and ``kept`` as :meth:`Grid.by_cell
     <course_lib.results.grid.Grid.by_cell>` gives them)."""
     actor = unpack_weights(cells["run"][0]["actor_state"])
@@ -399,6 +403,9 @@ def balance_files(cells: dict[str, list[dict]], kept: dict[str, list[dict]] | No
         results["kept"] = kept_summary(kept[KEPT], KEPT_SEEDS)
         files.update({f"kept_actor_seed{seed}.pt": unpack_weights(run["actor_state"])
                       for seed, run in zip(KEPT_SEEDS, kept[KEPT])})
+    if ablation:
+        results["ablation"] = {name: {"config": ABLATION[name], **measured_run(runs[0], ABLATION[name], SEED)}
+                               for name, runs in ablation.items()}
     return {**files, "balance.json": results}
 
 
@@ -415,7 +422,22 @@ and returns, the mean length and return of the training episodes that ended in e
 steps (every episode is in the run's cache file under `runs/`), block means of the critic's loss and predicted
 value, and the episode lengths of three baselines played when the file is written (zero torque, the
 `StandingPD` controller, and that controller with the run's exploration noise added to its actions), over
-{BASELINE_EPISODES} seeded episodes each. The final actor is `actor_seed{SEED}.pt`."""
+{BASELINE_EPISODES} seeded episodes each. The final actor is `actor_seed{SEED}.pt`.
+
+**The kept cell, `{KEPT}`** (`balance.json`'s `kept`, once its every seed has finished): the changes that the
+probes of `ddpg_balance_probes` kept, each measured there against the probe before it: torques of 0.2 of the
+force limits (`torque_scale`), observations standardised over 10 000 exploration steps, Gaussian exploration
+noise of std 0.1 (2 % of the limits), TD3's clipped double Q, target smoothing and delayed updates (Fujimoto et
+al. 2018), and the replay memory started with 20 000 steps of the `StandingPD` controller plus Gaussian noise 0.05,
+stored as 50-step transitions (`add_demonstrations`; demonstrations in the replay as in Vecerik et al. 2017); Table
+A.2 for everything else. Seeds {", ".join(map(str, KEPT_SEEDS))}, {KEPT_STEPS} steps each (the demonstrations'
+steps are not counted in them; `demo_steps` says how many), the same evaluations as above; each final actor then
+plays {STAND_EPISODES} greedy episodes from seeds {STAND_SEED}.. (`stood`), and it *balances* when it stands every
+one of them for the whole 10 s. Its actors are `kept_actor_seed<S>.pt` (observations standardised by the run's
+`observation_mean` and `observation_std`: `load_kept_policy`).
+
+**The ablation** (the cache's `without demonstrations` and `without TD3` runs, seed {SEED}, the kept budget):
+the kept cell with each of its last two changes taken away, so that the lesson can say which of them mattered."""
 
 EXPERIMENT = Experiment(
     "ddpg_balance",
@@ -427,7 +449,9 @@ EXPERIMENT = Experiment(
                    Grid(run_one, ABLATION, [SEED],
                         lambda name, config, seed: {"seed": seed, "steps": KEPT_STEPS, "config": config})],
     summarize=balance_files,
-    records=lambda: {"seed": SEED, "steps": STEPS, "environment": ENV_ID, "torch": "1 thread"},
+    records=lambda: {"seed": SEED, "steps": STEPS, "kept cell": f"{KEPT}, seeds {list(KEPT_SEEDS)}, {KEPT_STEPS} steps each",
+                     "ablation": f"{', '.join(ABLATION)}, seed {SEED}, {KEPT_STEPS} steps each",
+                     "environment": ENV_ID, "torch": "1 thread"},
     report=REPORT,
 )
 
@@ -490,6 +514,7 @@ __all__ = [
     "Demonstrator",
     "LeadIn",
     "WithExplorationNoise",
+    "ABLATION",
     "KEPT",
     "KEPT_CONFIG",
     "KEPT_SEEDS",
@@ -506,6 +531,7 @@ __all__ = [
     "load_actor",
     "load_kept_policy",
     "make_env",
+    "measured_run",
     "n_step_transitions",
     "observation_scale",
     "play",

@@ -28,8 +28,6 @@ EVAL_EPISODES = 3
 # exploration noise of std 0.1 (2 % of the limits); Table A.2 for everything else.
 BASE: dict = {"env": {"torque_scale": 0.2}, "normalize": 10_000, "noise": "gaussian", "noise_sigma": 0.1}
 
-STEP_0005 = {"dt": 0.005, "substeps": 2, "horizon": 2000}  # the same 10 s episodes at shorter control steps
-STEP_00025 = {"dt": 0.0025, "substeps": 1, "horizon": 4000}
 
 # the standing controller's play put in the replay memory before learning (Vecerik et al. 2017's demonstrations)
 DEMOS = {"steps": 20_000, "n": 50, "sigma": 0.05}
@@ -44,21 +42,6 @@ PROBES: dict[str, dict] = {
             "config": {**BASE, **TD3}, "steps": 60_000},
     "gamma 0.995": {"against": "base", "change": "gamma 0.995 (a horizon of 2 s instead of 1 s)",
                     "config": {**BASE, "gamma": 0.995}, "steps": 60_000},
-    "no critic L2": {"against": "base", "change": "critic_l2 0 (no regularisation of the critic)",
-                     "config": {**BASE, "critic_l2": 0.0}, "steps": 60_000},
-    "wide starts": {"against": "base", "change": "training episodes start with init_noise 0.05 rad (the "
-                    "evaluations keep the task's 0.02)", "config": {**BASE, "train_env": {"init_noise": 0.05}},
-                    "steps": 60_000},
-    "noise 0.05": {"against": "base", "change": "exploration noise std 0.05 (1 % of the limits)",
-                   "config": {**BASE, "noise_sigma": 0.05}, "steps": 60_000},
-    "physics rate": {"against": "base", "change": "the torque set every physics step, 0.0025 s (4000 steps per "
-                     "episode), with gamma 0.9975 (1 s)", "config": {**BASE, "env": {**BASE["env"], **STEP_00025},
-                     "gamma": 0.9975}, "steps": 60_000},
-    "fast targets": {"against": "base", "change": "tau 5e-3 and the actor's step 1e-3 (TD3's tau, the critic's "
-                     "step)", "config": {**BASE, "tau": 5e-3, "actor_lr": 1e-3}, "steps": 60_000},
-    "step 0.005 s": {"against": "base", "change": "a control step of 0.005 s (2 physics steps, 2000 steps per "
-                     "episode) with gamma 0.995, the same horizon of 1 s: the earlier session's probe p1",
-                     "config": {**BASE, "env": {**BASE["env"], **STEP_0005}, "gamma": 0.995}, "steps": 60_000},
     "PD demonstrations": {"against": "base", "change": "the replay memory starts with 20 000 steps of the "
                           "standing PD controller plus Gaussian noise 0.05, stored as 50-step transitions "
                           "(ddpg_balance.add_demonstrations)", "config": {**BASE, "demonstrations": DEMOS},
@@ -69,12 +52,6 @@ PROBES: dict[str, dict] = {
     "lead-in": {"against": "base", "change": "training episodes start after 0-500 steps of the standing PD "
                 "controller plus Gaussian noise 0.05 (ddpg_balance.LeadIn: the start states of standing)",
                 "config": {**BASE, "lead_in": LEAD_IN}, "steps": 60_000},
-    "lead-in, demonstrations": {"against": "PD demonstrations", "change": "the demonstrations, and training "
-                                "episodes that start after the controller's lead-in", "config":
-                                {**BASE, "demonstrations": DEMOS, "lead_in": LEAD_IN}, "steps": 60_000},
-    "1-step demonstrations": {"against": "PD demonstrations", "change": "the same demonstrations stored as "
-                              "1-step transitions", "config": {**BASE, "demonstrations": {**DEMOS, "n": 1}},
-                              "steps": 60_000},
 }
 
 
@@ -137,9 +114,11 @@ one at a time at the lowest priority on a machine shared with other runs, so onl
 Every {EVAL_EVERY} steps the greedy actor plays {EVAL_EPISODES} episodes (`course_lib.training.train`'s evaluations,
 as in `ddpg_balance`); `stood_s` is how long each stood; the critic's diagnostics (`check_*`, `pd_*`) are taken
 at the end, from the start of `ddpg_balance`'s check episode (seed 20 000). The target of issue 31 is the whole episode (10 s) on 2 of 3
-seeds; the StandingPD controller stands it, zero torque falls in 0.175 s. A probe of 60 000 steps costs about
-90-110 s of CPU (the earlier session's probes of the same size at a 0.005 s step: 91.5 s for DDPG, 104 s for
-TD3)."""
+seeds; the StandingPD controller stands it, zero torque falls in 0.175 s. A probe of 60 000 steps cost
+190-280 s of CPU here (several runs shared the 2 cores), the lead-in about 1 000 s (its controller's steps
+before every training episode). Planned and not run, for lack of CPU once the kept cell worked (issue 31's
+session of 24 Dec, 19:37-22:37 UTC): no critic L2, wider training starts, noise 0.05, torques at the physics
+rate, faster targets, a 0.005 s control step, the lead-in with demonstrations and 1-step demonstrations."""
 
 EXPERIMENT = Experiment(
     "ddpg_balance_probes",

@@ -160,28 +160,42 @@ def test_lead_in_starts_episodes_where_the_standing_controller_has_led_the_robot
         ddpg_balance.LeadIn(plain, 0.5, steps=-1, sigma=0.0, seed=0)
 
 
-def test_a_runs_actor_replays_as_a_policy_on_standardised_observations(monkeypatch):
+def test_a_runs_actor_replays_as_a_policy_on_standardised_observations():
     config = {"critic_learning_starts": 10**4, "actor_learning_starts": 10**4, "buffer_size": 1000,
-              "normalize": 200}
+              "normalize": 200, "env": {"torque_scale": 0.3}}
     run = ddpg_balance.run_one(seed=2, steps=100, config=config, eval_every=100, eval_episodes=1)
     policy = ddpg_balance.run_policy({**run, "config": config})
     assert policy.mean is not None
-    assert ddpg_balance.play(policy, ddpg_balance.CHECK_SEED) == (run["check_length"], run["check_return"])
-    monkeypatch.setattr(ddpg_balance, "KEPT_CONFIG", config)
-    summary = ddpg_balance.kept_summary([run], [2])
+    task = ddpg_balance.make_env(config["env"])
+    assert ddpg_balance.play(policy, ddpg_balance.CHECK_SEED, task) == (run["check_length"], run["check_return"])
+    summary = ddpg_balance.kept_summary([run], [2], config)
     row = summary["runs"][0]
-    assert row["stood"] == ddpg_balance.stood(policy) and len(row["stood"]) == ddpg_balance.STAND_EPISODES
+    assert row["stood"] == ddpg_balance.stood(policy, config["env"])
+    assert len(row["stood"]) == ddpg_balance.STAND_EPISODES
     assert summary["balanced"] == 0 and not row["balances"] and "actor_state" not in row["run"]
 
 
-def test_committed_kept_cell_matches_its_actors(results):
-    if "kept" not in results:
-        pytest.skip("the kept cell has not finished every seed yet")
-    kept = results["kept"]
-    assert kept["config"] == ddpg_balance.KEPT_CONFIG and kept["seeds"] == list(ddpg_balance.KEPT_SEEDS)
+@pytest.mark.parametrize("cell, config", [("kept", ddpg_balance.KEPT_CONFIG),
+                                          ("kept_best", ddpg_balance.KEPT_BEST_CONFIG)])
+def test_committed_kept_cell_matches_its_actors(results, cell, config):
+    if cell not in results:
+        pytest.skip(f"the {cell} cell has not finished every seed yet")
+    kept = results[cell]
+    assert kept["config"] == config and kept["seeds"] == list(ddpg_balance.KEPT_SEEDS)
     assert kept["balanced"] == sum(row["balances"] for row in kept["runs"])
     for row in kept["runs"]:
         assert row["run"]["eval_steps"][-1] == ddpg_balance.KEPT_STEPS
-        policy = ddpg_balance.load_kept_policy(row["seed"])
-        assert ddpg_balance.play(policy, ddpg_balance.CHECK_SEED)[0] == row["run"]["check_length"]
-        assert ddpg_balance.stood(policy, episodes=2) == row["stood"][:2]
+        policy, env = ddpg_balance.load_kept_policy(row["seed"], cell), kept["config"]["env"]
+        assert ddpg_balance.play(policy, ddpg_balance.CHECK_SEED, ddpg_balance.make_env(env))[0] == \
+            row["run"]["check_length"]
+        assert ddpg_balance.stood(policy, env, episodes=2) == row["stood"][:2]
+
+
+def test_select_episodes_end_the_run_with_the_best_evaluated_actor():
+    config = {"critic_learning_starts": 100, "actor_learning_starts": 200, "buffer_size": 1000,
+              "select_episodes": 2}
+    run = ddpg_balance.run_one(seed=0, steps=300, config=config, eval_every=100, eval_episodes=1)
+    assert len(run["select_returns"]) == 3 and run["best_step"] in (100, 200, 300)
+    assert run["best_step"] == (1 + run["select_returns"].index(max(run["select_returns"]))) * 100
+    policy = ddpg_balance.run_policy({**run, "config": config})
+    assert ddpg_balance.play(policy, ddpg_balance.CHECK_SEED)[0] == run["check_length"]  # the best actor's

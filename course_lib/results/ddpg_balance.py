@@ -24,6 +24,7 @@ from course_lib.agents.ddpg import DDPG, Actor, DDPGConfig
 from course_lib.checkpoints import pack_weights, read_weights, unpack_weights
 from course_lib.envs.humanoid.balance import StandingPD
 from course_lib.noise import OrnsteinUhlenbeckNoise
+from course_lib.results.best_actor import BestActor
 from course_lib.results.grid import Grid
 from course_lib.results.protocol import Experiment, one_torch_thread
 from course_lib.returns import discounted_cumsum
@@ -50,6 +51,10 @@ KEPT_CONFIG: dict = {"env": {"torque_scale": 0.2}, "normalize": 10_000, "noise":
                      "demonstrations": {"steps": 20_000, "n": 50, "sigma": 0.05}}
 KEPT_SEEDS = (0, 1, 2)
 KEPT_STEPS = 300_000
+# the same cell ending with the actor of its best evaluation, picked on 10 greedy episodes of its own (as lesson
+# 08's swing-up fix does: standard practice, not the thesis' protocol)
+KEPT_BEST = "TD3 demonstrations, best of 10"
+KEPT_BEST_CONFIG: dict = {**KEPT_CONFIG, "select_episodes": 10}
 # the ablation: each of the kept cell's two last changes taken away, one seed each at the kept budget
 ABLATION: dict[str, dict] = {
     "without demonstrations": {k: v for k, v in KEPT_CONFIG.items() if k != "demonstrations"},
@@ -277,7 +282,11 @@ def run_one(seed: int, steps: int, config: dict, eval_every: int = EVAL_EVERY,
     ``{"steps", "n", "sigma"}`` to start the replay memory with the standing controller's n-step transitions
     (:func:`add_demonstrations`, seed ``seed + 2``; the result gains ``demo_steps``, ``demo_lengths`` and
     ``demo_cpu_s``), ``lead_in`` = ``{"steps", "sigma"}`` to start every training episode where the standing
-    controller has led the robot (:class:`LeadIn`, seed ``seed + 3``), and ``reward_scale`` =
+    controller has led the robot (:class:`LeadIn`, seed ``seed + 3``), ``select_episodes`` = n to end the run
+    with the actor of its best evaluation, picked on n greedy episodes of its own at each evaluation
+    (:class:`~course_lib.results.best_actor.BestActor`, seeds from its ``SELECT_SEED``; the result gains
+    ``best_step`` and ``select_returns``; the actor, the check episode and the diagnostics are then the best
+    actor's), and ``reward_scale`` =
     c (default 1): the agent learns from
     c r (the same task in other units: every return scales by c, so the best policy is the same), while the
     evaluations and the check episode keep the task's own rewards (the training episodes' returns and the
@@ -290,6 +299,7 @@ def run_one(seed: int, steps: int, config: dict, eval_every: int = EVAL_EVERY,
     if not reward_scale > 0:
         raise ValueError(f"reward_scale must be positive, got {reward_scale}")
     demonstrations, lead_in = config.pop("demonstrations", None), config.pop("lead_in", None)
+    select_episodes = int(config.pop("select_episodes", 0))
     with one_torch_thread():
         scale = observation_scale(train_kwargs, config, normalize, seed + 1) if normalize else None
         env = make_env(train_kwargs, scale)
@@ -302,10 +312,17 @@ def run_one(seed: int, steps: int, config: dict, eval_every: int = EVAL_EVERY,
         demonstrated = {} if not demonstrations else add_demonstrations(
             agent, env, train_kwargs.get("torque_scale", 1.0), seed=seed + 2, **demonstrations)
         evaluation = gym.wrappers.RecordEpisodeStatistics(make_env(env_kwargs, scale), buffer_length=10**6)
+        tracker = None
+        if select_episodes:
+            selection = gym.vector.SyncVectorEnv([lambda: make_env(env_kwargs, scale)] * select_episodes)
+            tracker = BestActor(agent, gym.vector.SyncVectorEnv([lambda: make_env(env_kwargs, scale)]), 1,
+                                select_env=selection)
         history = train(agent, env, steps, seed=seed, eval_env=evaluation, eval_every=eval_every,
-                        eval_episodes=eval_episodes)
+                        eval_episodes=eval_episodes, on_eval=tracker)
         env.close()
         evaluation.close()
+        if tracker is not None:
+            agent.actor.load_state_dict(tracker.best_state)
     lengths = np.array(evaluation.length_queue).reshape(len(history.eval_steps), eval_episodes)
     actor_state = pack_weights(agent.actor)
     result = {
@@ -320,6 +337,8 @@ def run_one(seed: int, steps: int, config: dict, eval_every: int = EVAL_EVERY,
         "eval_wall_s": round(history.eval_time, 1),
         **demonstrated,
     }
+    if tracker is not None:
+        result.update(best_step=tracker.best_step, select_returns=[round(r, 4) for r in tracker.select_returns])
     for name in ("critic_loss", "q_mean"):
         if name in history.metrics:
             result[f"{name}_steps"], result[name] = block_means(history.update_steps, history.metrics[name],
@@ -356,34 +375,36 @@ def run_policy(run: dict):
     return ActorPolicy(actor.eval(), run.get("observation_mean"), run.get("observation_std"))
 
 
-def stood(policy, episodes: int = STAND_EPISODES, seed: int = STAND_SEED) -> list[int]:
-    """The lengths (steps) of ``episodes`` greedy episodes of ``policy`` on the task, from seeds ``seed``,
-    ``seed + 1``, ...: 1000 is the whole episode, 10 s."""
-    return [play(policy, seed + k)[0] for k in range(episodes)]
+def stood(policy, env: dict | None = None, episodes: int = STAND_EPISODES, seed: int = STAND_SEED) -> list[int]:
+    """The lengths (steps) of ``episodes`` greedy episodes of ``policy`` on the task with the environment
+    arguments ``env`` (a run's ``config["env"]``: its ``torque_scale``), from seeds ``seed``, ``seed + 1``, ...:
+    1000 is the whole episode, 10 s."""
+    return [play(policy, seed + k, make_env(env))[0] for k in range(episodes)]
 
 
 def measured_run(run: dict, config: dict, seed: int) -> dict:
     """One run of ``config`` as ``balance.json`` reports it: its seed, its final actor's :func:`stood` episodes,
     whether it stands every one of them for the whole episode (``balances``) and the :func:`compact` run."""
     horizon = gym.make(ENV_ID).unwrapped.horizon
-    lengths = stood(run_policy({**run, "config": config}))
+    lengths = stood(run_policy({**run, "config": config}), config.get("env"))
     return {"seed": seed, "stood": lengths, "balances": all(n == horizon for n in lengths), "run": compact(run)}
 
 
-def kept_summary(runs: list[dict], seeds) -> dict:
-    """The kept cell over its seeds: per seed its :func:`measured_run`; the count that balance, and the training
-    CPU seconds."""
-    rows = [measured_run(run, KEPT_CONFIG, seed) for seed, run in zip(seeds, runs)]
-    return {"config": KEPT_CONFIG, "steps": KEPT_STEPS, "seeds": list(seeds), "stand_episodes": STAND_EPISODES,
+def kept_summary(runs: list[dict], seeds, config: dict) -> dict:
+    """A kept cell (of ``config``) over its seeds: per seed its :func:`measured_run`; the count that balance, and
+    the training CPU seconds."""
+    rows = [measured_run(run, config, seed) for seed, run in zip(seeds, runs)]
+    return {"config": config, "steps": KEPT_STEPS, "seeds": list(seeds), "stand_episodes": STAND_EPISODES,
             "stand_seed": STAND_SEED, "runs": rows, "balanced": sum(row["balances"] for row in rows),
             "train_cpu_s": [row["run"]["train_cpu_s"] for row in rows]}
 
 
 def balance_files(cells: dict[str, list[dict]], kept: dict[str, list[dict]] | None = None,
-                  ablation: dict[str, list[dict]] | None = None) -> dict:
+                  best: dict[str, list[dict]] | None = None) -> dict:
     """``balance.json`` (the settings, the Table A.2 run with its training episodes as block means of
     :data:`METRIC_BLOCK` steps, the :func:`baselines`, and, once every seed of it has finished, the kept cell's
-    :func:`kept_summary`, and each finished ablation run's :func:`measured_run`) and the final actors ``actor_seed<S>.pt`` (Table A.2) and ``kept_actor_seed<S>.pt``,
+    :func:`kept_summary`, and as ``kept_best`` that of the same cell ending with its best actor) and the final
+    actors ``actor_seed<S>.pt`` (Table A.2) and ``kept_actor_seed<S>.pt``,
     from the grids' finished runs (``cells`` and ``kept`` as :meth:`Grid.by_cell
     <course_lib.results.grid.Grid.by_cell>` gives them)."""
     actor = unpack_weights(cells["run"][0]["actor_state"])
@@ -399,13 +420,12 @@ def balance_files(cells: dict[str, list[dict]], kept: dict[str, list[dict]] | No
         "baselines": baselines(),
     }
     files = {f"actor_seed{SEED}.pt": actor}
-    if kept and KEPT in kept:
-        results["kept"] = kept_summary(kept[KEPT], KEPT_SEEDS)
-        files.update({f"kept_actor_seed{seed}.pt": unpack_weights(run["actor_state"])
-                      for seed, run in zip(KEPT_SEEDS, kept[KEPT])})
-    if ablation:
-        results["ablation"] = {name: {"config": ABLATION[name], **measured_run(runs[0], ABLATION[name], SEED)}
-                               for name, runs in ablation.items()}
+    for key, name, config, cells_of in (("kept", KEPT, KEPT_CONFIG, kept), ("kept_best", KEPT_BEST,
+                                                                           KEPT_BEST_CONFIG, best)):
+        if cells_of and name in cells_of:
+            results[key] = kept_summary(cells_of[name], KEPT_SEEDS, config)
+            files.update({f"{key}_actor_seed{seed}.pt": unpack_weights(run["actor_state"])
+                          for seed, run in zip(KEPT_SEEDS, cells_of[name])})
     return {**files, "balance.json": results}
 
 
@@ -436,8 +456,11 @@ plays {STAND_EPISODES} greedy episodes from seeds {STAND_SEED}.. (`stood`), and 
 one of them for the whole 10 s. Its actors are `kept_actor_seed<S>.pt` (observations standardised by the run's
 `observation_mean` and `observation_std`: `load_kept_policy`).
 
-**The ablation** (the cache's `without demonstrations` and `without TD3` runs, seed {SEED}, the kept budget):
-the kept cell with each of its last two changes taken away, so that the lesson can say which of them mattered."""
+**The same cell, best of 10, `{KEPT_BEST}`** (`balance.json`'s `kept_best`): the same runs (the same seeds and
+training) ending with the actor of their best evaluation instead of the last, picked on 10 greedy episodes of its
+own at each evaluation (`select_episodes`; seeds from `best_actor.SELECT_SEED`, never the 20 measured ones):
+standard practice, as lesson 08's swing-up fix, not the thesis' protocol. Its actors are
+`kept_best_actor_seed<S>.pt`."""
 
 EXPERIMENT = Experiment(
     "ddpg_balance",
@@ -446,11 +469,11 @@ EXPERIMENT = Experiment(
                         key="seed={seed}"),
                    Grid(run_one, {KEPT: KEPT_CONFIG}, KEPT_SEEDS,
                         lambda name, config, seed: {"seed": seed, "steps": KEPT_STEPS, "config": config}),
-                   Grid(run_one, ABLATION, [SEED],
+                   Grid(run_one, {KEPT_BEST: KEPT_BEST_CONFIG}, KEPT_SEEDS,
                         lambda name, config, seed: {"seed": seed, "steps": KEPT_STEPS, "config": config})],
     summarize=balance_files,
     records=lambda: {"seed": SEED, "steps": STEPS, "kept cell": f"{KEPT}, seeds {list(KEPT_SEEDS)}, {KEPT_STEPS} steps each",
-                     "ablation": f"{', '.join(ABLATION)}, seed {SEED}, {KEPT_STEPS} steps each",
+                     "best-of-10 cell": f"{KEPT_BEST}, the same seeds and steps",
                      "environment": ENV_ID, "torch": "1 thread"},
     report=REPORT,
 )
@@ -474,12 +497,13 @@ def load_actor(seed: int = SEED) -> Actor:
     return actor.eval()
 
 
-def load_kept_policy(seed: int) -> "ActorPolicy":
-    """The kept cell's committed final actor of ``seed`` as a policy on the task (its observations standardised
-    by the run's own scale, which ``balance.json`` holds)."""
-    row = next(row for row in load()["kept"]["runs"] if row["seed"] == seed)
+def load_kept_policy(seed: int, cell: str = "kept") -> "ActorPolicy":
+    """A kept cell's (``"kept"`` or ``"kept_best"``) committed actor of ``seed`` as a policy on the task (its
+    observations standardised by the run's own scale, which ``balance.json`` holds); play it on
+    ``make_env(KEPT_CONFIG["env"])``, the task at the cell's ``torque_scale``."""
+    row = next(row for row in load()[cell]["runs"] if row["seed"] == seed)
     actor = Actor(27, [-1.0] * 12, [1.0] * 12, DDPGConfig().actor_hidden)
-    actor.load_state_dict(read_weights(results_file().with_name(f"kept_actor_seed{seed}.pt")))
+    actor.load_state_dict(read_weights(results_file().with_name(f"{cell}_actor_seed{seed}.pt")))
     return ActorPolicy(actor.eval(), row["run"]["observation_mean"], row["run"]["observation_std"])
 
 
@@ -514,8 +538,9 @@ __all__ = [
     "Demonstrator",
     "LeadIn",
     "WithExplorationNoise",
-    "ABLATION",
     "KEPT",
+    "KEPT_BEST",
+    "KEPT_BEST_CONFIG",
     "KEPT_CONFIG",
     "KEPT_SEEDS",
     "KEPT_STEPS",

@@ -106,10 +106,96 @@ def test_the_critic_is_asked_what_the_standing_controller_is_worth():
     agent = DDPG(27, [-1.0] * 12, [1.0] * 12, seed=0)
     found = ddpg_balance.standing_pd_diagnostics(agent, env_kwargs, None, seed=2, reward_scale=2.0)
     env = ddpg_balance.make_env(env_kwargs)
-    episode = ddpg_balance.rollout(ddpg_balance.StandingPD(), env, 2, record=("observations",))
+    pd = ddpg_balance.StandingPD(torque_scale=0.5)
+    episode = ddpg_balance.rollout(pd, env, 2, record=("observations",))
     assert episode.length == 60 and not episode.terminated  # it stands: the first half of its states count
     states = np.asarray(episode.observations[:30], np.float32)
-    pd_actions = np.clip(ddpg_balance.StandingPD().act(states) / 0.5, -1, 1)
+    pd_actions = pd.act(states)
+    assert np.allclose(pd_actions * 0.5, ddpg_balance.StandingPD().act(states), atol=1e-6)  # the same torques
     assert found["pd_q"] == pytest.approx(agent.q_values(states, pd_actions).mean() / 2, abs=1e-4)
     assert found["pd_q_actor"] == pytest.approx(agent.q_values(states, agent.act(states)).mean() / 2, abs=1e-4)
+    g = ddpg_balance.discounted_cumsum(episode.rewards, agent.config.gamma)[:30]
+    assert found["pd_g"] == pytest.approx(g.mean(), abs=1e-4)
     assert 0.29 < found["pd_g"] < 0.47  # 30 to 60 steps of about 0.01 each, discounted
+
+
+def test_n_step_transitions_by_hand():
+    from course_lib.episode import Episode
+
+    rewards = np.array([1.0, 2.0, 3.0, 4.0])
+    episode = Episode(rewards=rewards, terminated=True, truncated=False, reset_info={}, final_info={},
+                      observations=np.arange(5, dtype=np.float32)[:, None], actions=np.zeros((4, 1)))
+    found = ddpg_balance.n_step_transitions(episode, n=2, gamma=0.5)
+    np.testing.assert_allclose(found["reward"], [1 + 0.5 * 2, 2 + 0.5 * 3, 3 + 0.5 * 4, 4])
+    np.testing.assert_array_equal(found["next_obs"][:, 0], [2, 3, 4, 4])
+    np.testing.assert_array_equal(found["elapsed"], [2, 2, 2, 1])
+    np.testing.assert_array_equal(found["terminated"], [False, False, True, True])
+    assert not found["truncated"].any()
+    one = ddpg_balance.n_step_transitions(episode, n=1, gamma=0.5)
+    np.testing.assert_allclose(one["reward"], rewards)
+    with pytest.raises(ValueError, match="n must be"):
+        ddpg_balance.n_step_transitions(episode, n=0, gamma=0.5)
+
+
+def test_demonstrations_fill_the_memory_and_not_the_agents_steps():
+    config = {"critic_learning_starts": 10**4, "actor_learning_starts": 10**4, "buffer_size": 5000,
+              "demonstrations": {"steps": 300, "n": 10, "sigma": 0.02}, "env": {"torque_scale": 0.5},
+              "normalize": 100}
+    run = ddpg_balance.run_one(seed=1, steps=50, config=config, eval_every=50, eval_episodes=1)
+    assert run["demo_steps"] == sum(run["demo_lengths"]) >= 300
+    assert sum(run["episode_lengths"]) <= 50  # the agent's own steps are the run's
+
+
+def test_lead_in_starts_episodes_where_the_standing_controller_has_led_the_robot():
+    env = ddpg_balance.LeadIn(ddpg_balance.make_env({"torque_scale": 0.5}), 0.5, steps=40, sigma=0.0, seed=3)
+    starts = []
+    for seed in range(6):
+        env.reset(seed=seed)
+        starts.append(env.unwrapped.steps)
+    assert all(0 <= k <= 40 for k in starts) and len(set(starts)) > 1  # k ~ U{0..40} steps already played
+    plain = ddpg_balance.make_env({"torque_scale": 0.5})
+    plain.reset(seed=0)
+    assert plain.unwrapped.steps == 0
+    with pytest.raises(ValueError, match="steps"):
+        ddpg_balance.LeadIn(plain, 0.5, steps=-1, sigma=0.0, seed=0)
+
+
+def test_a_runs_actor_replays_as_a_policy_on_standardised_observations():
+    config = {"critic_learning_starts": 10**4, "actor_learning_starts": 10**4, "buffer_size": 1000,
+              "normalize": 200, "env": {"torque_scale": 0.3}}
+    run = ddpg_balance.run_one(seed=2, steps=100, config=config, eval_every=100, eval_episodes=1)
+    policy = ddpg_balance.run_policy({**run, "config": config})
+    assert policy.mean is not None
+    task = ddpg_balance.make_env(config["env"])
+    assert ddpg_balance.play(policy, ddpg_balance.CHECK_SEED, task) == (run["check_length"], run["check_return"])
+    summary = ddpg_balance.kept_summary([run], [2], config)
+    row = summary["runs"][0]
+    assert row["stood"] == ddpg_balance.stood(policy, config["env"])
+    assert len(row["stood"]) == ddpg_balance.STAND_EPISODES
+    assert summary["balanced"] == 0 and not row["balances"] and "actor_state" not in row["run"]
+
+
+@pytest.mark.parametrize("cell, config", [("kept", ddpg_balance.KEPT_CONFIG),
+                                          ("kept_best", ddpg_balance.KEPT_BEST_CONFIG)])
+def test_committed_kept_cell_matches_its_actors(results, cell, config):
+    if cell not in results:
+        pytest.skip(f"the {cell} cell has not finished every seed yet")
+    kept = results[cell]
+    assert kept["config"] == config and kept["seeds"] == list(ddpg_balance.KEPT_SEEDS)
+    assert kept["balanced"] == sum(row["balances"] for row in kept["runs"])
+    for row in kept["runs"]:
+        assert row["run"]["eval_steps"][-1] == ddpg_balance.KEPT_STEPS
+        policy, env = ddpg_balance.load_kept_policy(row["seed"], cell), kept["config"]["env"]
+        assert ddpg_balance.play(policy, ddpg_balance.CHECK_SEED, ddpg_balance.make_env(env))[0] == \
+            row["run"]["check_length"]
+        assert ddpg_balance.stood(policy, env, episodes=2) == row["stood"][:2]
+
+
+def test_select_episodes_end_the_run_with_the_best_evaluated_actor():
+    config = {"critic_learning_starts": 100, "actor_learning_starts": 200, "buffer_size": 1000,
+              "select_episodes": 2}
+    run = ddpg_balance.run_one(seed=0, steps=300, config=config, eval_every=100, eval_episodes=1)
+    assert len(run["select_returns"]) == 3 and run["best_step"] in (100, 200, 300)
+    assert run["best_step"] == (1 + run["select_returns"].index(max(run["select_returns"]))) * 100
+    policy = ddpg_balance.run_policy({**run, "config": config})
+    assert ddpg_balance.play(policy, ddpg_balance.CHECK_SEED)[0] == run["check_length"]  # the best actor's

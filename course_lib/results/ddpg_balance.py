@@ -13,6 +13,7 @@ training episodes and critic diagnostics, and the episodes of the :data:`BASELIN
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import gymnasium as gym
@@ -23,6 +24,7 @@ from course_lib.agents.ddpg import DDPG, Actor, DDPGConfig
 from course_lib.checkpoints import pack_weights, read_weights, unpack_weights
 from course_lib.envs.humanoid.balance import StandingPD
 from course_lib.noise import OrnsteinUhlenbeckNoise
+from course_lib.results.best_actor import BestActor
 from course_lib.results.grid import Grid
 from course_lib.results.protocol import Experiment, one_torch_thread
 from course_lib.returns import discounted_cumsum
@@ -38,6 +40,29 @@ BASELINE_EPISODES = 10
 CHECK_SEED = 20_000  # the greedy episode a test replays on the shipped actor
 CONFIG: dict = {}  # the thesis' settings are DDPGConfig's defaults
 MIN_STD = 1e-3  # the smallest std observation_scale divides by (an entry that hardly varies is not blown up)
+
+# The cell of the changes that the probes kept (course_lib.results.ddpg_balance_probes, each one change against an
+# earlier probe): torques of 0.2 of the force limits, observations standardised over 10 000 exploration steps,
+# Gaussian exploration noise of std 0.1, TD3's three changes, and the replay memory started with 20 000 steps of the
+# standing PD controller (plus noise 0.05) stored as 50-step transitions; Table A.2 for the rest.
+KEPT = "TD3 demonstrations"
+KEPT_CONFIG: dict = {"env": {"torque_scale": 0.2}, "normalize": 10_000, "noise": "gaussian", "noise_sigma": 0.1,
+                     "twin_critics": True, "target_noise": 0.2, "target_noise_clip": 0.5, "policy_delay": 2,
+                     "demonstrations": {"steps": 20_000, "n": 50, "sigma": 0.05}}
+KEPT_SEEDS = (0, 1, 2)
+KEPT_STEPS = 300_000
+# the same cell ending with the actor of its best evaluation, picked on 10 greedy episodes of its own (as lesson
+# 08's swing-up fix does: standard practice, not the thesis' protocol)
+KEPT_BEST = "TD3 demonstrations, best of 10"
+KEPT_BEST_CONFIG: dict = {**KEPT_CONFIG, "select_episodes": 10}
+# the ablation: each of the kept cell's two last changes taken away, one seed each at the kept budget
+ABLATION: dict[str, dict] = {
+    "without demonstrations": {k: v for k, v in KEPT_CONFIG.items() if k != "demonstrations"},
+    "without TD3": {k: v for k, v in KEPT_CONFIG.items()
+                    if k not in ("twin_critics", "target_noise", "target_noise_clip", "policy_delay")},
+}
+STAND_EPISODES = 20  # greedy episodes of each final actor, from seeds STAND_SEED, STAND_SEED + 1, ...
+STAND_SEED = 30_000
 
 
 class ZeroTorque:
@@ -127,6 +152,86 @@ def observation_scale(env: dict | None, config: dict, steps: int, seed: int) -> 
     return seen.mean(axis=0), np.maximum(seen.std(axis=0), MIN_STD)
 
 
+class Demonstrator:
+    """The demonstrations' policy: :class:`StandingPD` in the units of a task of ``torque_scale``, plus
+    Gaussian noise of std ``sigma`` (action units) drawn every step, clipped to [-1, 1]. It reads ``env``'s raw
+    observation (``env.unwrapped.obs``), so that it plays the same on a task whose observations are
+    standardised for the agent."""
+
+    def __init__(self, env: gym.Env, torque_scale: float, sigma: float, seed: int):
+        self.env, self.pd, self.sigma = env, StandingPD(torque_scale=torque_scale), float(sigma)
+        self.rng = np.random.default_rng(seed)
+
+    def act(self, obs: np.ndarray, explore: bool = False) -> np.ndarray:
+        action = self.pd.act(self.env.unwrapped.obs) + self.rng.normal(0.0, self.sigma, 12)
+        return np.clip(action, -1.0, 1.0).astype(np.float32)
+
+
+class LeadIn(gym.Wrapper):
+    """Training episodes that start where the standing controller has led the robot: after each reset a
+    :class:`Demonstrator` (noise std ``sigma``) plays k ~ U{0, ..., ``steps``} steps, and the episode the agent
+    sees starts there (its steps count towards the task's horizon; a lead-in that falls is played again from a
+    new reset). Reference state initialisation (Peng et al. 2018's DeepMimic) with a controller for the
+    reference: the agent meets the states of standing from its first episode."""
+
+    def __init__(self, env: gym.Env, torque_scale: float, steps: int, sigma: float, seed: int):
+        super().__init__(env)
+        if steps < 0:
+            raise ValueError(f"steps must be >= 0, got {steps}")
+        self.steps, self.demonstrator = int(steps), Demonstrator(env, torque_scale, sigma, seed)
+        self.lead_rng = np.random.default_rng(seed)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        obs, info = self.env.reset(seed=seed, options=options)
+        k, done = int(self.lead_rng.integers(0, self.steps + 1)), 0
+        while done < k:
+            obs, _, terminated, truncated, info = self.env.step(self.demonstrator.act(obs))
+            done += 1
+            if terminated or truncated:
+                obs, info = self.env.reset()
+                done = 0
+        return obs, info
+
+
+def n_step_transitions(episode, n: int, gamma: float) -> dict[str, np.ndarray]:
+    """The n-step transitions of a recorded episode (:func:`course_lib.training.rollout` with observations and
+    actions): from every step t, :math:`(s_t, a_t, \sum_{k<m} \gamma^k r_{t+k+1}, s_{t+m}, m)` with
+    :math:`m = \min(n, T - t)`, terminated or truncated where ``t + m = T`` and the episode was. Stored with
+    ``elapsed`` = m, the critic's target bootstraps by :math:`\gamma^m` (the replay's SMDP discount), so a
+    demonstration's value reaches n steps ahead whatever the agent's own actor would do there."""
+    if n < 1:
+        raise ValueError(f"n must be at least 1, got {n}")
+    T = episode.length
+    t = np.arange(T)
+    m = np.minimum(n, T - t)
+    discount = gamma ** np.arange(T, dtype=np.float64)
+    tails = np.concatenate([[0.0], np.cumsum(episode.rewards * discount)])
+    ends = t + m == T
+    return {"obs": np.asarray(episode.observations[t], np.float32),
+            "action": np.asarray(episode.actions, np.float32),
+            "reward": (tails[t + m] - tails[t]) / discount,
+            "next_obs": np.asarray(episode.observations[t + m], np.float32),
+            "terminated": ends & episode.terminated, "truncated": ends & episode.truncated,
+            "elapsed": m.astype(np.float32)}
+
+
+def add_demonstrations(agent: DDPG, env: gym.Env, torque_scale: float, steps: int, n: int, sigma: float,
+                       seed: int) -> dict:
+    """Fill ``agent``'s replay memory with about ``steps`` steps of :class:`Demonstrator` episodes on ``env`` (the
+    agent's training task: its observations and reward units), each stored as :func:`n_step_transitions`; they
+    stay there (the memory is larger than any run) and do not count as the agent's steps. Returns their step
+    count, episode lengths and CPU seconds."""
+    start, lengths = time.process_time(), []
+    demonstrator = Demonstrator(env, torque_scale, sigma, seed)
+    while sum(lengths) < steps:
+        episode = rollout(demonstrator, env, seed + len(lengths), record=("observations", "actions"))
+        found = n_step_transitions(episode, n, agent.config.gamma)
+        agent.buffer.add(found["obs"], found["action"], found["reward"], found["next_obs"], found["terminated"],
+                         found["truncated"], found["elapsed"])
+        lengths.append(episode.length)
+    return {"demo_steps": sum(lengths), "demo_lengths": lengths, "demo_cpu_s": round(time.process_time() - start, 1)}
+
+
 def greedy_diagnostics(agent: DDPG, env: gym.Env, seed: int, reward_scale: float = 1.0) -> dict:
     """What the critic thinks of one greedy episode of ``agent`` on ``env`` (from ``reset(seed=seed)``), in the
     task's own reward units (the critic's values divided by ``reward_scale``): ``check_q0``, its value
@@ -147,19 +252,18 @@ def greedy_diagnostics(agent: DDPG, env: gym.Env, seed: int, reward_scale: float
 def standing_pd_diagnostics(agent: DDPG, env_kwargs: dict | None, scale: tuple[np.ndarray, np.ndarray] | None,
                             seed: int, reward_scale: float = 1.0) -> dict:
     """Does the critic know what standing is worth? Over the states of one episode of the standing PD controller
-    (:class:`StandingPD`, its torques in the units of the task's ``torque_scale``) on the task with
+    (:class:`StandingPD` of the task's ``torque_scale``: the same torques in the task's action units) on the task with
     ``env_kwargs`` from ``reset(seed=seed)`` (the first half, since it stands to the time limit), the means of
     the critic's ``Q(s, a_PD)`` (``pd_q``) and of ``Q(s, mu(s))`` (``pd_q_actor``), against ``pd_g``, the
     discounted return the PD controller gets from those states (every value in the task's units; ``scale``
     standardises the states as the agent sees them)."""
-    torque_scale = (env_kwargs or {}).get("torque_scale", 1.0)
-    pd = StandingPD()
+    pd = StandingPD(torque_scale=(env_kwargs or {}).get("torque_scale", 1.0))
     env = make_env(env_kwargs)
     episode = rollout(pd, env, seed, record=("observations",))
     env.close()
     used = episode.length if episode.terminated else max(1, episode.length // 2)
     raw = np.asarray(episode.observations[:used], np.float32)
-    actions = np.clip(pd.act(raw) / torque_scale, -1.0, 1.0)
+    actions = pd.act(raw)
     states = raw if scale is None else ((raw - scale[0]) / scale[1]).astype(np.float32)
     g = discounted_cumsum(episode.rewards, agent.config.gamma)[:used]
     return {"pd_q": round(float(agent.q_values(states, actions).mean() / reward_scale), 4),
@@ -174,7 +278,15 @@ def run_one(seed: int, steps: int, config: dict, eval_every: int = EVAL_EVERY,
     plus ``env``, the task's arguments (:func:`make_env`), ``normalize`` = n > 0 to standardise every
     observation the agent sees by :func:`observation_scale` over n steps (seed ``seed + 1``), kept as
     ``observation_mean`` and ``observation_std``, ``train_env``, arguments that replace ``env``'s for the
-    training episodes only (their start states, say: the evaluations stay on the task), and ``reward_scale`` =
+    training episodes only (their start states, say: the evaluations stay on the task), ``demonstrations`` =
+    ``{"steps", "n", "sigma"}`` to start the replay memory with the standing controller's n-step transitions
+    (:func:`add_demonstrations`, seed ``seed + 2``; the result gains ``demo_steps``, ``demo_lengths`` and
+    ``demo_cpu_s``), ``lead_in`` = ``{"steps", "sigma"}`` to start every training episode where the standing
+    controller has led the robot (:class:`LeadIn`, seed ``seed + 3``), ``select_episodes`` = n to end the run
+    with the actor of its best evaluation, picked on n greedy episodes of its own at each evaluation
+    (:class:`~course_lib.results.best_actor.BestActor`, seeds from its ``SELECT_SEED``; the result gains
+    ``best_step`` and ``select_returns``; the actor, the check episode and the diagnostics are then the best
+    actor's), and ``reward_scale`` =
     c (default 1): the agent learns from
     c r (the same task in other units: every return scales by c, so the best policy is the same), while the
     evaluations and the check episode keep the task's own rewards (the training episodes' returns and the
@@ -186,18 +298,31 @@ def run_one(seed: int, steps: int, config: dict, eval_every: int = EVAL_EVERY,
     reward_scale = float(config.pop("reward_scale", 1.0))
     if not reward_scale > 0:
         raise ValueError(f"reward_scale must be positive, got {reward_scale}")
+    demonstrations, lead_in = config.pop("demonstrations", None), config.pop("lead_in", None)
+    select_episodes = int(config.pop("select_episodes", 0))
     with one_torch_thread():
         scale = observation_scale(train_kwargs, config, normalize, seed + 1) if normalize else None
         env = make_env(train_kwargs, scale)
+        if lead_in:
+            env = LeadIn(env, train_kwargs.get("torque_scale", 1.0), seed=seed + 3, **lead_in)
         if reward_scale != 1.0:
             env = gym.wrappers.TransformReward(env, lambda r: reward_scale * r)
         agent = DDPG(env.observation_space.shape[0], env.action_space.low, env.action_space.high, seed=seed,
                      **config)
+        demonstrated = {} if not demonstrations else add_demonstrations(
+            agent, env, train_kwargs.get("torque_scale", 1.0), seed=seed + 2, **demonstrations)
         evaluation = gym.wrappers.RecordEpisodeStatistics(make_env(env_kwargs, scale), buffer_length=10**6)
+        tracker = None
+        if select_episodes:
+            selection = gym.vector.SyncVectorEnv([lambda: make_env(env_kwargs, scale)] * select_episodes)
+            tracker = BestActor(agent, gym.vector.SyncVectorEnv([lambda: make_env(env_kwargs, scale)]), 1,
+                                select_env=selection)
         history = train(agent, env, steps, seed=seed, eval_env=evaluation, eval_every=eval_every,
-                        eval_episodes=eval_episodes)
+                        eval_episodes=eval_episodes, on_eval=tracker)
         env.close()
         evaluation.close()
+        if tracker is not None:
+            agent.actor.load_state_dict(tracker.best_state)
     lengths = np.array(evaluation.length_queue).reshape(len(history.eval_steps), eval_episodes)
     actor_state = pack_weights(agent.actor)
     result = {
@@ -210,7 +335,10 @@ def run_one(seed: int, steps: int, config: dict, eval_every: int = EVAL_EVERY,
         "train_wall_s": round(history.wall_time, 1),
         "train_cpu_s": round(history.cpu_time, 1),
         "eval_wall_s": round(history.eval_time, 1),
+        **demonstrated,
     }
+    if tracker is not None:
+        result.update(best_step=tracker.best_step, select_returns=[round(r, 4) for r in tracker.select_returns])
     for name in ("critic_loss", "q_mean"):
         if name in history.metrics:
             result[f"{name}_steps"], result[name] = block_means(history.update_steps, history.metrics[name],
@@ -226,17 +354,61 @@ def run_one(seed: int, steps: int, config: dict, eval_every: int = EVAL_EVERY,
     return result
 
 
-def balance_files(cells: dict[str, list[dict]]) -> dict:
-    """``balance.json`` (the settings, the run with its training episodes as block means of
-    :data:`METRIC_BLOCK` steps, and the :func:`baselines`) and the final actor ``actor_seed<S>.pt``, from the
-    grid's one finished run (``cells`` as :meth:`Grid.by_cell <course_lib.results.grid.Grid.by_cell>` gives
-    it)."""
-    run = dict(cells["run"][0])
-    actor = unpack_weights(run.pop("actor_state"))
-    ends = np.array(run.pop("episode_end_steps"))  # every training episode stays in the cache file only
+def compact(run: dict) -> dict:
+    """A run as ``balance.json`` holds it: its training episodes as block means of :data:`METRIC_BLOCK` steps
+    (every episode stays in the run's cache file only), without the actor's weights."""
+    run = dict(run)
+    run.pop("actor_state")
+    run.pop("demo_lengths", None)
+    ends = np.array(run.pop("episode_end_steps"))
     for name in ("lengths", "returns"):
         run["train_steps"], run[f"train_mean_{name}"] = block_means(ends, np.array(run.pop(f"episode_{name}")),
                                                                     METRIC_BLOCK)
+    return run
+
+
+def run_policy(run: dict):
+    """A run's final actor as a policy on the task itself: its observations standardised as the run's were."""
+    cfg = DDPGConfig(**{k: v for k, v in run["config"].items() if k in vars(DDPGConfig())})
+    actor = Actor(27, [-1.0] * 12, [1.0] * 12, cfg.actor_hidden)
+    actor.load_state_dict(read_weights(run["actor_state"]))
+    return ActorPolicy(actor.eval(), run.get("observation_mean"), run.get("observation_std"))
+
+
+def stood(policy, env: dict | None = None, episodes: int = STAND_EPISODES, seed: int = STAND_SEED) -> list[int]:
+    """The lengths (steps) of ``episodes`` greedy episodes of ``policy`` on the task with the environment
+    arguments ``env`` (a run's ``config["env"]``: its ``torque_scale``), from seeds ``seed``, ``seed + 1``, ...:
+    1000 is the whole episode, 10 s."""
+    return [play(policy, seed + k, make_env(env))[0] for k in range(episodes)]
+
+
+def measured_run(run: dict, config: dict, seed: int) -> dict:
+    """One run of ``config`` as ``balance.json`` reports it: its seed, its final actor's :func:`stood` episodes,
+    whether it stands every one of them for the whole episode (``balances``) and the :func:`compact` run."""
+    horizon = gym.make(ENV_ID).unwrapped.horizon
+    lengths = stood(run_policy({**run, "config": config}), config.get("env"))
+    return {"seed": seed, "stood": lengths, "balances": all(n == horizon for n in lengths), "run": compact(run)}
+
+
+def kept_summary(runs: list[dict], seeds, config: dict) -> dict:
+    """A kept cell (of ``config``) over its seeds: per seed its :func:`measured_run`; the count that balance, and
+    the training CPU seconds."""
+    rows = [measured_run(run, config, seed) for seed, run in zip(seeds, runs)]
+    return {"config": config, "steps": KEPT_STEPS, "seeds": list(seeds), "stand_episodes": STAND_EPISODES,
+            "stand_seed": STAND_SEED, "runs": rows, "balanced": sum(row["balances"] for row in rows),
+            "train_cpu_s": [row["run"]["train_cpu_s"] for row in rows]}
+
+
+def balance_files(cells: dict[str, list[dict]], kept: dict[str, list[dict]] | None = None,
+                  best: dict[str, list[dict]] | None = None) -> dict:
+    """``balance.json`` (the settings, the Table A.2 run with its training episodes as block means of
+    :data:`METRIC_BLOCK` steps, the :func:`baselines`, and, once every seed of it has finished, the kept cell's
+    :func:`kept_summary`, and as ``kept_best`` that of the same cell ending with its best actor) and the final
+    actors ``actor_seed<S>.pt`` (Table A.2) and ``kept_actor_seed<S>.pt``,
+    from the grids' finished runs (``cells`` and ``kept`` as :meth:`Grid.by_cell
+    <course_lib.results.grid.Grid.by_cell>` gives them)."""
+    actor = unpack_weights(cells["run"][0]["actor_state"])
+    run = compact(cells["run"][0])
     results = {
         "env_id": ENV_ID,
         "steps": STEPS,
@@ -247,7 +419,14 @@ def balance_files(cells: dict[str, list[dict]]) -> dict:
         "run": run,
         "baselines": baselines(),
     }
-    return {f"actor_seed{SEED}.pt": actor, "balance.json": results}
+    files = {f"actor_seed{SEED}.pt": actor}
+    for key, name, config, cells_of in (("kept", KEPT, KEPT_CONFIG, kept), ("kept_best", KEPT_BEST,
+                                                                           KEPT_BEST_CONFIG, best)):
+        if cells_of and name in cells_of:
+            results[key] = kept_summary(cells_of[name], KEPT_SEEDS, config)
+            files.update({f"{key}_actor_seed{seed}.pt": unpack_weights(run["actor_state"])
+                          for seed, run in zip(KEPT_SEEDS, cells_of[name])})
+    return {**files, "balance.json": results}
 
 
 REPORT = f"""\
@@ -263,15 +442,39 @@ and returns, the mean length and return of the training episodes that ended in e
 steps (every episode is in the run's cache file under `runs/`), block means of the critic's loss and predicted
 value, and the episode lengths of three baselines played when the file is written (zero torque, the
 `StandingPD` controller, and that controller with the run's exploration noise added to its actions), over
-{BASELINE_EPISODES} seeded episodes each. The final actor is `actor_seed{SEED}.pt`."""
+{BASELINE_EPISODES} seeded episodes each. The final actor is `actor_seed{SEED}.pt`.
+
+**The kept cell, `{KEPT}`** (`balance.json`'s `kept`, once its every seed has finished): the changes that the
+probes of `ddpg_balance_probes` kept, each measured there against the probe before it: torques of 0.2 of the
+force limits (`torque_scale`), observations standardised over 10 000 exploration steps, Gaussian exploration
+noise of std 0.1 (2 % of the limits), TD3's clipped double Q, target smoothing and delayed updates (Fujimoto et
+al. 2018), and the replay memory started with 20 000 steps of the `StandingPD` controller plus Gaussian noise 0.05,
+stored as 50-step transitions (`add_demonstrations`; demonstrations in the replay as in Vecerik et al. 2017); Table
+A.2 for everything else. Seeds {", ".join(map(str, KEPT_SEEDS))}, {KEPT_STEPS} steps each (the demonstrations'
+steps are not counted in them; `demo_steps` says how many), the same evaluations as above; each final actor then
+plays {STAND_EPISODES} greedy episodes from seeds {STAND_SEED}.. (`stood`), and it *balances* when it stands every
+one of them for the whole 10 s. Its actors are `kept_actor_seed<S>.pt` (observations standardised by the run's
+`observation_mean` and `observation_std`: `load_kept_policy`).
+
+**The same cell, best of 10, `{KEPT_BEST}`** (`balance.json`'s `kept_best`): the same runs (the same seeds and
+training) ending with the actor of their best evaluation instead of the last, picked on 10 greedy episodes of its
+own at each evaluation (`select_episodes`; seeds from `best_actor.SELECT_SEED`, never the 20 measured ones):
+standard practice, as lesson 08's swing-up fix, not the thesis' protocol. Its actors are
+`kept_best_actor_seed<S>.pt`."""
 
 EXPERIMENT = Experiment(
     "ddpg_balance",
     grids=lambda: [Grid(run_one, {"run": CONFIG}, [SEED],
                         lambda name, config, seed: {"seed": seed, "steps": STEPS, "config": config},
-                        key="seed={seed}")],
+                        key="seed={seed}"),
+                   Grid(run_one, {KEPT: KEPT_CONFIG}, KEPT_SEEDS,
+                        lambda name, config, seed: {"seed": seed, "steps": KEPT_STEPS, "config": config}),
+                   Grid(run_one, {KEPT_BEST: KEPT_BEST_CONFIG}, KEPT_SEEDS,
+                        lambda name, config, seed: {"seed": seed, "steps": KEPT_STEPS, "config": config})],
     summarize=balance_files,
-    records=lambda: {"seed": SEED, "steps": STEPS, "environment": ENV_ID, "torch": "1 thread"},
+    records=lambda: {"seed": SEED, "steps": STEPS, "kept cell": f"{KEPT}, seeds {list(KEPT_SEEDS)}, {KEPT_STEPS} steps each",
+                     "best-of-10 cell": f"{KEPT_BEST}, the same seeds and steps",
+                     "environment": ENV_ID, "torch": "1 thread"},
     report=REPORT,
 )
 
@@ -294,17 +497,33 @@ def load_actor(seed: int = SEED) -> Actor:
     return actor.eval()
 
 
+def load_kept_policy(seed: int, cell: str = "kept") -> "ActorPolicy":
+    """A kept cell's (``"kept"`` or ``"kept_best"``) committed actor of ``seed`` as a policy on the task (its
+    observations standardised by the run's own scale, which ``balance.json`` holds); play it on
+    ``make_env(KEPT_CONFIG["env"])``, the task at the cell's ``torque_scale``."""
+    row = next(row for row in load()[cell]["runs"] if row["seed"] == seed)
+    actor = Actor(27, [-1.0] * 12, [1.0] * 12, DDPGConfig().actor_hidden)
+    actor.load_state_dict(read_weights(results_file().with_name(f"{cell}_actor_seed{seed}.pt")))
+    return ActorPolicy(actor.eval(), row["run"]["observation_mean"], row["run"]["observation_std"])
+
+
 class ActorPolicy:
-    """An actor network as a :class:`~course_lib.training.Policy`: ``act(obs)`` is ``mu(obs)``."""
+    """An actor network as a :class:`~course_lib.training.Policy`: ``act(obs)`` is ``mu(obs)``, or
+    ``mu((obs - mean) / std)`` for an actor that learned from standardised observations."""
 
     batched = True
 
-    def __init__(self, actor: Actor):
+    def __init__(self, actor: Actor, mean=None, std=None):
         self.actor = actor
+        self.mean = None if mean is None else np.asarray(mean, np.float32)
+        self.std = None if std is None else np.asarray(std, np.float32)
 
     def act(self, obs: np.ndarray, explore: bool = False) -> np.ndarray:
+        obs = np.asarray(obs, np.float32)
+        if self.mean is not None:
+            obs = (obs - self.mean) / self.std
         with torch.no_grad():
-            return self.actor(torch.as_tensor(np.asarray(obs, np.float32))).numpy()
+            return self.actor(torch.as_tensor(obs)).numpy()
 
 
 __all__ = [
@@ -316,17 +535,33 @@ __all__ = [
     "SEED",
     "STEPS",
     "ActorPolicy",
+    "Demonstrator",
+    "LeadIn",
     "WithExplorationNoise",
+    "KEPT",
+    "KEPT_BEST",
+    "KEPT_BEST_CONFIG",
+    "KEPT_CONFIG",
+    "KEPT_SEEDS",
+    "KEPT_STEPS",
     "ZeroTorque",
     "balance_files",
+    "compact",
     "baselines",
+    "add_demonstrations",
     "greedy_diagnostics",
+    "kept_summary",
     "standing_pd_diagnostics",
     "load",
     "load_actor",
+    "load_kept_policy",
     "make_env",
+    "measured_run",
+    "n_step_transitions",
     "observation_scale",
     "play",
     "results_file",
     "run_one",
+    "run_policy",
+    "stood",
 ]

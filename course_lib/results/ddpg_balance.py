@@ -55,12 +55,6 @@ KEPT_STEPS = 300_000
 # 08's swing-up fix does: standard practice, not the thesis' protocol)
 KEPT_BEST = "TD3 demonstrations, best of 10"
 KEPT_BEST_CONFIG: dict = {**KEPT_CONFIG, "select_episodes": 10}
-# the ablation: each of the kept cell's two last changes taken away, one seed each at the kept budget
-ABLATION: dict[str, dict] = {
-    "without demonstrations": {k: v for k, v in KEPT_CONFIG.items() if k != "demonstrations"},
-    "without TD3": {k: v for k, v in KEPT_CONFIG.items()
-                    if k not in ("twin_critics", "target_noise", "target_noise_clip", "policy_delay")},
-}
 STAND_EPISODES = 20  # greedy episodes of each final actor, from seeds STAND_SEED, STAND_SEED + 1, ...
 STAND_SEED = 30_000
 
